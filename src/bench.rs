@@ -1,0 +1,168 @@
+//! `spreadscope bench settle`: the throughput case of issue #2.
+//!
+//! N PA12 spheres (diameters uniform in 30–70 µm) on a jittered simple-cubic lattice of
+//! spacing 72 µm over a square periodic x–y footprint of round(√(N/10)) cells a side, lowest
+//! plane at z = 36.5 µm, all moving down at 0.2 m/s onto a substrate of the same material
+//! and friction; Δt = 0.2 Δt_R for R = 15 µm.
+
+use crate::contact::ContactModel;
+use crate::error::SimError;
+use crate::material::{rayleigh_time_step, Material, WallMaterial};
+use crate::rng::Rng;
+use crate::sim::{SimConfig, Simulation};
+use crate::walls::WallShape;
+use glam::DVec3;
+use serde::Serialize;
+use std::time::Instant;
+
+/// Parameters of the settle benchmark.
+#[derive(Clone, Debug)]
+pub struct SettleCase {
+    /// Number of PA12 spheres.
+    pub n: usize,
+    /// Worker threads.
+    pub threads: usize,
+    /// JKR cohesion on (W = 0.38 mJ/m², simulated) between particles and with the substrate.
+    pub cohesion: bool,
+    /// Random velocity added to the 0.2 m/s fall, per component (m/s); 0 in the benchmark.
+    pub velocity_jitter_m_s: f64,
+    /// Seed of the lattice jitter and diameters.
+    pub seed: u64,
+}
+
+/// SPEC §2's simulated PA12.
+pub fn pa12_default() -> Material {
+    Material {
+        density_kg_m3: 1010.0,
+        youngs_modulus_pa: 2.3e7,
+        poisson_ratio: 0.4,
+        restitution: 0.8,
+        friction: 0.3,
+        rolling_friction: 0.01,
+        work_of_adhesion_j_m2: 0.38e-3,
+    }
+}
+
+/// Lattice spacing of the case (m).
+pub const SPACING_M: f64 = 72e-6;
+
+impl SettleCase {
+    /// Builds the simulation of the case.
+    pub fn build(&self) -> Result<Simulation, SimError> {
+        if self.n == 0 {
+            return Err(SimError::invalid("--n", "must be at least 1"));
+        }
+        let pa12 = pa12_default();
+        let side = (((self.n as f64) / 10.0).sqrt().round() as usize).max(3);
+        let len = side as f64 * SPACING_M;
+        let cfg = SimConfig {
+            dt_s: 0.2 * rayleigh_time_step(15e-6, &pa12),
+            gravity_m_s2: DVec3::new(0.0, 0.0, -9.81),
+            model: ContactModel {
+                cohesion: self.cohesion,
+                rolling: true,
+                clip_normal: false,
+            },
+            periodic: [true, true, false],
+            box_lo_m: DVec3::ZERO,
+            box_len_m: DVec3::new(len, len, 1.0),
+            skin_m: 3e-6,
+            threads: self.threads,
+        };
+        let mut sim = Simulation::new(cfg, vec![pa12], &[])?;
+        let wall = WallMaterial {
+            material: pa12,
+            friction_factor: 1.0,
+            work_of_adhesion_j_m2: if self.cohesion {
+                pa12.work_of_adhesion_j_m2
+            } else {
+                0.0
+            },
+        };
+        sim.add_wall(WallShape::Substrate, wall)?;
+        let mut rng = Rng::new(self.seed);
+        for k in 0..self.n {
+            let (ix, iy, iz) = (k % side, (k / side) % side, k / (side * side));
+            let d = rng.range(30e-6, 70e-6);
+            let slack = 0.5 * (SPACING_M - d);
+            let jitter = DVec3::new(
+                rng.range(-slack, slack),
+                rng.range(-slack, slack),
+                rng.range(-slack, slack),
+            );
+            let centre = DVec3::new(
+                (ix as f64 + 0.5) * SPACING_M,
+                (iy as f64 + 0.5) * SPACING_M,
+                36.5e-6 + iz as f64 * SPACING_M,
+            );
+            let j = self.velocity_jitter_m_s;
+            let vel = DVec3::new(rng.range(-j, j), rng.range(-j, j), -0.2 + rng.range(-j, j));
+            sim.add_sphere(centre + jitter, vel, DVec3::ZERO, 0.5 * d, 0)?;
+        }
+        sim.prepare()?;
+        Ok(sim)
+    }
+}
+
+/// What `bench settle --json` prints (INTERFACE.md), plus memory figures.
+#[derive(Clone, Debug, Serialize)]
+pub struct BenchResult {
+    /// Elements simulated.
+    pub elements: usize,
+    /// Steps timed.
+    pub steps: u64,
+    /// Threads of the pool.
+    pub threads: usize,
+    /// Wall-clock time of the timed steps (s).
+    pub wall_s: f64,
+    /// elements × steps / wall_s.
+    pub element_steps_per_s: f64,
+    /// 2 × particle–particle contacts / elements at the end (walls excluded).
+    pub contacts_per_element: f64,
+    /// Height of the centre of mass at the end (m).
+    pub centre_of_mass_z_m: f64,
+    /// Heap bytes per element held by state, neighbour lists and history at the end.
+    pub heap_bytes_per_element: f64,
+    /// Neighbour-list builds during the timed steps.
+    pub neighbour_builds: u64,
+    /// Simulated time step (s).
+    pub dt_s: f64,
+}
+
+/// Runs `steps` steps of the case and times them (the build is not timed).
+pub fn run_settle(
+    case: &SettleCase,
+    steps: u64,
+    mut progress: impl FnMut(u64),
+) -> Result<BenchResult, SimError> {
+    let mut sim = case.build()?;
+    let builds0 = sim.neighbours().builds;
+    let t0 = Instant::now();
+    for s in 0..steps {
+        sim.step()?;
+        if s % 64 == 0 {
+            progress(s);
+        }
+    }
+    let wall_s = t0.elapsed().as_secs_f64();
+    let n = sim.elements.len();
+    let contacts = sim.contact_count();
+    let e = &sim.elements;
+    let (mut mz, mut m) = (0.0, 0.0);
+    for i in 0..n {
+        mz += e.mass[i] * e.pos[i].z;
+        m += e.mass[i];
+    }
+    Ok(BenchResult {
+        elements: n,
+        steps,
+        threads: sim.threads(),
+        wall_s,
+        element_steps_per_s: n as f64 * steps as f64 / wall_s.max(1e-12),
+        contacts_per_element: 2.0 * contacts as f64 / n.max(1) as f64,
+        centre_of_mass_z_m: if m > 0.0 { mz / m } else { 0.0 },
+        heap_bytes_per_element: sim.heap_bytes() as f64 / n.max(1) as f64,
+        neighbour_builds: sim.neighbours().builds - builds0,
+        dt_s: sim.cfg.dt_s,
+    })
+}

@@ -1,0 +1,80 @@
+//! JKR cohesion (paper's Eq. 4, without its stray 1/(1−ν²); SPEC §4).
+//!
+//! The contact radius follows from δ = a²/R* − √(2πWa/E*). A contact, once made (δ ≥ 0), is
+//! held in tension until δ_c = −(3/4)(π²W²R*/E*²)^{1/3}, where the force is −(5/6)πWR*.
+
+use std::f64::consts::PI;
+
+/// JKR contact radius a for overlap δ, or `None` below the critical overlap δ_c
+/// (where no equilibrium radius exists and the contact breaks).
+///
+/// With s = √a the relation is g(s) = s⁴/R* − k s − δ = 0, k = √(2πW/E*); g is convex for
+/// s > 0, so Newton's method from a point right of the root converges monotonically. The
+/// start s₀ = max((2R*k)^{1/3}, (2R*max(δ,0))^{1/4}) has g(s₀) ≥ 0.
+#[inline]
+pub fn jkr_contact_radius(overlap: f64, r_eff: f64, e_star: f64, work: f64) -> Option<f64> {
+    if overlap < critical_overlap(r_eff, e_star, work) {
+        return None;
+    }
+    let k = (2.0 * PI * work / e_star).sqrt();
+    let inv_r = 1.0 / r_eff;
+    let mut s = (2.0 * r_eff * k)
+        .cbrt()
+        .max((2.0 * r_eff * overlap.max(0.0)).sqrt().sqrt());
+    for _ in 0..50 {
+        let s2 = s * s;
+        let g = s2 * s2 * inv_r - k * s - overlap;
+        let dg = 4.0 * s2 * s * inv_r - k;
+        if dg <= 0.0 {
+            break;
+        }
+        let step = g / dg;
+        s -= step;
+        if step.abs() <= 1e-15 * s {
+            break;
+        }
+    }
+    Some(s * s)
+}
+
+/// Adhesive force √(8πWE*a³) subtracted from the normal force (N).
+#[inline]
+pub fn adhesion_force(a: f64, e_star: f64, work: f64) -> f64 {
+    (8.0 * PI * work * e_star * a * a * a).sqrt()
+}
+
+/// Critical (most negative) overlap δ_c = −(3/4)(π²W²R*/E*²)^{1/3} at which a JKR contact breaks.
+#[inline]
+pub fn critical_overlap(r_eff: f64, e_star: f64, work: f64) -> f64 {
+    -0.75 * (PI * PI * work * work * r_eff / (e_star * e_star)).cbrt()
+}
+
+/// Pull-off force (3/2)πWR* (the largest tensile force a JKR contact sustains).
+pub fn pull_off_force(r_eff: f64, work: f64) -> f64 {
+    1.5 * PI * work * r_eff
+}
+
+/// Net JKR elastic force at overlap δ (positive repulsive): 4E*a³/(3R*) − √(8πWE*a³).
+pub fn jkr_net_force(overlap: f64, r_eff: f64, e_star: f64, work: f64) -> Option<f64> {
+    let a = jkr_contact_radius(overlap, r_eff, e_star, work)?;
+    Some(4.0 * e_star * a * a * a / (3.0 * r_eff) - adhesion_force(a, e_star, work))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    #[test]
+    fn radius_satisfies_relation_and_force_at_critical_point() {
+        let (r, e, w) = (1e-5, 1.4e7, 0.38e-3);
+        for d in [1e-7, 1e-8, 0.0, -1e-9] {
+            let a = jkr_contact_radius(d, r, e, w).expect("radius");
+            let back = a * a / r - (2.0 * PI * w * a / e).sqrt();
+            assert!((back - d).abs() < 1e-12 * r, "{d} {back}");
+        }
+        let dc = critical_overlap(r, e, w);
+        let f = jkr_net_force(dc * (1.0 - 1e-12), r, e, w).expect("force at δ_c");
+        let want = -5.0 / 6.0 * PI * w * r;
+        assert!((f - want).abs() / want.abs() < 1e-4, "{f} {want}");
+        assert!(jkr_contact_radius(dc * 1.001, r, e, w).is_none());
+    }
+}

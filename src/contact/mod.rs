@@ -1,0 +1,164 @@
+//! Contact laws of SPEC §4, one file per category, combined by [`resolve`].
+//!
+//! The geometry of a contact (normal, overlap, R*, m*, relative velocities) is computed once
+//! by the caller; each law is a pure function of it (as LAMMPS' granular sub-models).
+
+pub mod cohesion;
+pub mod normal;
+pub mod rolling;
+pub mod tangential;
+
+use crate::material::PairParams;
+use glam::DVec3;
+
+/// Switches of the contact model that a scene chooses.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ContactModel {
+    /// JKR cohesion on (pairs with W > 0 only).
+    pub cohesion: bool,
+    /// Rolling resistance on.
+    pub rolling: bool,
+    /// Clip the net repulsive normal force (elastic + damping) at zero.
+    pub clip_normal: bool,
+}
+
+impl Default for ContactModel {
+    fn default() -> Self {
+        ContactModel {
+            cohesion: true,
+            rolling: true,
+            clip_normal: false,
+        }
+    }
+}
+
+/// Geometry and kinematics of one contact, seen from element i.
+#[derive(Clone, Copy, Debug)]
+pub struct ContactInput {
+    /// Unit normal from i to j.
+    pub normal: DVec3,
+    /// Overlap δ (m); negative only for a JKR contact held in tension.
+    pub overlap: f64,
+    /// R* (m).
+    pub r_eff: f64,
+    /// m* (kg).
+    pub m_eff: f64,
+    /// Velocity of i's surface relative to j's at the contact point, predicted to the end
+    /// of the step (m/s): what the dashpots see.
+    pub v_rel: DVec3,
+    /// The same relative velocity at the half step (m/s): the midpoint rule for the
+    /// tangential spring increment ξ ← ξ + v_t Δt, exact to second order like x ← x + vΔt.
+    pub v_rel_half: DVec3,
+    /// ω_i − ω_j (rad/s).
+    pub omega_rel: DVec3,
+    /// 1/I_i + 1/I_j, for the rolling limiter (1/(kg·m²)).
+    pub inv_inertia_sum: f64,
+}
+
+/// Per-contact state carried between steps.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct ContactHistory {
+    /// Tangential spring ξ (m).
+    pub xi: DVec3,
+    /// JKR contact made and not yet broken.
+    pub bonded: bool,
+}
+
+/// What a contact exerts on element i (j gets the opposite force).
+#[derive(Clone, Copy, Debug)]
+pub struct ContactOutput {
+    /// Total force on i (N).
+    pub force: DVec3,
+    /// The tangential part of it, for the torque r × F_t (N).
+    pub tangential: DVec3,
+    /// Rolling-resistance torque on i (j gets −torque) (N·m).
+    pub rolling_torque: DVec3,
+    /// Elastic normal force F_n,el (N), for diagnostics.
+    pub elastic_normal: f64,
+    /// Net normal force magnitude along −n (N): repulsive positive.
+    pub normal: f64,
+}
+
+/// Applies every law to one contact. Returns `None` (and clears `hist`) when the pair is
+/// not in contact: δ ≤ 0 without cohesion, or beyond δ_c / never touched with cohesion.
+#[inline]
+pub fn resolve(
+    input: &ContactInput,
+    p: &PairParams,
+    model: ContactModel,
+    dt: f64,
+    hist: &mut ContactHistory,
+) -> Option<ContactOutput> {
+    let cohesive = model.cohesion && p.work_of_adhesion > 0.0;
+    let (el, adhesion) = if cohesive {
+        if input.overlap >= 0.0 {
+            hist.bonded = true;
+        }
+        if !hist.bonded {
+            *hist = ContactHistory::default();
+            return None;
+        }
+        match cohesion::jkr_contact_radius(input.overlap, input.r_eff, p.e_star, p.work_of_adhesion)
+        {
+            Some(a) => (
+                normal::hertz_at_radius(p.e_star, input.r_eff, a),
+                cohesion::adhesion_force(a, p.e_star, p.work_of_adhesion),
+            ),
+            None => {
+                *hist = ContactHistory::default();
+                return None;
+            }
+        }
+    } else {
+        if input.overlap <= 0.0 {
+            *hist = ContactHistory::default();
+            return None;
+        }
+        (normal::hertz(p.e_star, input.r_eff, input.overlap), 0.0)
+    };
+    let n = input.normal;
+    let v_n = input.v_rel.dot(n);
+    let c_n = normal::damping_coefficient(p.beta, el.stiffness_n_m, input.m_eff);
+    let mut repulsive = el.elastic_force_n + c_n * v_n;
+    if model.clip_normal && repulsive < 0.0 {
+        repulsive = 0.0;
+    }
+    let f_n = repulsive - adhesion;
+
+    let v_t = input.v_rel - n * v_n;
+    let v_t_half = input.v_rel_half - n * input.v_rel_half.dot(n);
+    let s_t = 8.0 * p.g_star * el.contact_radius_m;
+    let c_t = normal::damping_coefficient(p.beta, s_t, input.m_eff);
+    let t = tangential::mindlin(
+        hist.xi,
+        n,
+        v_t_half,
+        v_t,
+        dt,
+        s_t,
+        c_t,
+        p.friction * el.elastic_force_n,
+    );
+    hist.xi = t.xi;
+
+    let rolling_torque = if model.rolling && p.rolling_friction > 0.0 {
+        rolling::rolling_torque(
+            input.omega_rel,
+            n,
+            p.rolling_friction,
+            el.elastic_force_n,
+            input.r_eff,
+            input.inv_inertia_sum,
+            dt,
+        )
+    } else {
+        DVec3::ZERO
+    };
+    Some(ContactOutput {
+        force: -n * f_n + t.force,
+        tangential: t.force,
+        rolling_torque,
+        elastic_normal: el.elastic_force_n,
+        normal: f_n,
+    })
+}

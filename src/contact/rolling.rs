@@ -1,0 +1,30 @@
+//! Rolling resistance (paper's Eq. 6 with R* on both sides, SPEC §4).
+
+use glam::DVec3;
+
+/// Torque on element i: −μ_r F_n,el R* ω̂_t, with ω_t the relative angular velocity ω_i − ω_j
+/// projected on the tangent plane. The magnitude is capped so that over one step Δt it can
+/// at most stop the relative rotation, never reverse it: |M| ≤ |ω_t| / (Δt (1/I_i + 1/I_j)).
+#[inline]
+pub fn rolling_torque(
+    omega_rel: DVec3,
+    n: DVec3,
+    mu_r: f64,
+    f_elastic: f64,
+    r_eff: f64,
+    inv_inertia_sum: f64,
+    dt: f64,
+) -> DVec3 {
+    let w_t = omega_rel - n * n.dot(omega_rel);
+    let w = w_t.length();
+    if w == 0.0 || f_elastic <= 0.0 {
+        return DVec3::ZERO;
+    }
+    let full = mu_r * f_elastic * r_eff;
+    let cap = if inv_inertia_sum > 0.0 {
+        w / (dt * inv_inertia_sum)
+    } else {
+        f64::INFINITY
+    };
+    -w_t * (full.min(cap) / w)
+}

@@ -1,0 +1,19 @@
+//! spreadscope: a discrete-element simulator of roller spreading of PA12 / short carbon
+//! fibre powder in selective laser sintering (see SPEC.md for the model).
+//!
+//! The library holds the engine, scenes, metrics and the offscreen renderer; the binary in
+//! `ui/` holds the command line and the interactive explorer.
+
+pub mod bench;
+pub mod contact;
+pub mod error;
+pub mod material;
+pub mod neighbours;
+pub mod particles;
+pub mod rng;
+pub mod sim;
+pub mod validate;
+pub mod walls;
+
+pub use error::SimError;
+pub use sim::{SimConfig, Simulation};

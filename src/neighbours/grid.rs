@@ -1,0 +1,223 @@
+//! Multi-level cell grid used at neighbour-list builds.
+//!
+//! Elements are split into size levels (a new level starts when a radius exceeds
+//! [`LEVEL_RATIO`] × the level's smallest), each with cells of 2 r_max + skin. An element
+//! queries only its own level and coarser ones, so a 5 µm fibre element never scans a cell
+//! sized for 35 µm spheres (which would hold ~100 fibre elements), and each cross-level pair
+//! is found exactly once, from its finer side. Cells are kept sparse (sorted keys), so the
+//! memory follows the elements, not the domain volume.
+
+use glam::DVec3;
+
+/// Radius ratio that starts a new level. PA12 alone (15–35 µm, ratio 2.33) is one level;
+/// with 5 µm fibre elements there are two.
+pub const LEVEL_RATIO: f64 = 2.5;
+
+/// Geometry shared by all levels: the periodic box.
+#[derive(Clone, Copy, Debug)]
+pub struct Space {
+    /// Lower corner (m) of the periodic box (used on periodic axes only).
+    pub lo: DVec3,
+    /// Box lengths (m) (used on periodic axes only).
+    pub len: DVec3,
+    /// Which axes are periodic.
+    pub periodic: [bool; 3],
+}
+
+impl Space {
+    /// Minimum-image image shift k ∈ {−1, 0, 1} per axis for the vector d = p_j − p_i: the
+    /// periodic image of j nearest to i is at p_j + k·len.
+    #[inline]
+    pub fn image(&self, d: DVec3) -> [i8; 3] {
+        let mut k = [0i8; 3];
+        for a in 0..3 {
+            if self.periodic[a] {
+                let l = self.len[a];
+                k[a] = (-(d[a] / l).round()).clamp(-1.0, 1.0) as i8;
+            }
+        }
+        k
+    }
+
+    /// The 27 shift vectors indexed by [`shift_code`].
+    pub fn shift_table(&self) -> [DVec3; 27] {
+        let mut t = [DVec3::ZERO; 27];
+        for (c, s) in t.iter_mut().enumerate() {
+            let k = [
+                (c / 9) as f64 - 1.0,
+                ((c / 3) % 3) as f64 - 1.0,
+                (c % 3) as f64 - 1.0,
+            ];
+            *s = DVec3::new(k[0] * self.len.x, k[1] * self.len.y, k[2] * self.len.z);
+        }
+        t
+    }
+}
+
+/// Code 0..27 of an image shift; 13 is no shift; the reverse pair has code 26 − c.
+#[inline]
+pub fn shift_code(k: [i8; 3]) -> u8 {
+    ((k[0] + 1) * 9 + (k[1] + 1) * 3 + (k[2] + 1)) as u8
+}
+
+/// One size level: sparse cells sorted by key.
+#[derive(Clone, Debug)]
+pub struct Level {
+    /// Largest radius in the level (m).
+    pub r_max: f64,
+    cell: DVec3,
+    ncell: [i64; 3],
+    origin: DVec3,
+    keys: Vec<u64>,
+    starts: Vec<u32>,
+    items: Vec<u32>,
+}
+
+const BITS: u32 = 21;
+const MASK: i64 = (1 << BITS) - 1;
+
+impl Level {
+    /// Builds the level's cells for `members` (element indices), cell size ≥ `cell_size`.
+    pub fn build(
+        space: &Space,
+        pos: &[DVec3],
+        members: &[u32],
+        r_max: f64,
+        cell_size: f64,
+    ) -> Level {
+        let mut lo = DVec3::splat(f64::INFINITY);
+        for &m in members {
+            lo = lo.min(pos[m as usize]);
+        }
+        let mut cell = DVec3::splat(cell_size);
+        let mut ncell = [0i64; 3];
+        let mut origin = lo - DVec3::splat(cell_size);
+        for a in 0..3 {
+            if space.periodic[a] {
+                let n = ((space.len[a] / cell_size).floor() as i64).max(1);
+                ncell[a] = n;
+                cell[a] = space.len[a] / n as f64;
+                origin[a] = space.lo[a];
+            }
+        }
+        let mut level = Level {
+            r_max,
+            cell,
+            ncell,
+            origin,
+            keys: Vec::new(),
+            starts: Vec::new(),
+            items: Vec::new(),
+        };
+        let mut keyed: Vec<(u64, u32)> = members
+            .iter()
+            .map(|&m| (level.key_of(pos[m as usize]), m))
+            .collect();
+        keyed.sort_unstable();
+        level.items = keyed.iter().map(|&(_, m)| m).collect();
+        for (k, &(key, _)) in keyed.iter().enumerate() {
+            if level.keys.last() != Some(&key) {
+                level.keys.push(key);
+                level.starts.push(k as u32);
+            }
+        }
+        level.starts.push(keyed.len() as u32);
+        level
+    }
+
+    #[inline]
+    fn coord(&self, a: usize, x: f64) -> i64 {
+        let c = ((x - self.origin[a]) / self.cell[a]).floor() as i64;
+        if self.ncell[a] > 0 {
+            c.rem_euclid(self.ncell[a])
+        } else {
+            c
+        }
+    }
+
+    #[inline]
+    fn pack(c: [i64; 3]) -> u64 {
+        (((c[0] & MASK) as u64) << (2 * BITS))
+            | (((c[1] & MASK) as u64) << BITS)
+            | ((c[2] & MASK) as u64)
+    }
+
+    /// Sparse cell key of a position.
+    #[inline]
+    pub fn key_of(&self, p: DVec3) -> u64 {
+        Self::pack([self.coord(0, p.x), self.coord(1, p.y), self.coord(2, p.z)])
+    }
+
+    /// Calls `f(j)` for every member within the cells covering the cube p ± reach
+    /// (each member at most once, even in a periodic box of few cells).
+    pub fn for_each_near(
+        &self,
+        p: DVec3,
+        reach: f64,
+        scratch: &mut Vec<u64>,
+        mut f: impl FnMut(u32),
+    ) {
+        scratch.clear();
+        let mut ranges = [[0i64; 2]; 3];
+        for a in 0..3 {
+            let lo = ((p[a] - reach - self.origin[a]) / self.cell[a]).floor() as i64;
+            let hi = ((p[a] + reach - self.origin[a]) / self.cell[a]).floor() as i64;
+            ranges[a] = if self.ncell[a] > 0 && hi - lo + 1 >= self.ncell[a] {
+                [0, self.ncell[a] - 1]
+            } else {
+                [lo, hi]
+            };
+        }
+        for cx in ranges[0][0]..=ranges[0][1] {
+            for cy in ranges[1][0]..=ranges[1][1] {
+                for cz in ranges[2][0]..=ranges[2][1] {
+                    let mut c = [cx, cy, cz];
+                    for (a, ca) in c.iter_mut().enumerate() {
+                        if self.ncell[a] > 0 {
+                            *ca = ca.rem_euclid(self.ncell[a]);
+                        }
+                    }
+                    scratch.push(Self::pack(c));
+                }
+            }
+        }
+        scratch.sort_unstable();
+        scratch.dedup();
+        for key in scratch.iter() {
+            if let Ok(k) = self.keys.binary_search(key) {
+                for &j in &self.items[self.starts[k] as usize..self.starts[k + 1] as usize] {
+                    f(j);
+                }
+            }
+        }
+    }
+
+    /// Heap bytes held.
+    pub fn heap_bytes(&self) -> usize {
+        self.keys.capacity() * 8 + self.starts.capacity() * 4 + self.items.capacity() * 4
+    }
+}
+
+/// Splits radii into levels: returns (level of each element, r_max and r_min per level).
+pub fn assign_levels(radius: &[f64]) -> (Vec<u8>, Vec<f64>) {
+    let mut distinct: Vec<f64> = radius.to_vec();
+    distinct.sort_by(f64::total_cmp);
+    distinct.dedup();
+    let mut bounds: Vec<(f64, f64)> = Vec::new(); // (r_min, r_max)
+    for r in distinct {
+        match bounds.last_mut() {
+            Some(b) if r <= LEVEL_RATIO * b.0 => b.1 = r,
+            _ => bounds.push((r, r)),
+        }
+    }
+    let level = radius
+        .iter()
+        .map(|&r| {
+            bounds
+                .iter()
+                .position(|b| r <= b.1)
+                .unwrap_or(bounds.len().saturating_sub(1)) as u8
+        })
+        .collect();
+    (level, bounds.iter().map(|b| b.1).collect())
+}

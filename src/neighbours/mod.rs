@@ -1,0 +1,299 @@
+//! Verlet neighbour lists with per-contact history, owned by slabs for lock-free parallel
+//! force accumulation.
+//!
+//! Elements are sorted by slab (a slab is an x-interval at least one interaction range plus
+//! the largest body's extent wide), so every pair joins elements of the same or adjacent
+//! slabs. Each pair is stored once, in the row of its *owner*: the element in the lower slab
+//! (cyclically), or the lower index within a slab. The force pass then runs even slabs in
+//! parallel, then odd slabs; a slab's task writes only to its own and the next slab's
+//! elements, so no two tasks touch the same element and every element's forces are summed
+//! in a fixed order — bit-identical for any thread count.
+//!
+//! The list keeps every pair within r_i + r_j + skin and is rebuilt when an element has
+//! moved more than skin/2 since the last build. Contact history (tangential spring, JKR
+//! flag) lives beside each entry and is carried across rebuilds by the sorted pair of
+//! stable element tags.
+
+pub mod grid;
+
+use crate::contact::ContactHistory;
+use glam::DVec3;
+use grid::{assign_levels, shift_code, Level, Space};
+use rayon::prelude::*;
+
+/// The half neighbour list in CSR form, with history and slab bounds.
+#[derive(Clone, Debug, Default)]
+pub struct NeighbourList {
+    /// Row i holds entries `row_start[i]..row_start[i+1]`.
+    pub row_start: Vec<u32>,
+    /// The other element of each entry.
+    pub other: Vec<u32>,
+    /// Periodic image code of each entry (see [`grid::shift_code`]).
+    pub shift: Vec<u8>,
+    /// Contact history of each entry, seen from the row's element.
+    pub hist: Vec<ContactHistory>,
+    /// Element index bounds of the slabs (length slabs + 1).
+    pub slab_bounds: Vec<usize>,
+    /// True when the last slab's pairs wrap to slab 0 (periodic x with ≥ 2 slabs).
+    pub wraps: bool,
+    /// Number of builds so far.
+    pub builds: u64,
+}
+
+/// Inputs of a build that describe the elements (already sorted by slab).
+pub struct BuildInput<'a> {
+    /// Positions.
+    pub pos: &'a [DVec3],
+    /// Radii.
+    pub radius: &'a [f64],
+    /// Stable tags (for history transfer).
+    pub tag: &'a [u32],
+    /// Body of each element (elements of one body never pair).
+    pub body: &'a [u32],
+    /// Whether an element is fixed (two fixed elements never pair).
+    pub fixed: &'a [bool],
+    /// Slab of each element (non-decreasing).
+    pub slab: &'a [u32],
+    /// Number of slabs.
+    pub slabs: usize,
+    /// Periodic box.
+    pub space: Space,
+    /// Verlet skin (m).
+    pub skin: f64,
+}
+
+type Canon = (u64, ContactHistory);
+
+impl NeighbourList {
+    /// Rebuilds the list for the (sorted) elements, carrying history over from the previous
+    /// list, whose rows were indexed by `old_tags`.
+    pub fn rebuild(&mut self, input: &BuildInput, old_tags: &[u32]) {
+        let saved = self.canonical_history(old_tags);
+        let n = input.pos.len();
+        let (level_of, r_max) = assign_levels(input.radius);
+        let levels: Vec<Level> = (0..r_max.len())
+            .map(|l| {
+                let members: Vec<u32> = (0..n as u32)
+                    .filter(|&i| level_of[i as usize] as usize == l)
+                    .collect();
+                Level::build(
+                    &input.space,
+                    input.pos,
+                    &members,
+                    r_max[l],
+                    2.0 * r_max[l] + input.skin,
+                )
+            })
+            .collect();
+
+        // Find each pair once: from the finer level, or from the lower index in one level.
+        const CHUNK: usize = 2048;
+        let found: Vec<Vec<(u32, u32, u8)>> = (0..n.div_ceil(CHUNK))
+            .into_par_iter()
+            .map(|c| {
+                let mut out = Vec::new();
+                let mut scratch = Vec::new();
+                for i in c * CHUNK..((c + 1) * CHUNK).min(n) {
+                    let pi = input.pos[i];
+                    let li = level_of[i] as usize;
+                    for (lb, level) in levels.iter().enumerate().skip(li) {
+                        let reach = input.radius[i] + level.r_max + input.skin;
+                        level.for_each_near(pi, reach, &mut scratch, |j| {
+                            let j = j as usize;
+                            if (lb == li && j <= i) || !pairable(input, i, j) {
+                                return;
+                            }
+                            let d = input.pos[j] - pi;
+                            let k = input.space.image(d);
+                            let dd = d + DVec3::new(
+                                k[0] as f64 * input.space.len.x,
+                                k[1] as f64 * input.space.len.y,
+                                k[2] as f64 * input.space.len.z,
+                            );
+                            let cut = input.radius[i] + input.radius[j] + input.skin;
+                            if dd.length_squared() < cut * cut {
+                                let code = shift_code(k);
+                                if owns(input, i, j) {
+                                    out.push((i as u32, j as u32, code));
+                                } else {
+                                    out.push((j as u32, i as u32, 26 - code));
+                                }
+                            }
+                        });
+                    }
+                }
+                out
+            })
+            .collect();
+
+        // Counting sort into rows, then sort each row by the other element.
+        let mut counts = vec![0u32; n + 1];
+        for part in &found {
+            for &(o, _, _) in part {
+                counts[o as usize + 1] += 1;
+            }
+        }
+        for i in 0..n {
+            counts[i + 1] += counts[i];
+        }
+        let total = counts[n] as usize;
+        let mut fill = counts.clone();
+        let mut entries = vec![(0u32, 0u8); total];
+        for part in &found {
+            for &(o, j, code) in part {
+                let slot = &mut fill[o as usize];
+                entries[*slot as usize] = (j, code);
+                *slot += 1;
+            }
+        }
+        drop(found);
+        let row_start = counts;
+        {
+            let mut rows: Vec<&mut [(u32, u8)]> = Vec::with_capacity(n);
+            let mut rest = entries.as_mut_slice();
+            for i in 0..n {
+                let (row, tail) = rest.split_at_mut((row_start[i + 1] - row_start[i]) as usize);
+                rows.push(row);
+                rest = tail;
+            }
+            rows.into_par_iter().for_each(|row| row.sort_unstable());
+        }
+        self.other = entries.iter().map(|e| e.0).collect();
+        self.shift = entries.iter().map(|e| e.1).collect();
+        drop(entries);
+        self.row_start = row_start;
+        self.restore_history(&saved, input.tag);
+
+        self.slab_bounds = slab_bounds(input.slab, input.slabs);
+        self.wraps = input.space.periodic[0] && input.slabs >= 2;
+        self.builds += 1;
+    }
+
+    /// Active history entries keyed by the sorted tag pair; ξ stored as seen from the
+    /// lower tag.
+    fn canonical_history(&self, tags: &[u32]) -> Vec<Canon> {
+        if self.row_start.len() != tags.len() + 1 {
+            return Vec::new();
+        }
+        let mut saved: Vec<Canon> = (0..tags.len())
+            .into_par_iter()
+            .flat_map_iter(|i| {
+                let range = self.row_start[i] as usize..self.row_start[i + 1] as usize;
+                range.filter_map(move |k| {
+                    let h = self.hist[k];
+                    if h == ContactHistory::default() {
+                        return None;
+                    }
+                    let (a, b) = (tags[i], tags[self.other[k] as usize]);
+                    let (key, flip) = pair_key(a, b);
+                    Some((
+                        key,
+                        if flip {
+                            ContactHistory { xi: -h.xi, ..h }
+                        } else {
+                            h
+                        },
+                    ))
+                })
+            })
+            .collect();
+        saved.sort_unstable_by_key(|c| c.0);
+        saved
+    }
+
+    fn restore_history(&mut self, saved: &[Canon], tags: &[u32]) {
+        let n = tags.len();
+        let mut hist = vec![ContactHistory::default(); self.other.len()];
+        if !saved.is_empty() {
+            let mut rows: Vec<(usize, &mut [ContactHistory])> = Vec::with_capacity(n);
+            let mut rest = hist.as_mut_slice();
+            for i in 0..n {
+                let (row, tail) =
+                    rest.split_at_mut((self.row_start[i + 1] - self.row_start[i]) as usize);
+                rows.push((i, row));
+                rest = tail;
+            }
+            let (other, row_start) = (&self.other, &self.row_start);
+            rows.into_par_iter().for_each(|(i, row)| {
+                for (k, h) in row.iter_mut().enumerate() {
+                    let j = other[row_start[i] as usize + k] as usize;
+                    let (key, flip) = pair_key(tags[i], tags[j]);
+                    if let Ok(s) = saved.binary_search_by_key(&key, |c| c.0) {
+                        let c = saved[s].1;
+                        *h = if flip {
+                            ContactHistory { xi: -c.xi, ..c }
+                        } else {
+                            c
+                        };
+                    }
+                }
+            });
+        }
+        self.hist = hist;
+    }
+
+    /// Number of entries (pairs within the skin).
+    pub fn len(&self) -> usize {
+        self.other.len()
+    }
+
+    /// True when the list holds no pair.
+    pub fn is_empty(&self) -> bool {
+        self.other.is_empty()
+    }
+
+    /// Heap bytes held.
+    pub fn heap_bytes(&self) -> usize {
+        self.row_start.capacity() * 4
+            + self.other.capacity() * 4
+            + self.shift.capacity()
+            + self.hist.capacity() * std::mem::size_of::<ContactHistory>()
+            + self.slab_bounds.capacity() * 8
+    }
+}
+
+#[inline]
+fn pair_key(a: u32, b: u32) -> (u64, bool) {
+    if a < b {
+        (((a as u64) << 32) | b as u64, false)
+    } else {
+        (((b as u64) << 32) | a as u64, true)
+    }
+}
+
+#[inline]
+fn pairable(input: &BuildInput, i: usize, j: usize) -> bool {
+    let same_body = input.body[i] != crate::particles::NO_BODY && input.body[i] == input.body[j];
+    !same_body && !(input.fixed[i] && input.fixed[j])
+}
+
+/// Owner rule: the element in the lower slab (cyclically: slab n−1 owns pairs with slab 0),
+/// the lower index within one slab.
+#[inline]
+fn owns(input: &BuildInput, i: usize, j: usize) -> bool {
+    let (si, sj) = (input.slab[i] as usize, input.slab[j] as usize);
+    if si == sj {
+        return i < j;
+    }
+    let n = input.slabs;
+    if (si + 1) % n == sj {
+        true
+    } else if (sj + 1) % n == si {
+        false
+    } else {
+        i < j
+    }
+}
+
+fn slab_bounds(slab: &[u32], slabs: usize) -> Vec<usize> {
+    let mut b = vec![0usize; slabs + 1];
+    let mut k = 0;
+    for s in 0..slabs {
+        while k < slab.len() && (slab[k] as usize) < s {
+            k += 1;
+        }
+        b[s] = k;
+    }
+    b[slabs] = slab.len();
+    b
+}

@@ -1,0 +1,274 @@
+//! The force pass: pair contacts by slab phases, then wall contacts per element.
+
+use crate::contact::{resolve, ContactHistory, ContactInput, ContactModel};
+use crate::material::{effective_mass, PairParams, PairTable};
+use crate::neighbours::NeighbourList;
+use crate::particles::Wrench;
+use crate::walls::WallShape;
+use glam::DVec3;
+use rayon::prelude::*;
+
+/// Read-only element data a force task needs.
+pub(crate) struct ElementView<'a> {
+    pub pos: &'a [DVec3],
+    pub vel_half: &'a [DVec3],
+    pub omega_half: &'a [DVec3],
+    pub vel: &'a [DVec3],
+    pub omega: &'a [DVec3],
+    pub radius: &'a [f64],
+    pub mass: &'a [f64],
+    pub inv_inertia: &'a [f64],
+    pub material: &'a [u16],
+}
+
+/// Mutable wrench storage of one task: its own range plus, for the wrapping slab, slab 0.
+struct WrenchWindow<'a> {
+    base: usize,
+    main: &'a mut [Wrench],
+    wrap: &'a mut [Wrench],
+}
+
+impl WrenchWindow<'_> {
+    #[inline]
+    fn get(&mut self, j: usize) -> &mut Wrench {
+        if j >= self.base && j - self.base < self.main.len() {
+            &mut self.main[j - self.base]
+        } else {
+            &mut self.wrap[j]
+        }
+    }
+}
+
+/// Constant inputs of the pair pass.
+pub(crate) struct PairPass<'a> {
+    pub view: ElementView<'a>,
+    pub pairs: &'a PairTable,
+    pub model: ContactModel,
+    pub dt: f64,
+    pub shifts: [DVec3; 27],
+}
+
+/// Zeroes `wrench` and adds every particle–particle contact.
+pub(crate) fn pair_forces(pass: &PairPass, nl: &mut NeighbourList, wrench: &mut [Wrench]) {
+    wrench.par_iter_mut().for_each(|w| *w = Wrench::default());
+    let n_slabs = nl.slab_bounds.len().saturating_sub(1);
+    if n_slabs == 0 {
+        return;
+    }
+    let bounds = nl.slab_bounds.clone();
+    let row_start = &nl.row_start;
+    let other = &nl.other;
+    let shift = &nl.shift;
+    // Split the history into one slice per slab.
+    let mut slab_hist: Vec<Option<&mut [ContactHistory]>> = Vec::with_capacity(n_slabs);
+    {
+        let mut rest = nl.hist.as_mut_slice();
+        for s in 0..n_slabs {
+            let len = (row_start[bounds[s + 1]] - row_start[bounds[s]]) as usize;
+            let (h, tail) = rest.split_at_mut(len);
+            slab_hist.push(Some(h));
+            rest = tail;
+        }
+    }
+    let wraps = nl.wraps;
+    for phase in 0..2 {
+        let mut tasks: Vec<(usize, WrenchWindow, &mut [ContactHistory])> = Vec::new();
+        let mut rest: &mut [Wrench] = &mut *wrench;
+        let mut offset = 0usize;
+        let mut wrap_part: &mut [Wrench] = &mut [];
+        if phase == 1 && wraps {
+            let (w0, tail) = rest.split_at_mut(bounds[1]);
+            wrap_part = w0;
+            rest = tail;
+            offset = bounds[1];
+        }
+        let mut s = phase;
+        while s < n_slabs {
+            let start = bounds[s];
+            let end = bounds[(s + 2).min(n_slabs)];
+            let (skip, tail) = std::mem::take(&mut rest).split_at_mut(start - offset);
+            let _ = skip;
+            let (main, tail) = tail.split_at_mut(end - start);
+            rest = tail;
+            offset = end;
+            let wrap: &mut [Wrench] = if wraps && s == n_slabs - 1 {
+                std::mem::take(&mut wrap_part)
+            } else {
+                &mut []
+            };
+            if let Some(h) = slab_hist[s].take() {
+                tasks.push((
+                    s,
+                    WrenchWindow {
+                        base: start,
+                        main,
+                        wrap,
+                    },
+                    h,
+                ));
+            }
+            s += 2;
+        }
+        tasks.into_par_iter().for_each(|(s, mut win, hist)| {
+            let first = row_start[bounds[s]] as usize;
+            for i in bounds[s]..bounds[s + 1] {
+                let (a, b) = (row_start[i] as usize, row_start[i + 1] as usize);
+                slab_rows(
+                    pass,
+                    i,
+                    &other[a..b],
+                    &shift[a..b],
+                    &mut hist[a - first..b - first],
+                    &mut win,
+                );
+            }
+        });
+    }
+}
+
+#[inline]
+fn slab_rows(
+    pass: &PairPass,
+    i: usize,
+    others: &[u32],
+    shifts: &[u8],
+    hist: &mut [ContactHistory],
+    win: &mut WrenchWindow,
+) {
+    let v = &pass.view;
+    let (pi, vi, wi, ri, mi, ii, mat_i) = (
+        v.pos[i],
+        v.vel[i],
+        v.omega[i],
+        v.radius[i],
+        v.mass[i],
+        v.inv_inertia[i],
+        v.material[i],
+    );
+    let mut acc = Wrench::default();
+    for ((&j, &code), h) in others.iter().zip(shifts).zip(hist.iter_mut()) {
+        let j = j as usize;
+        let d = v.pos[j] + pass.shifts[code as usize] - pi;
+        let dist2 = d.length_squared();
+        let rj = v.radius[j];
+        let sum_r = ri + rj;
+        if dist2 >= sum_r * sum_r && !h.bonded {
+            if h.xi != DVec3::ZERO {
+                *h = ContactHistory::default();
+            }
+            continue;
+        }
+        if dist2 == 0.0 {
+            continue; // coincident centres: no defined normal this step
+        }
+        let dist = dist2.sqrt();
+        let n = d / dist;
+        let overlap = sum_r - dist;
+        let li = ri - 0.5 * overlap;
+        let lj = rj - 0.5 * overlap;
+        let v_rel = (vi + wi.cross(n * li)) - (v.vel[j] - v.omega[j].cross(n * lj));
+        let v_rel_half = (v.vel_half[i] + v.omega_half[i].cross(n * li))
+            - (v.vel_half[j] - v.omega_half[j].cross(n * lj));
+        let params: &PairParams = pass.pairs.get(mat_i, v.material[j]);
+        let input = ContactInput {
+            normal: n,
+            overlap,
+            r_eff: ri * rj / sum_r,
+            m_eff: effective_mass(mi, v.mass[j]),
+            v_rel,
+            v_rel_half,
+            omega_rel: wi - v.omega[j],
+            inv_inertia_sum: ii + v.inv_inertia[j],
+        };
+        if let Some(out) = resolve(&input, params, pass.model, pass.dt, h) {
+            let t_i = (n * li).cross(out.tangential) + out.rolling_torque;
+            let t_j = (n * lj).cross(out.tangential) - out.rolling_torque;
+            acc.force += out.force;
+            acc.torque += t_i;
+            let wj = win.get(j);
+            wj.force -= out.force;
+            wj.torque += t_j;
+        }
+    }
+    let wi_ = win.get(i);
+    wi_.force += acc.force;
+    wi_.torque += acc.torque;
+}
+
+/// Constant inputs of the wall pass.
+pub(crate) struct WallPass<'a> {
+    pub view: ElementView<'a>,
+    pub walls: &'a [(WallShape, Vec<PairParams>)],
+    pub model: ContactModel,
+    pub dt: f64,
+    /// Distance within which a bonded JKR wall contact is still evaluated (m).
+    pub margin: f64,
+    /// Skip fixed elements (inv_mass == 0 and not part of a body).
+    pub movable: &'a [bool],
+}
+
+/// Adds every element–wall contact; returns the force on each wall (summed in fixed order).
+pub(crate) fn wall_forces(
+    pass: &WallPass,
+    wrench: &mut [Wrench],
+    wall_hist: &mut [ContactHistory],
+) -> Vec<DVec3> {
+    let nw = pass.walls.len();
+    if nw == 0 {
+        return Vec::new();
+    }
+    const CHUNK: usize = 1024;
+    let v = &pass.view;
+    let per_chunk: Vec<Vec<DVec3>> = wrench
+        .par_chunks_mut(CHUNK)
+        .zip(wall_hist.par_chunks_mut(CHUNK * nw))
+        .enumerate()
+        .map(|(c, (wr, wh))| {
+            let mut on_walls = vec![DVec3::ZERO; nw];
+            for (k, w) in wr.iter_mut().enumerate() {
+                let i = c * CHUNK + k;
+                if !pass.movable[i] {
+                    continue;
+                }
+                let (pi, ri) = (v.pos[i], v.radius[i]);
+                for (wall_idx, (shape, params)) in pass.walls.iter().enumerate() {
+                    let h = &mut wh[k * nw + wall_idx];
+                    let Some(c) = shape.contact(pi, ri, pass.margin) else {
+                        if *h != ContactHistory::default() {
+                            *h = ContactHistory::default();
+                        }
+                        continue;
+                    };
+                    let li = ri - 0.5 * c.overlap;
+                    let v_rel = v.vel[i] + v.omega[i].cross(c.normal * li) - c.surface_velocity;
+                    let v_rel_half =
+                        v.vel_half[i] + v.omega_half[i].cross(c.normal * li) - c.surface_velocity;
+                    let p = &params[v.material[i] as usize];
+                    let input = ContactInput {
+                        normal: c.normal,
+                        overlap: c.overlap,
+                        r_eff: ri,
+                        m_eff: v.mass[i],
+                        v_rel,
+                        v_rel_half,
+                        omega_rel: v.omega[i] - c.omega,
+                        inv_inertia_sum: v.inv_inertia[i],
+                    };
+                    if let Some(out) = resolve(&input, p, pass.model, pass.dt, h) {
+                        w.force += out.force;
+                        w.torque += (c.normal * li).cross(out.tangential) + out.rolling_torque;
+                        on_walls[wall_idx] -= out.force;
+                    }
+                }
+            }
+            on_walls
+        })
+        .collect();
+    let mut total = vec![DVec3::ZERO; nw];
+    for part in per_chunk {
+        for (t, p) in total.iter_mut().zip(part) {
+            *t += p;
+        }
+    }
+    total
+}

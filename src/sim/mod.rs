@@ -1,0 +1,605 @@
+//! The simulation: elements, walls, neighbour lists, the rayon pool and the time loop.
+//!
+//! Integration is velocity Verlet (kick–drift–kick): v ← v + ½Δt a_n; x ← x + Δt v; forces
+//! at the new positions; v ← v + ½Δt a_{n+1}. It is second order and symplectic for the
+//! conservative part of the laws. The dashpots and rolling resistance see the velocity
+//! predicted to the end of the step, v_{n+½} + ½Δt a_n, not the half-step velocity: with
+//! the half-step velocity the damping lags by ½Δt and the restitution of e = 0.1 came out
+//! 18 % low at the default step. The tangential spring grows by the half-step slip (the
+//! midpoint rule, as positions do); with the predicted slip it was first order.
+
+mod energy;
+pub(crate) mod forces;
+
+pub use energy::Energies;
+
+use crate::contact::ContactModel;
+use crate::error::SimError;
+use crate::material::{rayleigh_time_step, Material, PairParams, PairTable, WallMaterial};
+use crate::neighbours::grid::Space;
+use crate::neighbours::{BuildInput, NeighbourList};
+use crate::particles::{Elements, NO_BODY};
+use crate::walls::WallShape;
+use forces::{ElementView, PairPass, WallPass};
+use glam::DVec3;
+use rayon::prelude::*;
+use std::f64::consts::PI;
+
+/// Settings of a simulation that do not belong to one element (SI units).
+#[derive(Clone, Debug)]
+pub struct SimConfig {
+    /// Time step Δt (s).
+    pub dt_s: f64,
+    /// Gravity (m/s²), (0, 0, −9.81) for the spreading case.
+    pub gravity_m_s2: DVec3,
+    /// Which laws are on.
+    pub model: ContactModel,
+    /// Periodic axes.
+    pub periodic: [bool; 3],
+    /// Lower corner of the periodic box (m); used on periodic axes.
+    pub box_lo_m: DVec3,
+    /// Lengths of the periodic box (m); used on periodic axes.
+    pub box_len_m: DVec3,
+    /// Verlet skin (m).
+    pub skin_m: f64,
+    /// Worker threads of the simulation's own rayon pool.
+    pub threads: usize,
+}
+
+impl Default for SimConfig {
+    fn default() -> Self {
+        SimConfig {
+            dt_s: 1e-8,
+            gravity_m_s2: DVec3::new(0.0, 0.0, -9.81),
+            model: ContactModel::default(),
+            periodic: [false; 3],
+            box_lo_m: DVec3::ZERO,
+            box_len_m: DVec3::ONE,
+            skin_m: 1e-6,
+            threads: 1,
+        }
+    }
+}
+
+/// A wall with its contact constants per species.
+#[derive(Clone, Debug)]
+pub struct Wall {
+    /// Geometry and motion.
+    pub shape: WallShape,
+    /// Material and friction rule.
+    pub material: WallMaterial,
+}
+
+/// A running DEM simulation.
+pub struct Simulation {
+    /// Configuration.
+    pub cfg: SimConfig,
+    /// Element state.
+    pub elements: Elements,
+    species: Vec<Material>,
+    pairs: PairTable,
+    walls: Vec<(WallShape, Vec<PairParams>)>,
+    wall_materials: Vec<WallMaterial>,
+    nl: NeighbourList,
+    pool: std::sync::Arc<rayon::ThreadPool>,
+    movable: Vec<bool>,
+    tag_index: Vec<u32>,
+    next_tag: u32,
+    ready: bool,
+    /// Simulated time (s).
+    pub time_s: f64,
+    /// Steps taken.
+    pub steps: u64,
+    /// Force on each wall at the last step (N), in the order walls were added.
+    pub wall_force_n: Vec<DVec3>,
+}
+
+impl Simulation {
+    /// Creates an empty simulation. `friction_overrides` gives explicit pair μ_s values
+    /// (species i, species j, μ).
+    pub fn new(
+        cfg: SimConfig,
+        species: Vec<Material>,
+        friction_overrides: &[(usize, usize, f64)],
+    ) -> Result<Self, SimError> {
+        for (k, m) in species.iter().enumerate() {
+            m.validate(&format!("materials[{k}]"))?;
+        }
+        crate::error::check_positive("time_step.dt_s", cfg.dt_s, "s")?;
+        crate::error::check_positive("neighbours.skin_m", cfg.skin_m, "m")?;
+        if cfg.threads == 0 || cfg.threads > 1024 {
+            return Err(SimError::invalid(
+                "threads",
+                format!("{} must be in 1..=1024", cfg.threads),
+            ));
+        }
+        for a in 0..3 {
+            if cfg.periodic[a] {
+                crate::error::check_positive(
+                    &format!("domain.periodic_length[{a}]"),
+                    cfg.box_len_m[a],
+                    "m",
+                )?;
+            }
+        }
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(cfg.threads)
+            .thread_name(|i| format!("spreadscope-sim-{i}"))
+            .build()
+            .map_err(|e| {
+                SimError::invalid(
+                    "threads",
+                    format!("could not start {} threads: {e}", cfg.threads),
+                )
+            })?;
+        let pairs = PairTable::new(&species, friction_overrides);
+        let pool = std::sync::Arc::new(pool);
+        Ok(Simulation {
+            cfg,
+            elements: Elements::default(),
+            species,
+            pairs,
+            walls: Vec::new(),
+            wall_materials: Vec::new(),
+            nl: NeighbourList::default(),
+            pool,
+            movable: Vec::new(),
+            tag_index: Vec::new(),
+            next_tag: 0,
+            ready: false,
+            time_s: 0.0,
+            steps: 0,
+            wall_force_n: Vec::new(),
+        })
+    }
+
+    /// Threads in the simulation's own pool.
+    pub fn threads(&self) -> usize {
+        self.pool.current_num_threads()
+    }
+
+    /// Species materials.
+    pub fn species(&self) -> &[Material] {
+        &self.species
+    }
+
+    /// Adds a wall (before the first step). Returns its index.
+    pub fn add_wall(
+        &mut self,
+        shape: WallShape,
+        material: WallMaterial,
+    ) -> Result<usize, SimError> {
+        if !self.elements.is_empty() {
+            return Err(SimError::invalid(
+                "walls",
+                "walls must be added before elements",
+            ));
+        }
+        material.validate(&format!("walls[{}]", self.walls.len()))?;
+        let params = material.pair_params(&self.species);
+        self.walls.push((shape, params));
+        self.wall_materials.push(material);
+        self.ready = false;
+        Ok(self.walls.len() - 1)
+    }
+
+    /// The shape of wall `k` (e.g. to move the roller).
+    pub fn wall_shape(&self, k: usize) -> Option<&WallShape> {
+        self.walls.get(k).map(|w| &w.0)
+    }
+
+    /// Mutable shape of wall `k`.
+    pub fn wall_shape_mut(&mut self, k: usize) -> Option<&mut WallShape> {
+        self.walls.get_mut(k).map(|w| &mut w.0)
+    }
+
+    /// Adds a free sphere; returns its stable tag.
+    pub fn add_sphere(
+        &mut self,
+        pos: DVec3,
+        vel: DVec3,
+        omega: DVec3,
+        radius: f64,
+        species: u16,
+    ) -> Result<u32, SimError> {
+        let m = self.sphere_material(radius, species, pos)?;
+        let mass = m.density_kg_m3 * 4.0 / 3.0 * PI * radius.powi(3);
+        let inertia = 0.4 * mass * radius * radius;
+        Ok(self.push_element(
+            pos,
+            vel,
+            omega,
+            radius,
+            mass,
+            1.0 / mass,
+            1.0 / inertia,
+            species,
+            NO_BODY,
+        ))
+    }
+
+    /// Adds a fixed sphere (a contact partner that never moves, e.g. a frozen substrate layer).
+    pub fn add_fixed_sphere(
+        &mut self,
+        pos: DVec3,
+        radius: f64,
+        species: u16,
+    ) -> Result<u32, SimError> {
+        self.sphere_material(radius, species, pos)?;
+        Ok(self.push_element(
+            pos,
+            DVec3::ZERO,
+            DVec3::ZERO,
+            radius,
+            f64::INFINITY,
+            0.0,
+            0.0,
+            species,
+            NO_BODY,
+        ))
+    }
+
+    fn sphere_material(&self, radius: f64, species: u16, pos: DVec3) -> Result<Material, SimError> {
+        crate::error::check_positive("element.radius_m", radius, "m")?;
+        if !pos.is_finite() {
+            return Err(SimError::invalid("element.position_m", "must be finite"));
+        }
+        self.species.get(species as usize).copied().ok_or_else(|| {
+            SimError::invalid(
+                "element.species",
+                format!("{species} is not one of the {} species", self.species.len()),
+            )
+        })
+    }
+
+    #[allow(clippy::too_many_arguments)]
+    fn push_element(
+        &mut self,
+        pos: DVec3,
+        vel: DVec3,
+        omega: DVec3,
+        radius: f64,
+        mass: f64,
+        inv_mass: f64,
+        inv_inertia: f64,
+        species: u16,
+        body: u32,
+    ) -> u32 {
+        let tag = self.next_tag;
+        self.next_tag += 1;
+        self.elements.push(
+            pos,
+            vel,
+            omega,
+            radius,
+            mass,
+            inv_mass,
+            inv_inertia,
+            species,
+            tag,
+            body,
+            self.walls.len(),
+        );
+        self.ready = false;
+        tag
+    }
+
+    /// Index of the element with stable tag `tag`, if present.
+    pub fn index_of(&mut self, tag: u32) -> Option<usize> {
+        if !self.ready {
+            self.prepare().ok()?;
+        }
+        self.tag_index
+            .get(tag as usize)
+            .copied()
+            .filter(|&i| i != u32::MAX)
+            .map(|i| i as usize)
+    }
+
+    /// The Rayleigh time step Δt_R (Eq. 7) over every element present (s); ∞ when empty.
+    pub fn rayleigh_time_step(&self) -> f64 {
+        let e = &self.elements;
+        (0..e.len())
+            .map(|i| rayleigh_time_step(e.radius[i], &self.species[e.material[i] as usize]))
+            .fold(f64::INFINITY, f64::min)
+    }
+
+    /// Largest element radius present (m).
+    fn max_radius(&self) -> f64 {
+        self.elements.radius.iter().copied().fold(0.0, f64::max)
+    }
+
+    /// Sorts elements, builds neighbour lists and computes the initial forces.
+    pub fn prepare(&mut self) -> Result<(), SimError> {
+        let range = 2.0 * self.max_radius() + self.cfg.skin_m;
+        for a in 0..3 {
+            if self.cfg.periodic[a]
+                && self.cfg.box_len_m[a] < 2.0 * range
+                && !self.elements.is_empty()
+            {
+                return Err(SimError::invalid(
+                    format!("domain.periodic_length[{a}]"),
+                    format!(
+                        "{:.6e} m is below twice the interaction range ({:.6e} m): an element would meet its own image",
+                        self.cfg.box_len_m[a],
+                        2.0 * range
+                    ),
+                ));
+            }
+        }
+        self.rebuild();
+        self.compute_forces();
+        self.ready = true;
+        Ok(())
+    }
+
+    fn space(&self) -> Space {
+        Space {
+            lo: self.cfg.box_lo_m,
+            len: self.cfg.box_len_m,
+            periodic: self.cfg.periodic,
+        }
+    }
+
+    /// Wraps periodic coordinates, re-sorts elements by slab and cell, rebuilds the list.
+    fn rebuild(&mut self) {
+        let space = self.space();
+        let n = self.elements.len();
+        let e = &mut self.elements;
+        for p in e.pos.iter_mut() {
+            for a in 0..3 {
+                if space.periodic[a] {
+                    p[a] = space.lo[a] + (p[a] - space.lo[a]).rem_euclid(space.len[a]);
+                }
+            }
+        }
+        let range = 2.0 * e.radius.iter().copied().fold(0.0, f64::max) + self.cfg.skin_m;
+        let width = range.max(1e-12);
+        let (x0, slabs) = if space.periodic[0] {
+            let mut s = ((space.len.x / width).floor() as usize).max(1);
+            if s > 1 && s % 2 == 1 {
+                s -= 1;
+            }
+            (space.lo.x, s)
+        } else {
+            let (lo, hi) = e
+                .pos
+                .iter()
+                .fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), p| {
+                    (l.min(p.x), h.max(p.x))
+                });
+            if n == 0 {
+                (0.0, 1)
+            } else {
+                (lo, (((hi - lo) / width).floor() as usize + 1).max(1))
+            }
+        };
+        let slab_w = if space.periodic[0] {
+            space.len.x / slabs as f64
+        } else {
+            width
+        };
+        let slab_of =
+            |x: f64| (((x - x0) / slab_w).floor().max(0.0) as usize).min(slabs - 1) as u32;
+        // Locality key inside a slab: a coarse cell of the interaction range, y-major.
+        let cell_key = |p: DVec3| {
+            let cy = ((p.y / width).floor() as i64 & 0xFFFFF) as u64;
+            let cz = ((p.z / width).floor() as i64 & 0xFFFFF) as u64;
+            let cx = ((p.x / width).floor() as i64 & 0xFFFFF) as u64;
+            (cy << 40) | (cz << 20) | cx
+        };
+        let mut order: Vec<(u32, u64, u32, u32)> = (0..n)
+            .map(|i| (slab_of(e.pos[i].x), cell_key(e.pos[i]), e.tag[i], i as u32))
+            .collect();
+        order.par_sort_unstable();
+        let perm: Vec<u32> = order.iter().map(|o| o.3).collect();
+        let slab: Vec<u32> = order.iter().map(|o| o.0).collect();
+        let old_tags = e.tag.clone();
+        // History rows are indexed by the old order: map them before permuting.
+        e.permute(&perm, self.walls.len());
+        let old_tags_of_rows = old_tags;
+        self.tag_index = vec![u32::MAX; self.next_tag as usize];
+        for (i, &t) in e.tag.iter().enumerate() {
+            self.tag_index[t as usize] = i as u32;
+        }
+        self.movable = (0..n)
+            .map(|i| e.inv_mass[i] > 0.0 || e.body[i] != NO_BODY)
+            .collect();
+        let fixed: Vec<bool> = self.movable.iter().map(|m| !m).collect();
+        let input = BuildInput {
+            pos: &e.pos,
+            radius: &e.radius,
+            tag: &e.tag,
+            body: &e.body,
+            fixed: &fixed,
+            slab: &slab,
+            slabs,
+            space,
+            skin: self.cfg.skin_m,
+        };
+        let nl = &mut self.nl;
+        self.pool.install(|| nl.rebuild(&input, &old_tags_of_rows));
+        e.ref_pos.clone_from(&e.pos);
+    }
+
+    fn compute_forces(&mut self) {
+        let shifts = self.space().shift_table();
+        let e = &mut self.elements;
+        let view = ElementView {
+            pos: &e.pos,
+            vel_half: &e.vel,
+            omega_half: &e.omega,
+            vel: &e.vel_pred,
+            omega: &e.omega_pred,
+            radius: &e.radius,
+            mass: &e.mass,
+            inv_inertia: &e.inv_inertia,
+            material: &e.material,
+        };
+        let pass = PairPass {
+            view,
+            pairs: &self.pairs,
+            model: self.cfg.model,
+            dt: self.cfg.dt_s,
+            shifts,
+        };
+        let nl = &mut self.nl;
+        let wrench = &mut e.wrench;
+        let walls = &self.walls;
+        let movable = &self.movable;
+        let margin = self.cfg.skin_m;
+        let model = self.cfg.model;
+        let dt = self.cfg.dt_s;
+        let wall_hist = &mut e.wall_hist;
+        let wall_force = self.pool.install(|| {
+            forces::pair_forces(&pass, nl, wrench);
+            let wp = WallPass {
+                view: pass.view,
+                walls,
+                model,
+                dt,
+                margin,
+                movable,
+            };
+            forces::wall_forces(&wp, wrench, wall_hist)
+        });
+        self.wall_force_n = wall_force;
+    }
+
+    /// Advances one time step (all of it inside one hand-over to the simulation's pool).
+    pub fn step(&mut self) -> Result<(), SimError> {
+        if !self.ready {
+            self.prepare()?;
+        }
+        let pool = self.pool.clone();
+        pool.install(|| self.step_in_pool());
+        Ok(())
+    }
+
+    fn step_in_pool(&mut self) {
+        let dt = self.cfg.dt_s;
+        let g = self.cfg.gravity_m_s2;
+        let half = 0.5 * dt;
+        let skin_half2 = 0.25 * self.cfg.skin_m * self.cfg.skin_m;
+        let e = &mut self.elements;
+        let movable = &self.movable;
+        let needs_rebuild = self.pool.install(|| {
+            kick(e, movable, g, half);
+            e.pos
+                .par_iter_mut()
+                .zip(e.vel.par_iter())
+                .zip(e.ref_pos.par_iter())
+                .map(|((p, v), r)| {
+                    *p += *v * dt;
+                    p.distance_squared(*r)
+                })
+                .reduce(|| 0.0, f64::max)
+                > skin_half2
+        });
+        for w in self.walls.iter_mut() {
+            if let WallShape::Roller(r) = &mut w.0 {
+                r.centre_x_m += r.velocity_m_s.x * dt;
+                r.centre_z_m += r.velocity_m_s.z * dt;
+                r.angle_rad += r.omega_y_rad_s * dt;
+            }
+        }
+        if needs_rebuild {
+            self.rebuild();
+        }
+        let e = &mut self.elements;
+        let movable = &self.movable;
+        self.pool.install(|| predict(e, movable, g, half));
+        self.compute_forces();
+        let e = &mut self.elements;
+        let movable = &self.movable;
+        self.pool.install(|| kick(e, movable, g, half));
+        self.time_s += dt;
+        self.steps += 1;
+    }
+
+    /// Advances `n` steps.
+    pub fn run(&mut self, n: u64) -> Result<(), SimError> {
+        for _ in 0..n {
+            self.step()?;
+        }
+        Ok(())
+    }
+
+    /// The neighbour list (for diagnostics and metrics).
+    pub fn neighbours(&self) -> &NeighbourList {
+        &self.nl
+    }
+
+    /// Number of walls.
+    pub fn wall_count(&self) -> usize {
+        self.walls.len()
+    }
+
+    /// Heap bytes held by the state, lists and history (not the thread pool).
+    pub fn heap_bytes(&self) -> usize {
+        self.elements.heap_bytes()
+            + self.nl.heap_bytes()
+            + self.movable.capacity()
+            + self.tag_index.capacity() * 4
+    }
+
+    /// FNV-1a hash of every element's tag, position, velocity and angular velocity bits,
+    /// in tag order: equal hashes mean bit-identical states.
+    pub fn state_hash(&self) -> u64 {
+        let e = &self.elements;
+        let mut idx: Vec<usize> = (0..e.len()).collect();
+        idx.sort_unstable_by_key(|&i| e.tag[i]);
+        let mut h: u64 = 0xcbf2_9ce4_8422_2325;
+        let mut eat = |x: u64| {
+            for b in x.to_le_bytes() {
+                h ^= b as u64;
+                h = h.wrapping_mul(0x0100_0000_01b3);
+            }
+        };
+        for i in idx {
+            eat(e.tag[i] as u64);
+            for v in [e.pos[i], e.vel[i], e.omega[i]] {
+                eat(v.x.to_bits());
+                eat(v.y.to_bits());
+                eat(v.z.to_bits());
+            }
+        }
+        h
+    }
+}
+
+/// Predicted end-of-step velocities v + ½Δt a_n of free spheres (a_n from the stored wrench).
+fn predict(e: &mut Elements, movable: &[bool], g: DVec3, half: f64) {
+    e.vel_pred
+        .par_iter_mut()
+        .zip(e.omega_pred.par_iter_mut())
+        .zip(e.vel.par_iter().zip(e.omega.par_iter()))
+        .zip(e.wrench.par_iter())
+        .zip(e.inv_mass.par_iter().zip(e.inv_inertia.par_iter()))
+        .zip(e.body.par_iter().zip(movable.par_iter()))
+        .for_each(|(((((vp, wp), (v, w)), wr), (im, ii)), (b, m))| {
+            if *b == NO_BODY && *m {
+                *vp = *v + (wr.force * *im + g) * half;
+                *wp = *w + wr.torque * (*ii * half);
+            } else if *b == NO_BODY {
+                *vp = DVec3::ZERO;
+                *wp = DVec3::ZERO;
+            }
+        });
+}
+
+/// Half kick of velocities and angular velocities of free spheres.
+fn kick(e: &mut Elements, movable: &[bool], g: DVec3, half: f64) {
+    e.vel
+        .par_iter_mut()
+        .zip(e.omega.par_iter_mut())
+        .zip(e.wrench.par_iter())
+        .zip(e.inv_mass.par_iter().zip(e.inv_inertia.par_iter()))
+        .zip(e.body.par_iter().zip(movable.par_iter()))
+        .for_each(|((((v, w), wr), (im, ii)), (b, m))| {
+            if *b == NO_BODY && *m {
+                *v += (wr.force * *im + g) * half;
+                *w += wr.torque * (*ii * half);
+            }
+        });
+}
