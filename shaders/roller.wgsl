@@ -41,7 +41,7 @@ const TICK_STEP_RAD: f32 = 0.17453292;
 // Half-width of the cap spoke as a fraction of the radius.
 const SPOKE_HALF: f32 = 0.03;
 // Rim ticks on the caps: length and half-width as fractions of the radius.
-const CAP_TICK_LENGTH: f32 = 0.06;
+const CAP_TICK_LENGTH: f32 = 0.02;
 const CAP_TICK_HALF: f32 = 0.0025;
 
 @vertex

@@ -127,6 +127,8 @@ pub struct BenchResult {
     pub neighbour_builds: u64,
     /// Simulated time step (s).
     pub dt_s: f64,
+    /// Where the time went.
+    pub timings: crate::sim::Timings,
 }
 
 /// Runs `steps` steps of the case and times them (the build is not timed).
@@ -137,6 +139,7 @@ pub fn run_settle(
 ) -> Result<BenchResult, SimError> {
     let mut sim = case.build()?;
     let builds0 = sim.neighbours().builds;
+    sim.timings = Default::default();
     let t0 = Instant::now();
     for s in 0..steps {
         sim.step()?;
@@ -164,5 +167,6 @@ pub fn run_settle(
         heap_bytes_per_element: sim.heap_bytes() as f64 / n.max(1) as f64,
         neighbour_builds: sim.neighbours().builds - builds0,
         dt_s: sim.cfg.dt_s,
+        timings: sim.timings,
     })
 }

@@ -143,6 +143,11 @@ fn dispatch(cli: Cli) -> Result<i32> {
                     r.elements, r.steps, r.threads, r.wall_s, r.element_steps_per_s, r.contacts_per_element, r.centre_of_mass_z_m,
                     r.heap_bytes_per_element, r.neighbour_builds
                 );
+                let t = r.timings;
+                println!(
+                    "time: rebuild {:.3} s, forces {:.3} s, integrate {:.3} s",
+                    t.rebuild_s, t.forces_s, t.integrate_s
+                );
             }
             Ok(0)
         }

@@ -71,6 +71,54 @@ pub struct Level {
     keys: Vec<u64>,
     starts: Vec<u32>,
     items: Vec<u32>,
+    table: CellTable,
+}
+
+/// Open-addressing hash from a cell key to its index in `keys` (power-of-two capacity,
+/// load ≤ 1/2, linear probing). Lookups are deterministic; nothing iterates it.
+#[derive(Clone, Debug, Default)]
+struct CellTable {
+    slots: Vec<(u64, u32)>,
+    shift: u32,
+}
+
+const EMPTY: u64 = u64::MAX;
+
+impl CellTable {
+    fn new(keys: &[u64]) -> Self {
+        let cap = (2 * keys.len()).next_power_of_two().max(2);
+        let mut t = CellTable { slots: vec![(EMPTY, 0); cap], shift: 64 - cap.trailing_zeros() };
+        let mask = cap - 1;
+        for (k, &key) in keys.iter().enumerate() {
+            let mut h = t.hash(key);
+            while t.slots[h].0 != EMPTY {
+                h = (h + 1) & mask;
+            }
+            t.slots[h] = (key, k as u32);
+        }
+        t
+    }
+
+    #[inline]
+    fn hash(&self, key: u64) -> usize {
+        (key.wrapping_mul(0x9E37_79B9_7F4A_7C15) >> self.shift) as usize
+    }
+
+    #[inline]
+    fn get(&self, key: u64) -> Option<usize> {
+        let mask = self.slots.len() - 1;
+        let mut h = self.hash(key);
+        loop {
+            let (k, v) = self.slots[h];
+            if k == key {
+                return Some(v as usize);
+            }
+            if k == EMPTY {
+                return None;
+            }
+            h = (h + 1) & mask;
+        }
+    }
 }
 
 const BITS: u32 = 21;
@@ -108,6 +156,7 @@ impl Level {
             keys: Vec::new(),
             starts: Vec::new(),
             items: Vec::new(),
+            table: CellTable::default(),
         };
         let mut keyed: Vec<(u64, u32)> = members
             .iter()
@@ -122,6 +171,7 @@ impl Level {
             }
         }
         level.starts.push(keyed.len() as u32);
+        level.table = CellTable::new(&level.keys);
         level
     }
 
@@ -148,45 +198,27 @@ impl Level {
         Self::pack([self.coord(0, p.x), self.coord(1, p.y), self.coord(2, p.z)])
     }
 
-    /// Calls `f(j)` for every member within the cells covering the cube p ± reach
-    /// (each member at most once, even in a periodic box of few cells).
-    pub fn for_each_near(
-        &self,
-        p: DVec3,
-        reach: f64,
-        scratch: &mut Vec<u64>,
-        mut f: impl FnMut(u32),
-    ) {
-        scratch.clear();
+    /// Calls `f(j)` for every member within the cells covering the cube p ± reach, each
+    /// member once: a periodic axis whose range spans all its cells visits each cell once.
+    #[inline]
+    pub fn for_each_near(&self, p: DVec3, reach: f64, mut f: impl FnMut(u32)) {
         let mut ranges = [[0i64; 2]; 3];
         for a in 0..3 {
             let lo = ((p[a] - reach - self.origin[a]) / self.cell[a]).floor() as i64;
             let hi = ((p[a] + reach - self.origin[a]) / self.cell[a]).floor() as i64;
-            ranges[a] = if self.ncell[a] > 0 && hi - lo + 1 >= self.ncell[a] {
-                [0, self.ncell[a] - 1]
-            } else {
-                [lo, hi]
-            };
+            ranges[a] = if self.ncell[a] > 0 && hi - lo + 1 >= self.ncell[a] { [0, self.ncell[a] - 1] } else { [lo, hi] };
         }
+        let wrap = |a: usize, c: i64| if self.ncell[a] > 0 { c.rem_euclid(self.ncell[a]) } else { c };
         for cx in ranges[0][0]..=ranges[0][1] {
+            let x = wrap(0, cx);
             for cy in ranges[1][0]..=ranges[1][1] {
+                let y = wrap(1, cy);
                 for cz in ranges[2][0]..=ranges[2][1] {
-                    let mut c = [cx, cy, cz];
-                    for (a, ca) in c.iter_mut().enumerate() {
-                        if self.ncell[a] > 0 {
-                            *ca = ca.rem_euclid(self.ncell[a]);
+                    if let Some(k) = self.table.get(Self::pack([x, y, wrap(2, cz)])) {
+                        for &j in &self.items[self.starts[k] as usize..self.starts[k + 1] as usize] {
+                            f(j);
                         }
                     }
-                    scratch.push(Self::pack(c));
-                }
-            }
-        }
-        scratch.sort_unstable();
-        scratch.dedup();
-        for key in scratch.iter() {
-            if let Ok(k) = self.keys.binary_search(key) {
-                for &j in &self.items[self.starts[k] as usize..self.starts[k + 1] as usize] {
-                    f(j);
                 }
             }
         }
@@ -194,7 +226,7 @@ impl Level {
 
     /// Heap bytes held.
     pub fn heap_bytes(&self) -> usize {
-        self.keys.capacity() * 8 + self.starts.capacity() * 4 + self.items.capacity() * 4
+        self.keys.capacity() * 8 + self.starts.capacity() * 4 + self.items.capacity() * 4 + self.table.slots.capacity() * 16
     }
 }
 

@@ -92,13 +92,12 @@ impl NeighbourList {
             .into_par_iter()
             .map(|c| {
                 let mut out = Vec::new();
-                let mut scratch = Vec::new();
                 for i in c * CHUNK..((c + 1) * CHUNK).min(n) {
                     let pi = input.pos[i];
                     let li = level_of[i] as usize;
                     for (lb, level) in levels.iter().enumerate().skip(li) {
                         let reach = input.radius[i] + level.r_max + input.skin;
-                        level.for_each_near(pi, reach, &mut scratch, |j| {
+                        level.for_each_near(pi, reach, |j| {
                             let j = j as usize;
                             if (lb == li && j <= i) || !pairable(input, i, j) {
                                 return;

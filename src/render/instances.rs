@@ -53,7 +53,7 @@ pub(crate) fn build_forces(
     frame: &RenderFrame,
     opts: &ViewOptions,
     origin: DVec3,
-    order: &mut Vec<u32>,
+    order: &mut Vec<u64>,
     out: &mut Vec<SegmentInstance>,
 ) -> Legend {
     let threshold = opts.force_threshold_n;
@@ -64,15 +64,17 @@ pub(crate) fn build_forces(
         let f = c.force_n.abs();
         let finite = c.a_m.iter().chain(c.b_m.iter()).all(|v| v.is_finite());
         if finite && f.is_finite() && f >= threshold {
-            order.push(i as u32);
+            // Sort key: for |F| >= 0 the bit pattern orders like the value; the index in
+            // the low half breaks ties (deterministic images).
+            order.push(u64::from(f.to_bits()) << 32 | i as u64);
             max_shown = max_shown.max(f);
             min_shown = min_shown.min(f);
         }
     }
-    // Weakest first: drawn without depth test, the strongest end up on top. A stable sort
-    // keeps equal forces in input order (deterministic images).
-    let force = |i: &u32| frame.contacts[*i as usize].force_n.abs();
-    order.sort_by(|a, b| force(a).total_cmp(&force(b)));
+    // Weakest first: drawn without depth test, the strongest end up on top.
+    let t = std::time::Instant::now();
+    order.sort_unstable();
+    eprintln!("sort {:?}", t.elapsed());
     let (range, source) = match opts.force_range_n {
         Some(r) => (r, RangeSource::Fixed),
         None => {
@@ -90,8 +92,8 @@ pub(crate) fn build_forces(
     out.clear();
     out.reserve(order.len());
     let (w0, w1) = (opts.force_min_width_px, opts.force_max_width_px);
-    for &i in order.iter() {
-        let c = &frame.contacts[i as usize];
+    for &key in order.iter() {
+        let c = &frame.contacts[(key & u64::from(u32::MAX)) as usize];
         let t = range.normalise(c.force_n.abs()).clamp(0.0, 1.0);
         out.push(SegmentInstance {
             a: relative(c.a_m, origin),

@@ -31,6 +31,8 @@ pub struct ColorBar {
     pub source: RangeSource,
     /// An extra line, e.g. how many contacts the threshold hides.
     pub note: Option<String>,
+    /// The values are whole numbers (labels without decimals).
+    pub integer: bool,
 }
 
 /// One legend of a frame.
@@ -69,6 +71,7 @@ impl Legend {
             max: f64::from(range.max) * scale,
             source,
             note: None,
+            integer: mode == ColorMode::Coordination,
         })
     }
 
@@ -83,6 +86,7 @@ impl Legend {
             max: f64::from(range.max) * scale,
             source,
             note: Some(format!("{shown} of {total} contacts shown")),
+            integer: false,
         })
     }
 }

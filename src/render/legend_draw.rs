@@ -170,7 +170,8 @@ fn draw_bar(
         height: bar.height + 2,
     };
     outline(img, border, BORDER_SRGB);
-    let span = b.max - b.min;
+    // Whole numbers print without decimals (a span of 1e3 asks for none).
+    let span = if b.integer { 1e3 } else { b.max - b.min };
     let ny = (bar.y + bar.height) as f32 + 2.0;
     let (lo, hi) = (format_value(b.min, span), format_value(b.max, span));
     let mid = format_value(0.5 * (b.min + b.max), span);
@@ -181,7 +182,8 @@ fn draw_bar(
     let mid_w = text.width(m.font_px, &mid);
     let centre = x0 + 0.5 * bar.width as f32;
     let lo_end = x0 + text.width(m.font_px, &lo);
-    if centre - 0.5 * mid_w > lo_end + 6.0 && centre + 0.5 * mid_w < right - hi_w - 6.0 {
+    let whole = !b.integer || (0.5 * (b.min + b.max)).fract() == 0.0;
+    if whole && centre - 0.5 * mid_w > lo_end + 6.0 && centre + 0.5 * mid_w < right - hi_w - 6.0 {
         text.draw(img, centre - 0.5 * mid_w, ny, m.font_px, TEXT_SRGB, &mid);
     }
     text.draw(img, x0, ny + m.line, m.font_px, TEXT_SRGB, &bar_note(b));

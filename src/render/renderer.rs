@@ -51,7 +51,7 @@ struct Prepared {
 struct Scratch {
     spheres: Vec<SphereInstance>,
     forces: Vec<SegmentInstance>,
-    order: Vec<u32>,
+    order: Vec<u64>,
     mesh: Vec<MeshVertex>,
     lines: Vec<SegmentInstance>,
 }
@@ -169,8 +169,11 @@ impl Renderer {
         self.counts[FORCES] = 0;
         if opts.show_forces {
             let s = &mut self.scratch;
+            let t = std::time::Instant::now();
             legends.push(build_forces(frame, opts, origin, &mut s.order, &mut s.forces));
+            let t1 = t.elapsed();
             uploaded += self.forces.upload(device, queue, bytemuck::cast_slice(&s.forces))?;
+            eprintln!("build {:?} upload {:?}", t1, t.elapsed() - t1);
             self.counts[FORCES] = s.forces.len() as u32;
         }
 

@@ -21,9 +21,12 @@ const MAX_CELLS: usize = 200;
 /// Lines are lifted this far above the substrate so that they win the depth test, metres.
 const LINE_LIFT_M: f64 = 2e-7;
 
-/// The slab's thickness below z = 0 for a domain, metres.
+/// The slab's thickness below z = 0 for a domain, metres: 4 % of the domain's larger
+/// horizontal side, between 10 µm and the layer thickness.
 pub fn substrate_thickness_m(domain: &DomainBox) -> f64 {
-    f64::from(domain.layer_m).max(20e-6)
+    let side = f64::from(domain.x_max_m - domain.x_min_m).max(f64::from(domain.y_width_m));
+    let layer = f64::from(domain.layer_m).max(10e-6);
+    (0.04 * side).clamp(10e-6, layer)
 }
 
 /// Appends the substrate slab's triangles (positions minus `origin`) to `out`.

@@ -221,20 +221,20 @@ fn hm_top(el: &ElementData) -> f64 {
 
 /// A bundle of `n_fibres` carbon fibres (lengths 40–180 µm, chains of 10 µm spheres) lying
 /// roughly along x, stacked on each other, with a few PA12 spheres among them, in a
-/// 0.8 mm × 0.4 mm domain.
+/// 0.5 mm × 0.3 mm domain.
 pub fn fibre_bundle(n_fibres: usize, seed: u64) -> RenderFrame {
     let domain = DomainBox {
         x_min_m: 0.0,
-        x_max_m: 0.8e-3,
-        y_width_m: 0.4e-3,
+        x_max_m: 0.5e-3,
+        y_width_m: 0.3e-3,
         layer_m: 100e-6,
     };
     let w = f64::from(domain.y_width_m);
     let mut rng = Rng::new(seed);
-    let mut hm = HeightMap::new(0.0, 0.8e-3, w, 2.5e-6);
+    let mut hm = HeightMap::new(0.0, 0.5e-3, w, 2.5e-6);
     let mut b = Builder::default();
     for k in 0..n_fibres + n_fibres / 3 {
-        let c = [0.4e-3 + 0.3e-3 * rng.triangular(), 0.2e-3 + 0.12e-3 * rng.triangular()];
+        let c = [0.25e-3 + 0.17e-3 * rng.triangular(), 0.15e-3 + 0.11e-3 * rng.triangular()];
         if k % 4 == 3 {
             let r = 0.5 * rng.range(30e-6, 50e-6);
             let z = hm.rest_height(c[0], c[1], r);
@@ -242,10 +242,22 @@ pub fn fibre_bundle(n_fibres: usize, seed: u64) -> RenderFrame {
             b.sphere([c[0], c[1], z], r, Species::Pa12, [0.0, 0.0, -0.002]);
             continue;
         }
-        let (yaw, tilt) = (0.45 * rng.triangular(), 0.08 * rng.triangular());
-        let dir = [yaw.cos() * tilt.cos(), yaw.sin() * tilt.cos(), tilt.sin()];
-        let mut spheres = fibre_spheres([c[0], c[1], 0.0], dir, rng.range(40e-6, 180e-6));
-        let lift = hm.rest_lift(&spheres);
+        // The lowest of a few drops near the bundle's axis: fibres nest into the bed.
+        let length = rng.range(40e-6, 180e-6);
+        let mut best: Option<(f64, Vec<[f64; 4]>)> = None;
+        for _ in 0..8 {
+            let (yaw, tilt) = (0.45 * rng.triangular(), 0.08 * rng.triangular());
+            let dir = [yaw.cos() * tilt.cos(), yaw.sin() * tilt.cos(), tilt.sin()];
+            let at = [c[0] + 20e-6 * rng.triangular(), c[1] + 20e-6 * rng.triangular(), 0.0];
+            let spheres = fibre_spheres(at, dir, length);
+            let lift = hm.rest_lift(&spheres);
+            if best.as_ref().is_none_or(|(l, _)| lift < *l) {
+                best = Some((lift, spheres));
+            }
+        }
+        let Some((lift, mut spheres)) = best else {
+            continue;
+        };
         for s in &mut spheres {
             s[2] += lift;
             hm.add_sphere(s[0], s[1], s[2], s[3]);

@@ -39,21 +39,35 @@ impl WrenchWindow<'_> {
     }
 }
 
-/// Constant inputs of the pair pass.
+/// Constant inputs of the force pass.
 pub(crate) struct PairPass<'a> {
     pub view: ElementView<'a>,
     pub pairs: &'a PairTable,
     pub model: ContactModel,
     pub dt: f64,
     pub shifts: [DVec3; 27],
+    pub walls: &'a [(WallShape, Vec<PairParams>)],
+    /// Distance within which a bonded JKR wall contact is still evaluated (m).
+    pub margin: f64,
+    /// False for fixed elements (they meet no wall).
+    pub movable: &'a [bool],
 }
 
-/// Zeroes `wrench` and adds every particle–particle contact.
-pub(crate) fn pair_forces(pass: &PairPass, nl: &mut NeighbourList, wrench: &mut [Wrench]) {
-    wrench.par_iter_mut().for_each(|w| *w = Wrench::default());
+/// Computes every contact force: zeroes `wrench`, then runs the slab tasks (pairs of the
+/// slab's rows, then the walls of the slab's elements). Returns the force on each wall,
+/// summed in task order.
+pub(crate) fn contact_forces(
+    pass: &PairPass,
+    nl: &mut NeighbourList,
+    wrench: &mut [Wrench],
+    wall_hist: &mut [ContactHistory],
+) -> Vec<DVec3> {
+    wrench.par_chunks_mut(4096).for_each(|c| c.fill(Wrench::default()));
+    let nw = pass.walls.len();
+    let mut wall_total = vec![DVec3::ZERO; nw];
     let n_slabs = nl.slab_bounds.len().saturating_sub(1);
     if n_slabs == 0 {
-        return;
+        return wall_total;
     }
     let bounds = nl.slab_bounds.clone();
     let row_start = &nl.row_start;
@@ -70,9 +84,19 @@ pub(crate) fn pair_forces(pass: &PairPass, nl: &mut NeighbourList, wrench: &mut 
             rest = tail;
         }
     }
+    let mut slab_walls: Vec<Option<&mut [ContactHistory]>> = Vec::with_capacity(n_slabs);
+    {
+        let mut rest = wall_hist;
+        for s in 0..n_slabs {
+            let (h, tail) = rest.split_at_mut((bounds[s + 1] - bounds[s]) * nw);
+            slab_walls.push(Some(h));
+            rest = tail;
+        }
+    }
     let wraps = nl.wraps;
     for phase in 0..2 {
-        let mut tasks: Vec<(usize, WrenchWindow, &mut [ContactHistory])> = Vec::new();
+        type Task<'t> = (usize, WrenchWindow<'t>, &'t mut [ContactHistory], &'t mut [ContactHistory]);
+        let mut tasks: Vec<Task> = Vec::new();
         let mut rest: &mut [Wrench] = &mut *wrench;
         let mut offset = 0usize;
         let mut wrap_part: &mut [Wrench] = &mut [];
@@ -96,34 +120,34 @@ pub(crate) fn pair_forces(pass: &PairPass, nl: &mut NeighbourList, wrench: &mut 
             } else {
                 &mut []
             };
-            if let Some(h) = slab_hist[s].take() {
-                tasks.push((
-                    s,
-                    WrenchWindow {
-                        base: start,
-                        main,
-                        wrap,
-                    },
-                    h,
-                ));
+            if let (Some(h), Some(wh)) = (slab_hist[s].take(), slab_walls[s].take()) {
+                tasks.push((s, WrenchWindow { base: start, main, wrap }, h, wh));
             }
             s += 2;
         }
-        tasks.into_par_iter().for_each(|(s, mut win, hist)| {
-            let first = row_start[bounds[s]] as usize;
-            for i in bounds[s]..bounds[s + 1] {
-                let (a, b) = (row_start[i] as usize, row_start[i + 1] as usize);
-                slab_rows(
-                    pass,
-                    i,
-                    &other[a..b],
-                    &shift[a..b],
-                    &mut hist[a - first..b - first],
-                    &mut win,
-                );
+        let on_walls: Vec<Vec<DVec3>> = tasks
+            .into_par_iter()
+            .map(|(s, mut win, hist, wh)| {
+                let first = row_start[bounds[s]] as usize;
+                let mut on_walls = vec![DVec3::ZERO; nw];
+                for i in bounds[s]..bounds[s + 1] {
+                    let (a, b) = (row_start[i] as usize, row_start[i + 1] as usize);
+                    slab_rows(pass, i, &other[a..b], &shift[a..b], &mut hist[a - first..b - first], &mut win);
+                    if nw > 0 && pass.movable[i] {
+                        let k = i - bounds[s];
+                        element_walls(pass, i, &mut wh[k * nw..(k + 1) * nw], win.get(i), &mut on_walls);
+                    }
+                }
+                on_walls
+            })
+            .collect();
+        for part in on_walls {
+            for (t, p) in wall_total.iter_mut().zip(part) {
+                *t += p;
             }
-        });
+        }
     }
+    wall_total
 }
 
 #[inline]
@@ -195,80 +219,37 @@ fn slab_rows(
     wi_.torque += acc.torque;
 }
 
-/// Constant inputs of the wall pass.
-pub(crate) struct WallPass<'a> {
-    pub view: ElementView<'a>,
-    pub walls: &'a [(WallShape, Vec<PairParams>)],
-    pub model: ContactModel,
-    pub dt: f64,
-    /// Distance within which a bonded JKR wall contact is still evaluated (m).
-    pub margin: f64,
-    /// Skip fixed elements (inv_mass == 0 and not part of a body).
-    pub movable: &'a [bool],
-}
-
-/// Adds every element–wall contact; returns the force on each wall (summed in fixed order).
-pub(crate) fn wall_forces(
-    pass: &WallPass,
-    wrench: &mut [Wrench],
-    wall_hist: &mut [ContactHistory],
-) -> Vec<DVec3> {
-    let nw = pass.walls.len();
-    if nw == 0 {
-        return Vec::new();
-    }
-    const CHUNK: usize = 1024;
+/// Adds element i's wall contacts to its wrench and their reactions to `on_walls`.
+#[inline]
+fn element_walls(pass: &PairPass, i: usize, hist: &mut [ContactHistory], w: &mut Wrench, on_walls: &mut [DVec3]) {
     let v = &pass.view;
-    let per_chunk: Vec<Vec<DVec3>> = wrench
-        .par_chunks_mut(CHUNK)
-        .zip(wall_hist.par_chunks_mut(CHUNK * nw))
-        .enumerate()
-        .map(|(c, (wr, wh))| {
-            let mut on_walls = vec![DVec3::ZERO; nw];
-            for (k, w) in wr.iter_mut().enumerate() {
-                let i = c * CHUNK + k;
-                if !pass.movable[i] {
-                    continue;
-                }
-                let (pi, ri) = (v.pos[i], v.radius[i]);
-                for (wall_idx, (shape, params)) in pass.walls.iter().enumerate() {
-                    let h = &mut wh[k * nw + wall_idx];
-                    let Some(c) = shape.contact(pi, ri, pass.margin) else {
-                        if *h != ContactHistory::default() {
-                            *h = ContactHistory::default();
-                        }
-                        continue;
-                    };
-                    let li = ri - 0.5 * c.overlap;
-                    let v_rel = v.vel[i] + v.omega[i].cross(c.normal * li) - c.surface_velocity;
-                    let v_rel_half =
-                        v.vel_half[i] + v.omega_half[i].cross(c.normal * li) - c.surface_velocity;
-                    let p = &params[v.material[i] as usize];
-                    let input = ContactInput {
-                        normal: c.normal,
-                        overlap: c.overlap,
-                        r_eff: ri,
-                        m_eff: v.mass[i],
-                        v_rel,
-                        v_rel_half,
-                        omega_rel: v.omega[i] - c.omega,
-                        inv_inertia_sum: v.inv_inertia[i],
-                    };
-                    if let Some(out) = resolve(&input, p, pass.model, pass.dt, h) {
-                        w.force += out.force;
-                        w.torque += (c.normal * li).cross(out.tangential) + out.rolling_torque;
-                        on_walls[wall_idx] -= out.force;
-                    }
-                }
+    let (pi, ri) = (v.pos[i], v.radius[i]);
+    for (wall_idx, (shape, params)) in pass.walls.iter().enumerate() {
+        let h = &mut hist[wall_idx];
+        let Some(c) = shape.contact(pi, ri, pass.margin) else {
+            if *h != ContactHistory::default() {
+                *h = ContactHistory::default();
             }
-            on_walls
-        })
-        .collect();
-    let mut total = vec![DVec3::ZERO; nw];
-    for part in per_chunk {
-        for (t, p) in total.iter_mut().zip(part) {
-            *t += p;
+            continue;
+        };
+        let li = ri - 0.5 * c.overlap;
+        let v_rel = v.vel[i] + v.omega[i].cross(c.normal * li) - c.surface_velocity;
+        let v_rel_half = v.vel_half[i] + v.omega_half[i].cross(c.normal * li) - c.surface_velocity;
+        let p = &params[v.material[i] as usize];
+        let input = ContactInput {
+            normal: c.normal,
+            overlap: c.overlap,
+            r_eff: ri,
+            m_eff: v.mass[i],
+            v_rel,
+            v_rel_half,
+            omega_rel: v.omega[i] - c.omega,
+            inv_inertia_sum: v.inv_inertia[i],
+        };
+        if let Some(out) = resolve(&input, p, pass.model, pass.dt, h) {
+            w.force += out.force;
+            w.torque += (c.normal * li).cross(out.tangential) + out.rolling_torque;
+            on_walls[wall_idx] -= out.force;
         }
     }
-    total
 }

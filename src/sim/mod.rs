@@ -20,7 +20,7 @@ use crate::neighbours::grid::Space;
 use crate::neighbours::{BuildInput, NeighbourList};
 use crate::particles::{Elements, NO_BODY};
 use crate::walls::WallShape;
-use forces::{ElementView, PairPass, WallPass};
+use forces::{ElementView, PairPass};
 use glam::DVec3;
 use rayon::prelude::*;
 use std::f64::consts::PI;
@@ -92,6 +92,19 @@ pub struct Simulation {
     pub steps: u64,
     /// Force on each wall at the last step (N), in the order walls were added.
     pub wall_force_n: Vec<DVec3>,
+    /// Where the wall-clock time went, accumulated since the start.
+    pub timings: Timings,
+}
+
+/// Wall-clock seconds spent in each stage of the step.
+#[derive(Clone, Copy, Debug, Default, serde::Serialize)]
+pub struct Timings {
+    /// Neighbour-list builds (sorting, grid, pair search, history transfer).
+    pub rebuild_s: f64,
+    /// Contact forces (particle–particle and walls).
+    pub forces_s: f64,
+    /// Kicks, drift, prediction and the skin check.
+    pub integrate_s: f64,
 }
 
 impl Simulation {
@@ -150,6 +163,7 @@ impl Simulation {
             time_s: 0.0,
             steps: 0,
             wall_force_n: Vec::new(),
+            timings: Timings::default(),
         })
     }
 
@@ -442,27 +456,16 @@ impl Simulation {
             model: self.cfg.model,
             dt: self.cfg.dt_s,
             shifts,
+            walls: &self.walls,
+            margin: self.cfg.skin_m,
+            movable: &self.movable,
         };
         let nl = &mut self.nl;
         let wrench = &mut e.wrench;
-        let walls = &self.walls;
-        let movable = &self.movable;
-        let margin = self.cfg.skin_m;
-        let model = self.cfg.model;
-        let dt = self.cfg.dt_s;
         let wall_hist = &mut e.wall_hist;
-        let wall_force = self.pool.install(|| {
-            forces::pair_forces(&pass, nl, wrench);
-            let wp = WallPass {
-                view: pass.view,
-                walls,
-                model,
-                dt,
-                margin,
-                movable,
-            };
-            forces::wall_forces(&wp, wrench, wall_hist)
-        });
+        let t0 = std::time::Instant::now();
+        let wall_force = self.pool.install(|| forces::contact_forces(&pass, nl, wrench, wall_hist));
+        self.timings.forces_s += t0.elapsed().as_secs_f64();
         self.wall_force_n = wall_force;
     }
 
@@ -477,25 +480,14 @@ impl Simulation {
     }
 
     fn step_in_pool(&mut self) {
+        let t_start = std::time::Instant::now();
         let dt = self.cfg.dt_s;
         let g = self.cfg.gravity_m_s2;
         let half = 0.5 * dt;
         let skin_half2 = 0.25 * self.cfg.skin_m * self.cfg.skin_m;
         let e = &mut self.elements;
         let movable = &self.movable;
-        let needs_rebuild = self.pool.install(|| {
-            kick(e, movable, g, half);
-            e.pos
-                .par_iter_mut()
-                .zip(e.vel.par_iter())
-                .zip(e.ref_pos.par_iter())
-                .map(|((p, v), r)| {
-                    *p += *v * dt;
-                    p.distance_squared(*r)
-                })
-                .reduce(|| 0.0, f64::max)
-                > skin_half2
-        });
+        let needs_rebuild = self.pool.install(|| advance(e, movable, g, dt)) > skin_half2;
         for w in self.walls.iter_mut() {
             if let WallShape::Roller(r) = &mut w.0 {
                 r.centre_x_m += r.velocity_m_s.x * dt;
@@ -503,16 +495,18 @@ impl Simulation {
                 r.angle_rad += r.omega_y_rad_s * dt;
             }
         }
+        self.timings.integrate_s += t_start.elapsed().as_secs_f64();
         if needs_rebuild {
+            let t = std::time::Instant::now();
             self.rebuild();
+            self.timings.rebuild_s += t.elapsed().as_secs_f64();
         }
-        let e = &mut self.elements;
-        let movable = &self.movable;
-        self.pool.install(|| predict(e, movable, g, half));
         self.compute_forces();
+        let t_kick = std::time::Instant::now();
         let e = &mut self.elements;
         let movable = &self.movable;
         self.pool.install(|| kick(e, movable, g, half));
+        self.timings.integrate_s += t_kick.elapsed().as_secs_f64();
         self.time_s += dt;
         self.steps += 1;
     }
@@ -568,38 +562,60 @@ impl Simulation {
     }
 }
 
-/// Predicted end-of-step velocities v + ½Δt a_n of free spheres (a_n from the stored wrench).
-fn predict(e: &mut Elements, movable: &[bool], g: DVec3, half: f64) {
-    e.vel_pred
-        .par_iter_mut()
-        .zip(e.omega_pred.par_iter_mut())
-        .zip(e.vel.par_iter().zip(e.omega.par_iter()))
-        .zip(e.wrench.par_iter())
-        .zip(e.inv_mass.par_iter().zip(e.inv_inertia.par_iter()))
-        .zip(e.body.par_iter().zip(movable.par_iter()))
-        .for_each(|(((((vp, wp), (v, w)), wr), (im, ii)), (b, m))| {
-            if *b == NO_BODY && *m {
-                *vp = *v + (wr.force * *im + g) * half;
-                *wp = *w + wr.torque * (*ii * half);
-            } else if *b == NO_BODY {
-                *vp = DVec3::ZERO;
-                *wp = DVec3::ZERO;
+/// Elements per parallel chunk of the integration passes.
+const CHUNK: usize = 4096;
+
+/// First half kick, drift and prediction of free spheres, fused in one pass:
+/// v ← v + ½Δt a_n; x ← x + Δt v; v_pred = v + ½Δt a_n. Returns the largest squared
+/// displacement since the last neighbour build.
+fn advance(e: &mut Elements, movable: &[bool], g: DVec3, dt: f64) -> f64 {
+    let half = 0.5 * dt;
+    e.pos
+        .par_chunks_mut(CHUNK)
+        .zip(e.vel.par_chunks_mut(CHUNK))
+        .zip(e.omega.par_chunks_mut(CHUNK))
+        .zip(e.vel_pred.par_chunks_mut(CHUNK))
+        .zip(e.omega_pred.par_chunks_mut(CHUNK))
+        .enumerate()
+        .map(|(c, ((((pos, vel), omega), vp), wp))| {
+            let base = c * CHUNK;
+            let mut worst: f64 = 0.0;
+            for k in 0..pos.len() {
+                let i = base + k;
+                if e.body[i] != NO_BODY {
+                    continue;
+                }
+                if !movable[i] {
+                    vp[k] = DVec3::ZERO;
+                    wp[k] = DVec3::ZERO;
+                    continue;
+                }
+                let wr = &e.wrench[i];
+                let dv = (wr.force * e.inv_mass[i] + g) * half;
+                let dw = wr.torque * (e.inv_inertia[i] * half);
+                vel[k] += dv;
+                omega[k] += dw;
+                pos[k] += vel[k] * dt;
+                vp[k] = vel[k] + dv;
+                wp[k] = omega[k] + dw;
+                worst = worst.max(pos[k].distance_squared(e.ref_pos[i]));
             }
-        });
+            worst
+        })
+        .reduce(|| 0.0, f64::max)
 }
 
-/// Half kick of velocities and angular velocities of free spheres.
+/// Second half kick of free spheres: v ← v + ½Δt a_{n+1}.
 fn kick(e: &mut Elements, movable: &[bool], g: DVec3, half: f64) {
-    e.vel
-        .par_iter_mut()
-        .zip(e.omega.par_iter_mut())
-        .zip(e.wrench.par_iter())
-        .zip(e.inv_mass.par_iter().zip(e.inv_inertia.par_iter()))
-        .zip(e.body.par_iter().zip(movable.par_iter()))
-        .for_each(|((((v, w), wr), (im, ii)), (b, m))| {
-            if *b == NO_BODY && *m {
-                *v += (wr.force * *im + g) * half;
-                *w += wr.torque * (*ii * half);
+    e.vel.par_chunks_mut(CHUNK).zip(e.omega.par_chunks_mut(CHUNK)).enumerate().for_each(|(c, (vel, omega))| {
+        let base = c * CHUNK;
+        for k in 0..vel.len() {
+            let i = base + k;
+            if e.body[i] == NO_BODY && movable[i] {
+                let wr = &e.wrench[i];
+                vel[k] += (wr.force * e.inv_mass[i] + g) * half;
+                omega[k] += wr.torque * (e.inv_inertia[i] * half);
             }
-        });
+        }
+    });
 }

@@ -1,0 +1,49 @@
+//! The command line's contract (INTERFACE.md): exit codes and JSON shapes.
+
+use std::process::Command;
+
+fn bin() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_spreadscope"))
+}
+
+#[test]
+fn bench_settle_json_has_the_contract_keys() {
+    let out = bin().args(["bench", "settle", "--n", "500", "--steps", "50", "--threads", "1", "--json"]).output().expect("runs");
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).expect("json");
+    for k in ["elements", "steps", "threads", "wall_s", "element_steps_per_s", "contacts_per_element", "centre_of_mass_z_m"] {
+        assert!(v.get(k).is_some(), "missing {k}");
+    }
+    assert_eq!(v["elements"], 500);
+    assert_eq!(v["threads"], 1);
+}
+
+#[test]
+fn bad_flags_exit_2_with_a_message_naming_them() {
+    for (args, needle) in [
+        (vec!["bench", "settle", "--n", "0", "--steps", "1"], "--n"),
+        (vec!["bench", "settle", "--n", "10", "--steps", "1", "--threads", "0"], "--threads"),
+        (vec!["bench", "settle", "--n", "ten", "--steps", "1"], "--n"),
+        (vec!["bench", "settle", "--n", "10", "--steps", "1", "--cohesion", "maybe"], "--cohesion"),
+        (vec!["validate", "--bogus"], "--bogus"),
+    ] {
+        let out = bin().args(&args).output().expect("runs");
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{args:?}: {err}");
+        assert!(err.contains(needle), "{args:?}: {err}");
+        assert!(!err.contains("panicked"), "{args:?}: {err}");
+    }
+}
+
+#[test]
+fn validate_json_rows_have_the_contract_keys() {
+    let out = bin().args(["validate", "--json", "--only", "hertz"]).output().expect("runs");
+    assert!(out.status.success());
+    let rows: Vec<serde_json::Value> = serde_json::from_slice(&out.stdout).expect("json");
+    assert!(!rows.is_empty());
+    for r in rows {
+        for k in ["name", "measured", "expected", "rel_error", "tolerance", "pass"] {
+            assert!(r.get(k).is_some(), "missing {k}");
+        }
+    }
+}

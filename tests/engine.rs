@@ -1,0 +1,124 @@
+//! Engine behaviour outside the verification suite: input validation, periodic images,
+//! history surviving re-sorting, a check that the validation can fail.
+
+use glam::DVec3;
+use spreadscope::contact::ContactModel;
+use spreadscope::material::Material;
+use spreadscope::validate::impact::pa12;
+use spreadscope::{SimConfig, SimError, Simulation};
+
+fn cfg() -> SimConfig {
+    SimConfig { dt_s: 1e-7, skin_m: 2e-6, gravity_m_s2: DVec3::ZERO, ..SimConfig::default() }
+}
+
+fn field_of(e: SimError) -> String {
+    match e {
+        SimError::InvalidParameter { field, .. } => field,
+        other => panic!("expected InvalidParameter, got {other}"),
+    }
+}
+
+#[test]
+fn bad_material_values_name_the_field() {
+    let mut m = pa12();
+    m.poisson_ratio = 0.7;
+    let err = Simulation::new(cfg(), vec![m], &[]).err().expect("refused");
+    assert_eq!(field_of(err), "materials[0].poisson_ratio");
+    let mut m = pa12();
+    m.youngs_modulus_pa = -1.0;
+    assert_eq!(field_of(Simulation::new(cfg(), vec![m], &[]).err().expect("refused")), "materials[0].youngs_modulus_pa");
+    let mut m = pa12();
+    m.restitution = 1.5;
+    assert_eq!(field_of(Simulation::new(cfg(), vec![m], &[]).err().expect("refused")), "materials[0].restitution");
+    let mut c = cfg();
+    c.dt_s = f64::NAN;
+    assert_eq!(field_of(Simulation::new(c, vec![pa12()], &[]).err().expect("refused")), "time_step.dt_s");
+}
+
+#[test]
+fn bad_element_values_name_the_field() {
+    let mut sim = Simulation::new(cfg(), vec![pa12()], &[]).expect("valid");
+    let e = sim.add_sphere(DVec3::ZERO, DVec3::ZERO, DVec3::ZERO, -1.0, 0).err().expect("refused");
+    assert_eq!(field_of(e), "element.radius_m");
+    let e = sim.add_sphere(DVec3::ZERO, DVec3::ZERO, DVec3::ZERO, 1e-5, 3).err().expect("refused");
+    assert_eq!(field_of(e), "element.species");
+}
+
+#[test]
+fn periodic_box_narrower_than_two_ranges_is_refused() {
+    let mut c = cfg();
+    c.periodic = [true, true, false];
+    c.box_len_m = DVec3::new(1e-3, 60e-6, 1.0);
+    let mut sim = Simulation::new(c, vec![pa12()], &[]).expect("valid");
+    sim.add_sphere(DVec3::new(1e-4, 1e-5, 1e-4), DVec3::ZERO, DVec3::ZERO, 20e-6, 0).expect("sphere");
+    assert_eq!(field_of(sim.prepare().err().expect("refused")), "domain.periodic_length[1]");
+}
+
+/// Two spheres touching across the periodic x boundary repel each other through it.
+#[test]
+fn contact_through_the_periodic_boundary() {
+    let mut c = cfg();
+    c.periodic = [true, false, false];
+    c.box_len_m = DVec3::new(400e-6, 1.0, 1.0);
+    c.model = ContactModel { cohesion: false, rolling: false, clip_normal: false };
+    let mut sim = Simulation::new(c, vec![pa12()], &[]).expect("valid");
+    let a = sim.add_sphere(DVec3::new(5e-6, 0.0, 0.0), DVec3::ZERO, DVec3::ZERO, 10e-6, 0).expect("a");
+    let b = sim.add_sphere(DVec3::new(400e-6 - 14e-6, 0.0, 0.0), DVec3::ZERO, DVec3::ZERO, 10e-6, 0).expect("b");
+    sim.prepare().expect("prepare");
+    let (ia, ib) = (sim.index_of(a).expect("a"), sim.index_of(b).expect("b"));
+    let fa = sim.elements.wrench[ia].force;
+    let fb = sim.elements.wrench[ib].force;
+    assert!(fa.x > 0.0, "a is pushed to +x, away from b's image at -x: {fa}");
+    assert_eq!(fa, -fb);
+}
+
+/// An element exactly on the periodic boundary is wrapped and meets its neighbour.
+#[test]
+fn element_exactly_on_the_periodic_boundary() {
+    let mut c = cfg();
+    c.periodic = [true, true, false];
+    c.box_len_m = DVec3::new(400e-6, 400e-6, 1.0);
+    let mut sim = Simulation::new(c, vec![pa12()], &[]).expect("valid");
+    let a = sim.add_sphere(DVec3::new(400e-6, 0.0, 50e-6), DVec3::ZERO, DVec3::ZERO, 10e-6, 0).expect("a");
+    sim.add_sphere(DVec3::new(19e-6, 0.0, 50e-6), DVec3::ZERO, DVec3::ZERO, 10e-6, 0).expect("b");
+    sim.prepare().expect("prepare");
+    let ia = sim.index_of(a).expect("a");
+    assert!(sim.elements.pos[ia].x >= 0.0 && sim.elements.pos[ia].x < 400e-6);
+    assert!(sim.elements.wrench[ia].force.x < 0.0);
+    sim.run(10).expect("runs");
+    assert!(sim.elements.pos.iter().all(|p| p.is_finite()));
+}
+
+/// The tangential spring of a sustained contact survives neighbour rebuilds and re-sorting:
+/// a sphere pressed on another under a sideways push keeps its spring across a forced
+/// rebuild (a tiny skin forces one every step).
+#[test]
+fn history_survives_rebuilds() {
+    let run = |skin: f64| {
+        let mut c = cfg();
+        c.skin_m = skin;
+        c.dt_s = 2e-8;
+        c.model = ContactModel { cohesion: false, rolling: false, clip_normal: false };
+        let mut sim = Simulation::new(c, vec![pa12()], &[]).expect("valid");
+        sim.add_fixed_sphere(DVec3::ZERO, 20e-6, 0).expect("fixed");
+        let t = sim
+            .add_sphere(DVec3::new(0.0, 0.0, 39.9e-6), DVec3::new(1e-3, 0.0, 0.0), DVec3::ZERO, 20e-6, 0)
+            .expect("sphere");
+        sim.run(200).expect("run");
+        let i = sim.index_of(t).expect("tag");
+        (sim.elements.vel[i], sim.neighbours().builds)
+    };
+    let (v_rare, builds_rare) = run(5e-6);
+    let (v_often, builds_often) = run(1e-11);
+    assert!(builds_often > builds_rare + 100, "{builds_often} vs {builds_rare}");
+    assert_eq!(v_rare, v_often, "history lost or reordered across rebuilds");
+}
+
+/// The suite can fail: a deliberately wrong expectation is reported as failing.
+#[test]
+fn a_wrong_expectation_fails() {
+    let c = spreadscope::validate::Check::rel("x", 1.02, 1.0, 0.01);
+    assert!(!c.pass);
+    let m: Material = pa12();
+    assert!(m.validate("m").is_ok());
+}

@@ -1,0 +1,83 @@
+//! Physics verification (issue #2): every case of `spreadscope validate`, asserted.
+//!
+//! Each case states its tolerances in `src/validate/`; a failing check prints the table.
+//! Element-step budgets (run optimised, `cargo test --release`): the impacts are two-body
+//! (≤ 2e6 element-steps in all), the energy gas ~2e7, the determinism pour 5 × 2e6.
+
+use spreadscope::validate::{self, Check};
+
+fn assert_all(name: &str, checks: Vec<Check>) {
+    assert!(!checks.is_empty(), "{name}: no checks ran");
+    let failed: Vec<&Check> = checks.iter().filter(|c| !c.pass).collect();
+    assert!(failed.is_empty(), "{name} failed:\n{}", validate::table(&checks));
+}
+
+fn case(name: &str) {
+    let c = validate::all_cases().into_iter().find(|c| c.name == name).expect("case exists");
+    assert_all(name, (c.run)());
+}
+
+#[test]
+fn hertz_closed_forms_and_second_order() {
+    case("hertz");
+}
+
+#[test]
+fn chung_ooi_tests_1_to_3_normal_impacts() {
+    case("chung-ooi-1-3");
+}
+
+#[test]
+fn chung_ooi_tests_4_to_6_oblique_impacts() {
+    case("chung-ooi-4-6");
+}
+
+#[test]
+fn chung_ooi_tests_7_and_8_spinning_pairs() {
+    case("chung-ooi-7-8");
+}
+
+#[test]
+fn restitution_unclipped_and_clipped() {
+    case("restitution");
+}
+
+#[test]
+fn tangential_dashpot_damps_the_slip_oscillation() {
+    case("tangential-damping");
+}
+
+#[test]
+fn jkr_pull_off_and_critical_overlap() {
+    case("jkr");
+}
+
+#[test]
+fn rolling_resistance_decelerates_at_five_sevenths_mu_r_g() {
+    case("rolling");
+}
+
+#[test]
+fn sliding_sphere_rolls_on_at_five_sevenths() {
+    case("sliding");
+}
+
+#[test]
+fn elastic_gas_conserves_energy() {
+    case("energy");
+}
+
+#[test]
+fn thread_count_determinism() {
+    case("determinism");
+}
+
+#[test]
+fn the_suite_lists_every_case_once() {
+    let names: Vec<&str> = validate::all_cases().iter().map(|c| c.name).collect();
+    let mut sorted = names.clone();
+    sorted.sort_unstable();
+    sorted.dedup();
+    assert_eq!(sorted.len(), names.len());
+    assert_eq!(names.len(), 11);
+}
