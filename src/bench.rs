@@ -4,6 +4,11 @@
 //! spacing 72 µm over a square periodic x–y footprint of round(√(N/10)) cells a side, lowest
 //! plane at z = 36.5 µm, all moving down at 0.2 m/s onto a substrate of the same material
 //! and friction; Δt = 0.2 Δt_R for R = 15 µm.
+//!
+//! With `--fibre-mass-fraction F`, carbon fibres (D_f = 10 µm, lengths uniform in
+//! 40–180 µm, elements spaced D_f/2, orientations uniform on the sphere) are added until
+//! they hold the fraction F of the total mass, on a jittered lattice of 190 µm cells above
+//! the spheres; the time step then follows the fibre elements (0.2 Δt_R for R = 5 µm, CF).
 
 use crate::contact::ContactModel;
 use crate::error::SimError;
@@ -28,7 +33,27 @@ pub struct SettleCase {
     pub velocity_jitter_m_s: f64,
     /// Seed of the lattice jitter and diameters.
     pub seed: u64,
+    /// Fraction of the total mass in carbon fibres (0: spheres only; 0.3: the paper's mix).
+    pub fibre_mass_fraction: f64,
 }
+
+/// SPEC §2's simulated carbon fibre (E = 2.3 GPa).
+pub fn cf_default() -> Material {
+    Material {
+        density_kg_m3: 1760.0,
+        youngs_modulus_pa: 2.3e9,
+        poisson_ratio: 0.3,
+        restitution: 0.5,
+        friction: 0.45,
+        rolling_friction: 0.01,
+        work_of_adhesion_j_m2: 0.32e-3,
+    }
+}
+
+/// Fibre diameter D_f (m).
+pub const FIBRE_DIAMETER_M: f64 = 10e-6;
+/// Lattice cell of the fibres (m): the longest fibre plus a diameter.
+const FIBRE_CELL_M: f64 = 190e-6;
 
 /// SPEC §2's simulated PA12.
 pub fn pa12_default() -> Material {
@@ -52,11 +77,19 @@ impl SettleCase {
         if self.n == 0 {
             return Err(SimError::invalid("--n", "must be at least 1"));
         }
+        crate::error::check_range("--fibre-mass-fraction", self.fibre_mass_fraction, 0.0, 0.95, "")?;
         let pa12 = pa12_default();
+        let cf = cf_default();
+        let with_fibres = self.fibre_mass_fraction > 0.0;
         let side = (((self.n as f64) / 10.0).sqrt().round() as usize).max(3);
-        let len = side as f64 * SPACING_M;
+        let len = (side as f64 * SPACING_M).max(if with_fibres { 2.0 * FIBRE_CELL_M } else { 0.0 });
+        let dt = if with_fibres {
+            rayleigh_time_step(0.5 * FIBRE_DIAMETER_M, &cf)
+        } else {
+            rayleigh_time_step(15e-6, &pa12)
+        };
         let cfg = SimConfig {
-            dt_s: 0.2 * rayleigh_time_step(15e-6, &pa12),
+            dt_s: 0.2 * dt,
             gravity_m_s2: DVec3::new(0.0, 0.0, -9.81),
             model: ContactModel {
                 cohesion: self.cohesion,
@@ -66,18 +99,14 @@ impl SettleCase {
             periodic: [true, true, false],
             box_lo_m: DVec3::ZERO,
             box_len_m: DVec3::new(len, len, 1.0),
-            skin_m: 3e-6,
+            skin_m: if with_fibres { 1e-6 } else { 3e-6 },
             threads: self.threads,
         };
-        let mut sim = Simulation::new(cfg, vec![pa12], &[])?;
+        let mut sim = Simulation::new(cfg, vec![pa12, cf], &[(0, 1, 0.4)])?;
         let wall = WallMaterial {
             material: pa12,
             friction_factor: 1.0,
-            work_of_adhesion_j_m2: if self.cohesion {
-                pa12.work_of_adhesion_j_m2
-            } else {
-                0.0
-            },
+            work_of_adhesion_j_m2: if self.cohesion { pa12.work_of_adhesion_j_m2 } else { 0.0 },
         };
         sim.add_wall(WallShape::Substrate, wall)?;
         let mut rng = Rng::new(self.seed);
@@ -98,6 +127,37 @@ impl SettleCase {
             let j = self.velocity_jitter_m_s;
             let vel = DVec3::new(rng.range(-j, j), rng.range(-j, j), -0.2 + rng.range(-j, j));
             sim.add_sphere(centre + jitter, vel, DVec3::ZERO, 0.5 * d, 0)?;
+        }
+        if with_fibres {
+            let sphere_mass: f64 = sim.elements.mass.iter().sum();
+            let target = sphere_mass * self.fibre_mass_fraction / (1.0 - self.fibre_mass_fraction);
+            let z0 = 36.5e-6 + (self.n.div_ceil(side * side)) as f64 * SPACING_M + 0.5 * FIBRE_CELL_M;
+            let cells = ((len / FIBRE_CELL_M).floor() as usize).max(1);
+            let cell = len / cells as f64;
+            let (mut fibre_mass, mut k) = (0.0, 0usize);
+            let spacing = 0.5 * FIBRE_DIAMETER_M;
+            while fibre_mass < target {
+                let (ix, iy, iz) = (k % cells, (k / cells) % cells, k / (cells * cells));
+                let length = rng.range(40e-6, 180e-6);
+                let n = crate::bodies::inertia::elements_for_length(length, FIBRE_DIAMETER_M, spacing);
+                let span = (n - 1) as f64 * spacing + FIBRE_DIAMETER_M;
+                let slack = 0.5 * (cell.min(FIBRE_CELL_M) - span).max(0.0);
+                let c = DVec3::new(
+                    (ix as f64 + 0.5) * cell,
+                    (iy as f64 + 0.5) * cell,
+                    z0 + iz as f64 * FIBRE_CELL_M,
+                ) + DVec3::new(
+                    rng.range(-slack, slack),
+                    rng.range(-slack, slack),
+                    rng.range(-slack, slack),
+                );
+                let j = self.velocity_jitter_m_s;
+                let vel = DVec3::new(rng.range(-j, j), rng.range(-j, j), -0.2 + rng.range(-j, j));
+                let axis = rng.unit_vector();
+                let b = sim.add_fibre(c, axis, vel, DVec3::ZERO, n, 0.5 * FIBRE_DIAMETER_M, spacing, 1)?;
+                fibre_mass += sim.fibres.mass[b as usize];
+                k += 1;
+            }
         }
         sim.prepare()?;
         Ok(sim)
@@ -127,16 +187,16 @@ pub struct BenchResult {
     pub neighbour_builds: u64,
     /// Simulated time step (s).
     pub dt_s: f64,
+    /// Fibres in the case.
+    pub fibres: usize,
+    /// Total powder mass (kg), for the cost per unit of powder mass.
+    pub powder_mass_kg: f64,
     /// Where the time went.
     pub timings: crate::sim::Timings,
 }
 
 /// Runs `steps` steps of the case and times them (the build is not timed).
-pub fn run_settle(
-    case: &SettleCase,
-    steps: u64,
-    mut progress: impl FnMut(u64),
-) -> Result<BenchResult, SimError> {
+pub fn run_settle(case: &SettleCase, steps: u64, mut progress: impl FnMut(u64)) -> Result<BenchResult, SimError> {
     let mut sim = case.build()?;
     let builds0 = sim.neighbours().builds;
     sim.timings = Default::default();
@@ -153,8 +213,14 @@ pub fn run_settle(
     let e = &sim.elements;
     let (mut mz, mut m) = (0.0, 0.0);
     for i in 0..n {
-        mz += e.mass[i] * e.pos[i].z;
-        m += e.mass[i];
+        if e.body[i] == crate::particles::NO_BODY {
+            mz += e.mass[i] * e.pos[i].z;
+            m += e.mass[i];
+        }
+    }
+    for b in 0..sim.fibres.len() {
+        mz += sim.fibres.mass[b] * sim.fibres.com[b].z;
+        m += sim.fibres.mass[b];
     }
     Ok(BenchResult {
         elements: n,
@@ -167,6 +233,8 @@ pub fn run_settle(
         heap_bytes_per_element: sim.heap_bytes() as f64 / n.max(1) as f64,
         neighbour_builds: sim.neighbours().builds - builds0,
         dt_s: sim.cfg.dt_s,
+        fibres: sim.fibres.len(),
+        powder_mass_kg: m,
         timings: sim.timings,
     })
 }

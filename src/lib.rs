@@ -5,6 +5,7 @@
 //! `ui/` holds the command line and the interactive explorer.
 
 pub mod bench;
+pub mod bodies;
 pub mod contact;
 pub mod error;
 pub mod material;

@@ -29,31 +29,15 @@ pub struct Material {
 impl Material {
     /// Validates every field, naming it as `prefix.field`.
     pub fn validate(&self, prefix: &str) -> Result<(), SimError> {
-        check_positive(
-            &format!("{prefix}.density_kg_m3"),
-            self.density_kg_m3,
-            "kg/m³",
-        )?;
+        check_positive(&format!("{prefix}.density_kg_m3"), self.density_kg_m3, "kg/m³")?;
         if !(self.youngs_modulus_pa > 0.0) {
             return Err(SimError::invalid(
                 format!("{prefix}.youngs_modulus_pa"),
                 format!("{} Pa must be > 0", self.youngs_modulus_pa),
             ));
         }
-        check_range(
-            &format!("{prefix}.poisson_ratio"),
-            self.poisson_ratio,
-            -0.99,
-            0.499,
-            "",
-        )?;
-        check_range(
-            &format!("{prefix}.restitution"),
-            self.restitution,
-            1e-4,
-            1.0,
-            "",
-        )?;
+        check_range(&format!("{prefix}.poisson_ratio"), self.poisson_ratio, -0.99, 0.499, "")?;
+        check_range(&format!("{prefix}.restitution"), self.restitution, 1e-4, 1.0, "")?;
         check_range(&format!("{prefix}.friction"), self.friction, 0.0, 10.0, "")?;
         check_range(
             &format!("{prefix}.rolling_friction"),
@@ -138,8 +122,7 @@ pub fn damping_beta(e: f64) -> f64 {
 
 /// Rayleigh time step of one element, Eq. 7: π R/(0.1631ν + 0.8766) · √(ρ/G).
 pub fn rayleigh_time_step(radius_m: f64, m: &Material) -> f64 {
-    PI * radius_m / (0.1631 * m.poisson_ratio + 0.8766)
-        * (m.density_kg_m3 / m.shear_modulus_pa()).sqrt()
+    PI * radius_m / (0.1631 * m.poisson_ratio + 0.8766) * (m.density_kg_m3 / m.shear_modulus_pa()).sqrt()
 }
 
 /// Constants of the contact laws for one pair of materials (particle–particle or particle–wall).
@@ -180,10 +163,7 @@ impl PairTable {
                     beta: damping_beta(pair_restitution(a.restitution, b.restitution)),
                     friction: 0.5 * (a.friction + b.friction),
                     rolling_friction: 0.5 * (a.rolling_friction + b.rolling_friction),
-                    work_of_adhesion: pair_work_of_adhesion(
-                        a.work_of_adhesion_j_m2,
-                        b.work_of_adhesion_j_m2,
-                    ),
+                    work_of_adhesion: pair_work_of_adhesion(a.work_of_adhesion_j_m2, b.work_of_adhesion_j_m2),
                 };
             }
         }
@@ -239,10 +219,7 @@ impl WallMaterial {
     /// Validates the wall, naming fields under `prefix`.
     pub fn validate(&self, prefix: &str) -> Result<(), SimError> {
         if !(self.material.youngs_modulus_pa > 0.0) {
-            return Err(SimError::invalid(
-                format!("{prefix}.youngs_modulus_pa"),
-                "must be > 0",
-            ));
+            return Err(SimError::invalid(format!("{prefix}.youngs_modulus_pa"), "must be > 0"));
         }
         check_range(
             &format!("{prefix}.poisson_ratio"),

@@ -49,6 +49,9 @@ pub struct Elements {
     pub tag: Vec<u32>,
     /// Rigid body (fibre) the element belongs to, or [`NO_BODY`].
     pub body: Vec<u32>,
+    /// Signed distance of a fibre element's centre from its fibre's centre of mass along the
+    /// fibre axis (m); 0 for a sphere.
+    pub axial_offset_m: Vec<f64>,
     /// Position at the last neighbour-list build (for the skin criterion).
     pub ref_pos: Vec<DVec3>,
     /// Contact history with each wall, `walls` entries per element, element-major.
@@ -85,16 +88,13 @@ impl Elements {
         apply(&mut self.material, order);
         apply(&mut self.tag, order);
         apply(&mut self.body, order);
+        apply(&mut self.axial_offset_m, order);
         apply(&mut self.ref_pos, order);
         if walls > 0 {
             let old = std::mem::take(&mut self.wall_hist);
             self.wall_hist = order
                 .iter()
-                .flat_map(|&i| {
-                    old[i as usize * walls..(i as usize + 1) * walls]
-                        .iter()
-                        .copied()
-                })
+                .flat_map(|&i| old[i as usize * walls..(i as usize + 1) * walls].iter().copied())
                 .collect();
         }
     }
@@ -128,6 +128,7 @@ impl Elements {
         self.material.push(material);
         self.tag.push(tag);
         self.body.push(body);
+        self.axial_offset_m.push(0.0);
         self.ref_pos.push(pos);
         self.wall_hist
             .extend(std::iter::repeat_n(ContactHistory::default(), walls));
@@ -138,7 +139,7 @@ impl Elements {
         use std::mem::size_of;
         self.pos.capacity() * size_of::<DVec3>() * 6
             + self.wrench.capacity() * size_of::<Wrench>()
-            + self.radius.capacity() * 8 * 4
+            + self.radius.capacity() * 8 * 5
             + self.material.capacity() * 2
             + self.tag.capacity() * 4 * 2
             + self.wall_hist.capacity() * size_of::<ContactHistory>()

@@ -8,10 +8,31 @@ fn bin() -> Command {
 
 #[test]
 fn bench_settle_json_has_the_contract_keys() {
-    let out = bin().args(["bench", "settle", "--n", "500", "--steps", "50", "--threads", "1", "--json"]).output().expect("runs");
+    let out = bin()
+        .args([
+            "bench",
+            "settle",
+            "--n",
+            "500",
+            "--steps",
+            "50",
+            "--threads",
+            "1",
+            "--json",
+        ])
+        .output()
+        .expect("runs");
     assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
     let v: serde_json::Value = serde_json::from_slice(&out.stdout).expect("json");
-    for k in ["elements", "steps", "threads", "wall_s", "element_steps_per_s", "contacts_per_element", "centre_of_mass_z_m"] {
+    for k in [
+        "elements",
+        "steps",
+        "threads",
+        "wall_s",
+        "element_steps_per_s",
+        "contacts_per_element",
+        "centre_of_mass_z_m",
+    ] {
         assert!(v.get(k).is_some(), "missing {k}");
     }
     assert_eq!(v["elements"], 500);
@@ -22,9 +43,15 @@ fn bench_settle_json_has_the_contract_keys() {
 fn bad_flags_exit_2_with_a_message_naming_them() {
     for (args, needle) in [
         (vec!["bench", "settle", "--n", "0", "--steps", "1"], "--n"),
-        (vec!["bench", "settle", "--n", "10", "--steps", "1", "--threads", "0"], "--threads"),
+        (
+            vec!["bench", "settle", "--n", "10", "--steps", "1", "--threads", "0"],
+            "--threads",
+        ),
         (vec!["bench", "settle", "--n", "ten", "--steps", "1"], "--n"),
-        (vec!["bench", "settle", "--n", "10", "--steps", "1", "--cohesion", "maybe"], "--cohesion"),
+        (
+            vec!["bench", "settle", "--n", "10", "--steps", "1", "--cohesion", "maybe"],
+            "--cohesion",
+        ),
         (vec!["validate", "--bogus"], "--bogus"),
     ] {
         let out = bin().args(&args).output().expect("runs");
@@ -37,7 +64,10 @@ fn bad_flags_exit_2_with_a_message_naming_them() {
 
 #[test]
 fn validate_json_rows_have_the_contract_keys() {
-    let out = bin().args(["validate", "--json", "--only", "hertz"]).output().expect("runs");
+    let out = bin()
+        .args(["validate", "--json", "--only", "hertz"])
+        .output()
+        .expect("runs");
     assert!(out.status.success());
     let rows: Vec<serde_json::Value> = serde_json::from_slice(&out.stdout).expect("json");
     assert!(!rows.is_empty());

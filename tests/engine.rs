@@ -8,7 +8,12 @@ use spreadscope::validate::impact::pa12;
 use spreadscope::{SimConfig, SimError, Simulation};
 
 fn cfg() -> SimConfig {
-    SimConfig { dt_s: 1e-7, skin_m: 2e-6, gravity_m_s2: DVec3::ZERO, ..SimConfig::default() }
+    SimConfig {
+        dt_s: 1e-7,
+        skin_m: 2e-6,
+        gravity_m_s2: DVec3::ZERO,
+        ..SimConfig::default()
+    }
 }
 
 fn field_of(e: SimError) -> String {
@@ -26,21 +31,36 @@ fn bad_material_values_name_the_field() {
     assert_eq!(field_of(err), "materials[0].poisson_ratio");
     let mut m = pa12();
     m.youngs_modulus_pa = -1.0;
-    assert_eq!(field_of(Simulation::new(cfg(), vec![m], &[]).err().expect("refused")), "materials[0].youngs_modulus_pa");
+    assert_eq!(
+        field_of(Simulation::new(cfg(), vec![m], &[]).err().expect("refused")),
+        "materials[0].youngs_modulus_pa"
+    );
     let mut m = pa12();
     m.restitution = 1.5;
-    assert_eq!(field_of(Simulation::new(cfg(), vec![m], &[]).err().expect("refused")), "materials[0].restitution");
+    assert_eq!(
+        field_of(Simulation::new(cfg(), vec![m], &[]).err().expect("refused")),
+        "materials[0].restitution"
+    );
     let mut c = cfg();
     c.dt_s = f64::NAN;
-    assert_eq!(field_of(Simulation::new(c, vec![pa12()], &[]).err().expect("refused")), "time_step.dt_s");
+    assert_eq!(
+        field_of(Simulation::new(c, vec![pa12()], &[]).err().expect("refused")),
+        "time_step.dt_s"
+    );
 }
 
 #[test]
 fn bad_element_values_name_the_field() {
     let mut sim = Simulation::new(cfg(), vec![pa12()], &[]).expect("valid");
-    let e = sim.add_sphere(DVec3::ZERO, DVec3::ZERO, DVec3::ZERO, -1.0, 0).err().expect("refused");
+    let e = sim
+        .add_sphere(DVec3::ZERO, DVec3::ZERO, DVec3::ZERO, -1.0, 0)
+        .err()
+        .expect("refused");
     assert_eq!(field_of(e), "element.radius_m");
-    let e = sim.add_sphere(DVec3::ZERO, DVec3::ZERO, DVec3::ZERO, 1e-5, 3).err().expect("refused");
+    let e = sim
+        .add_sphere(DVec3::ZERO, DVec3::ZERO, DVec3::ZERO, 1e-5, 3)
+        .err()
+        .expect("refused");
     assert_eq!(field_of(e), "element.species");
 }
 
@@ -50,8 +70,12 @@ fn periodic_box_narrower_than_two_ranges_is_refused() {
     c.periodic = [true, true, false];
     c.box_len_m = DVec3::new(1e-3, 60e-6, 1.0);
     let mut sim = Simulation::new(c, vec![pa12()], &[]).expect("valid");
-    sim.add_sphere(DVec3::new(1e-4, 1e-5, 1e-4), DVec3::ZERO, DVec3::ZERO, 20e-6, 0).expect("sphere");
-    assert_eq!(field_of(sim.prepare().err().expect("refused")), "domain.periodic_length[1]");
+    sim.add_sphere(DVec3::new(1e-4, 1e-5, 1e-4), DVec3::ZERO, DVec3::ZERO, 20e-6, 0)
+        .expect("sphere");
+    assert_eq!(
+        field_of(sim.prepare().err().expect("refused")),
+        "domain.periodic_length[1]"
+    );
 }
 
 /// Two spheres touching across the periodic x boundary repel each other through it.
@@ -60,10 +84,18 @@ fn contact_through_the_periodic_boundary() {
     let mut c = cfg();
     c.periodic = [true, false, false];
     c.box_len_m = DVec3::new(400e-6, 1.0, 1.0);
-    c.model = ContactModel { cohesion: false, rolling: false, clip_normal: false };
+    c.model = ContactModel {
+        cohesion: false,
+        rolling: false,
+        clip_normal: false,
+    };
     let mut sim = Simulation::new(c, vec![pa12()], &[]).expect("valid");
-    let a = sim.add_sphere(DVec3::new(5e-6, 0.0, 0.0), DVec3::ZERO, DVec3::ZERO, 10e-6, 0).expect("a");
-    let b = sim.add_sphere(DVec3::new(400e-6 - 14e-6, 0.0, 0.0), DVec3::ZERO, DVec3::ZERO, 10e-6, 0).expect("b");
+    let a = sim
+        .add_sphere(DVec3::new(5e-6, 0.0, 0.0), DVec3::ZERO, DVec3::ZERO, 10e-6, 0)
+        .expect("a");
+    let b = sim
+        .add_sphere(DVec3::new(400e-6 - 14e-6, 0.0, 0.0), DVec3::ZERO, DVec3::ZERO, 10e-6, 0)
+        .expect("b");
     sim.prepare().expect("prepare");
     let (ia, ib) = (sim.index_of(a).expect("a"), sim.index_of(b).expect("b"));
     let fa = sim.elements.wrench[ia].force;
@@ -79,8 +111,11 @@ fn element_exactly_on_the_periodic_boundary() {
     c.periodic = [true, true, false];
     c.box_len_m = DVec3::new(400e-6, 400e-6, 1.0);
     let mut sim = Simulation::new(c, vec![pa12()], &[]).expect("valid");
-    let a = sim.add_sphere(DVec3::new(400e-6, 0.0, 50e-6), DVec3::ZERO, DVec3::ZERO, 10e-6, 0).expect("a");
-    sim.add_sphere(DVec3::new(19e-6, 0.0, 50e-6), DVec3::ZERO, DVec3::ZERO, 10e-6, 0).expect("b");
+    let a = sim
+        .add_sphere(DVec3::new(400e-6, 0.0, 50e-6), DVec3::ZERO, DVec3::ZERO, 10e-6, 0)
+        .expect("a");
+    sim.add_sphere(DVec3::new(19e-6, 0.0, 50e-6), DVec3::ZERO, DVec3::ZERO, 10e-6, 0)
+        .expect("b");
     sim.prepare().expect("prepare");
     let ia = sim.index_of(a).expect("a");
     assert!(sim.elements.pos[ia].x >= 0.0 && sim.elements.pos[ia].x < 400e-6);
@@ -98,11 +133,21 @@ fn history_survives_rebuilds() {
         let mut c = cfg();
         c.skin_m = skin;
         c.dt_s = 2e-8;
-        c.model = ContactModel { cohesion: false, rolling: false, clip_normal: false };
+        c.model = ContactModel {
+            cohesion: false,
+            rolling: false,
+            clip_normal: false,
+        };
         let mut sim = Simulation::new(c, vec![pa12()], &[]).expect("valid");
         sim.add_fixed_sphere(DVec3::ZERO, 20e-6, 0).expect("fixed");
         let t = sim
-            .add_sphere(DVec3::new(0.0, 0.0, 39.9e-6), DVec3::new(1e-3, 0.0, 0.0), DVec3::ZERO, 20e-6, 0)
+            .add_sphere(
+                DVec3::new(0.0, 0.0, 39.9e-6),
+                DVec3::new(1e-3, 0.0, 0.0),
+                DVec3::ZERO,
+                20e-6,
+                0,
+            )
             .expect("sphere");
         sim.run(200).expect("run");
         let i = sim.index_of(t).expect("tag");

@@ -13,7 +13,10 @@ fn assert_all(name: &str, checks: Vec<Check>) {
 }
 
 fn case(name: &str) {
-    let c = validate::all_cases().into_iter().find(|c| c.name == name).expect("case exists");
+    let c = validate::all_cases()
+        .into_iter()
+        .find(|c| c.name == name)
+        .expect("case exists");
     assert_all(name, (c.run)());
 }
 
@@ -79,5 +82,40 @@ fn the_suite_lists_every_case_once() {
     sorted.sort_unstable();
     sorted.dedup();
     assert_eq!(sorted.len(), names.len());
-    assert_eq!(names.len(), 11);
+    assert_eq!(names.len(), 18);
+}
+
+#[test]
+fn fibre_mass_properties_of_the_union() {
+    case("fibre-mass");
+}
+
+#[test]
+fn fibre_torque_free_tumbling() {
+    case("fibre-tumbling");
+}
+
+#[test]
+fn fibre_dropped_tilted_comes_to_rest_flat() {
+    case("fibre-resting");
+}
+
+#[test]
+fn fibre_sliding_along_and_across_its_axis() {
+    case("fibre-sliding");
+}
+
+#[test]
+fn fibre_struck_off_centre_matches_impact_theory() {
+    case("fibre-struck");
+}
+
+#[test]
+fn fibre_pairs_parallel_and_crossing() {
+    case("fibre-pairs");
+}
+
+#[test]
+fn fibre_determinism() {
+    case("fibre-determinism");
 }

@@ -58,6 +58,9 @@ enum BenchCase {
         /// Seed of the lattice jitter and diameters.
         #[arg(long, default_value_t = 1)]
         seed: u64,
+        /// Fraction of the total mass in carbon fibres (0.3 = the paper's 7:3 mix).
+        #[arg(long, default_value_t = 0.0)]
+        fibre_mass_fraction: f64,
     },
 }
 
@@ -106,13 +109,10 @@ fn dispatch(cli: Cli) -> Result<i32> {
                     cohesion,
                     json,
                     seed,
+                    fibre_mass_fraction,
                 },
         }) => {
-            let threads = threads.unwrap_or_else(|| {
-                std::thread::available_parallelism()
-                    .map(|n| n.get())
-                    .unwrap_or(1)
-            });
+            let threads = threads.unwrap_or_else(|| std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1));
             if threads == 0 {
                 return Err(SimError::invalid("--threads", "must be at least 1").into());
             }
@@ -125,6 +125,7 @@ fn dispatch(cli: Cli) -> Result<i32> {
                 cohesion: cohesion == OnOff::On,
                 velocity_jitter_m_s: 0.0,
                 seed,
+                fibre_mass_fraction,
             };
             let tty = std::io::stderr().is_terminal();
             let r = run_settle(&case, steps, |s| {
@@ -139,9 +140,9 @@ fn dispatch(cli: Cli) -> Result<i32> {
                 println!("{}", serde_json::to_string_pretty(&r)?);
             } else {
                 println!(
-                    "elements {}  steps {}  threads {}  wall {:.3} s  {:.3e} element-steps/s  contacts/element {:.3}  z_com {:.3e} m  {:.0} B/element  builds {}",
-                    r.elements, r.steps, r.threads, r.wall_s, r.element_steps_per_s, r.contacts_per_element, r.centre_of_mass_z_m,
-                    r.heap_bytes_per_element, r.neighbour_builds
+                    "elements {}  fibres {}  steps {}  threads {}  wall {:.3} s  {:.3e} element-steps/s  contacts/element {:.3}  z_com {:.3e} m  {:.0} B/element  builds {}  dt {:.3e} s  {:.3e} s per (kg·simulated s)",
+                    r.elements, r.fibres, r.steps, r.threads, r.wall_s, r.element_steps_per_s, r.contacts_per_element, r.centre_of_mass_z_m,
+                    r.heap_bytes_per_element, r.neighbour_builds, r.dt_s, r.wall_s / (r.powder_mass_kg * r.steps as f64 * r.dt_s)
                 );
                 let t = r.timings;
                 println!(

@@ -98,8 +98,7 @@ pub fn resolve(
             *hist = ContactHistory::default();
             return None;
         }
-        match cohesion::jkr_contact_radius(input.overlap, input.r_eff, p.e_star, p.work_of_adhesion)
-        {
+        match cohesion::jkr_contact_radius(input.overlap, input.r_eff, p.e_star, p.work_of_adhesion) {
             Some(a) => (
                 normal::hertz_at_radius(p.e_star, input.r_eff, a),
                 cohesion::adhesion_force(a, p.e_star, p.work_of_adhesion),
@@ -129,16 +128,7 @@ pub fn resolve(
     let v_t_half = input.v_rel_half - n * input.v_rel_half.dot(n);
     let s_t = 8.0 * p.g_star * el.contact_radius_m;
     let c_t = normal::damping_coefficient(p.beta, s_t, input.m_eff);
-    let t = tangential::mindlin(
-        hist.xi,
-        n,
-        v_t_half,
-        v_t,
-        dt,
-        s_t,
-        c_t,
-        p.friction * el.elastic_force_n,
-    );
+    let t = tangential::mindlin(hist.xi, n, v_t_half, v_t, dt, s_t, c_t, p.friction * el.elastic_force_n);
     hist.xi = t.xi;
 
     let rolling_torque = if model.rolling && p.rolling_friction > 0.0 {

@@ -49,11 +49,7 @@ pub fn mindlin(
     let f2 = f.length_squared();
     let lim = limit.max(0.0);
     if f2 > lim * lim {
-        let scaled = if f2 > 0.0 {
-            f * (lim / f2.sqrt())
-        } else {
-            DVec3::ZERO
-        };
+        let scaled = if f2 > 0.0 { f * (lim / f2.sqrt()) } else { DVec3::ZERO };
         TangentialOutput {
             force: scaled,
             xi: -scaled / stiffness,

@@ -43,11 +43,7 @@ impl Space {
     pub fn shift_table(&self) -> [DVec3; 27] {
         let mut t = [DVec3::ZERO; 27];
         for (c, s) in t.iter_mut().enumerate() {
-            let k = [
-                (c / 9) as f64 - 1.0,
-                ((c / 3) % 3) as f64 - 1.0,
-                (c % 3) as f64 - 1.0,
-            ];
+            let k = [(c / 9) as f64 - 1.0, ((c / 3) % 3) as f64 - 1.0, (c % 3) as f64 - 1.0];
             *s = DVec3::new(k[0] * self.len.x, k[1] * self.len.y, k[2] * self.len.z);
         }
         t
@@ -87,7 +83,10 @@ const EMPTY: u64 = u64::MAX;
 impl CellTable {
     fn new(keys: &[u64]) -> Self {
         let cap = (2 * keys.len()).next_power_of_two().max(2);
-        let mut t = CellTable { slots: vec![(EMPTY, 0); cap], shift: 64 - cap.trailing_zeros() };
+        let mut t = CellTable {
+            slots: vec![(EMPTY, 0); cap],
+            shift: 64 - cap.trailing_zeros(),
+        };
         let mask = cap - 1;
         for (k, &key) in keys.iter().enumerate() {
             let mut h = t.hash(key);
@@ -126,13 +125,7 @@ const MASK: i64 = (1 << BITS) - 1;
 
 impl Level {
     /// Builds the level's cells for `members` (element indices), cell size ≥ `cell_size`.
-    pub fn build(
-        space: &Space,
-        pos: &[DVec3],
-        members: &[u32],
-        r_max: f64,
-        cell_size: f64,
-    ) -> Level {
+    pub fn build(space: &Space, pos: &[DVec3], members: &[u32], r_max: f64, cell_size: f64) -> Level {
         let mut lo = DVec3::splat(f64::INFINITY);
         for &m in members {
             lo = lo.min(pos[m as usize]);
@@ -158,10 +151,7 @@ impl Level {
             items: Vec::new(),
             table: CellTable::default(),
         };
-        let mut keyed: Vec<(u64, u32)> = members
-            .iter()
-            .map(|&m| (level.key_of(pos[m as usize]), m))
-            .collect();
+        let mut keyed: Vec<(u64, u32)> = members.iter().map(|&m| (level.key_of(pos[m as usize]), m)).collect();
         keyed.sort_unstable();
         level.items = keyed.iter().map(|&(_, m)| m).collect();
         for (k, &(key, _)) in keyed.iter().enumerate() {
@@ -187,9 +177,7 @@ impl Level {
 
     #[inline]
     fn pack(c: [i64; 3]) -> u64 {
-        (((c[0] & MASK) as u64) << (2 * BITS))
-            | (((c[1] & MASK) as u64) << BITS)
-            | ((c[2] & MASK) as u64)
+        (((c[0] & MASK) as u64) << (2 * BITS)) | (((c[1] & MASK) as u64) << BITS) | ((c[2] & MASK) as u64)
     }
 
     /// Sparse cell key of a position.
@@ -206,9 +194,19 @@ impl Level {
         for a in 0..3 {
             let lo = ((p[a] - reach - self.origin[a]) / self.cell[a]).floor() as i64;
             let hi = ((p[a] + reach - self.origin[a]) / self.cell[a]).floor() as i64;
-            ranges[a] = if self.ncell[a] > 0 && hi - lo + 1 >= self.ncell[a] { [0, self.ncell[a] - 1] } else { [lo, hi] };
+            ranges[a] = if self.ncell[a] > 0 && hi - lo + 1 >= self.ncell[a] {
+                [0, self.ncell[a] - 1]
+            } else {
+                [lo, hi]
+            };
         }
-        let wrap = |a: usize, c: i64| if self.ncell[a] > 0 { c.rem_euclid(self.ncell[a]) } else { c };
+        let wrap = |a: usize, c: i64| {
+            if self.ncell[a] > 0 {
+                c.rem_euclid(self.ncell[a])
+            } else {
+                c
+            }
+        };
         for cx in ranges[0][0]..=ranges[0][1] {
             let x = wrap(0, cx);
             for cy in ranges[1][0]..=ranges[1][1] {
@@ -226,7 +224,10 @@ impl Level {
 
     /// Heap bytes held.
     pub fn heap_bytes(&self) -> usize {
-        self.keys.capacity() * 8 + self.starts.capacity() * 4 + self.items.capacity() * 4 + self.table.slots.capacity() * 16
+        self.keys.capacity() * 8
+            + self.starts.capacity() * 4
+            + self.items.capacity() * 4
+            + self.table.slots.capacity() * 16
     }
 }
 

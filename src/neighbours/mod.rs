@@ -73,16 +73,8 @@ impl NeighbourList {
         let (level_of, r_max) = assign_levels(input.radius);
         let levels: Vec<Level> = (0..r_max.len())
             .map(|l| {
-                let members: Vec<u32> = (0..n as u32)
-                    .filter(|&i| level_of[i as usize] as usize == l)
-                    .collect();
-                Level::build(
-                    &input.space,
-                    input.pos,
-                    &members,
-                    r_max[l],
-                    2.0 * r_max[l] + input.skin,
-                )
+                let members: Vec<u32> = (0..n as u32).filter(|&i| level_of[i as usize] as usize == l).collect();
+                Level::build(&input.space, input.pos, &members, r_max[l], 2.0 * r_max[l] + input.skin)
             })
             .collect();
 
@@ -185,14 +177,7 @@ impl NeighbourList {
                     }
                     let (a, b) = (tags[i], tags[self.other[k] as usize]);
                     let (key, flip) = pair_key(a, b);
-                    Some((
-                        key,
-                        if flip {
-                            ContactHistory { xi: -h.xi, ..h }
-                        } else {
-                            h
-                        },
-                    ))
+                    Some((key, if flip { ContactHistory { xi: -h.xi, ..h } } else { h }))
                 })
             })
             .collect();
@@ -207,8 +192,7 @@ impl NeighbourList {
             let mut rows: Vec<(usize, &mut [ContactHistory])> = Vec::with_capacity(n);
             let mut rest = hist.as_mut_slice();
             for i in 0..n {
-                let (row, tail) =
-                    rest.split_at_mut((self.row_start[i + 1] - self.row_start[i]) as usize);
+                let (row, tail) = rest.split_at_mut((self.row_start[i + 1] - self.row_start[i]) as usize);
                 rows.push((i, row));
                 rest = tail;
             }
@@ -219,11 +203,7 @@ impl NeighbourList {
                     let (key, flip) = pair_key(tags[i], tags[j]);
                     if let Ok(s) = saved.binary_search_by_key(&key, |c| c.0) {
                         let c = saved[s].1;
-                        *h = if flip {
-                            ContactHistory { xi: -c.xi, ..c }
-                        } else {
-                            c
-                        };
+                        *h = if flip { ContactHistory { xi: -c.xi, ..c } } else { c };
                     }
                 }
             });

@@ -41,6 +41,12 @@ impl Simulation {
             out.rotational += 0.5 * e.omega[i].length_squared() / e.inv_inertia[i];
             out.potential -= m * g.dot(e.pos[i]);
         }
+        let f = &self.fibres;
+        for b in 0..f.len() {
+            out.translational += 0.5 * f.mass[b] * f.vel[b].length_squared();
+            out.rotational += 0.5 * f.ang_mom[b].dot(f.omega[b]);
+            out.potential -= f.mass[b] * g.dot(f.com[b]);
+        }
         let shifts = self.space().shift_table();
         let nl = &self.nl;
         for i in 0..e.len() {

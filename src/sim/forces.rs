@@ -95,7 +95,12 @@ pub(crate) fn contact_forces(
     }
     let wraps = nl.wraps;
     for phase in 0..2 {
-        type Task<'t> = (usize, WrenchWindow<'t>, &'t mut [ContactHistory], &'t mut [ContactHistory]);
+        type Task<'t> = (
+            usize,
+            WrenchWindow<'t>,
+            &'t mut [ContactHistory],
+            &'t mut [ContactHistory],
+        );
         let mut tasks: Vec<Task> = Vec::new();
         let mut rest: &mut [Wrench] = &mut *wrench;
         let mut offset = 0usize;
@@ -121,7 +126,16 @@ pub(crate) fn contact_forces(
                 &mut []
             };
             if let (Some(h), Some(wh)) = (slab_hist[s].take(), slab_walls[s].take()) {
-                tasks.push((s, WrenchWindow { base: start, main, wrap }, h, wh));
+                tasks.push((
+                    s,
+                    WrenchWindow {
+                        base: start,
+                        main,
+                        wrap,
+                    },
+                    h,
+                    wh,
+                ));
             }
             s += 2;
         }
@@ -132,7 +146,14 @@ pub(crate) fn contact_forces(
                 let mut on_walls = vec![DVec3::ZERO; nw];
                 for i in bounds[s]..bounds[s + 1] {
                     let (a, b) = (row_start[i] as usize, row_start[i + 1] as usize);
-                    slab_rows(pass, i, &other[a..b], &shift[a..b], &mut hist[a - first..b - first], &mut win);
+                    slab_rows(
+                        pass,
+                        i,
+                        &other[a..b],
+                        &shift[a..b],
+                        &mut hist[a - first..b - first],
+                        &mut win,
+                    );
                     if nw > 0 && pass.movable[i] {
                         let k = i - bounds[s];
                         element_walls(pass, i, &mut wh[k * nw..(k + 1) * nw], win.get(i), &mut on_walls);
@@ -191,8 +212,8 @@ fn slab_rows(
         let li = ri - 0.5 * overlap;
         let lj = rj - 0.5 * overlap;
         let v_rel = (vi + wi.cross(n * li)) - (v.vel[j] - v.omega[j].cross(n * lj));
-        let v_rel_half = (v.vel_half[i] + v.omega_half[i].cross(n * li))
-            - (v.vel_half[j] - v.omega_half[j].cross(n * lj));
+        let v_rel_half =
+            (v.vel_half[i] + v.omega_half[i].cross(n * li)) - (v.vel_half[j] - v.omega_half[j].cross(n * lj));
         let params: &PairParams = pass.pairs.get(mat_i, v.material[j]);
         let input = ContactInput {
             normal: n,

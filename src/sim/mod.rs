@@ -13,6 +13,7 @@ pub(crate) mod forces;
 
 pub use energy::Energies;
 
+use crate::bodies::{inertia::union_properties, Fibres};
 use crate::contact::ContactModel;
 use crate::error::SimError;
 use crate::material::{rayleigh_time_step, Material, PairParams, PairTable, WallMaterial};
@@ -94,6 +95,8 @@ pub struct Simulation {
     pub wall_force_n: Vec<DVec3>,
     /// Where the wall-clock time went, accumulated since the start.
     pub timings: Timings,
+    /// Rigid fibres; their elements are in `elements` with `body` = fibre index.
+    pub fibres: Fibres,
 }
 
 /// Wall-clock seconds spent in each stage of the step.
@@ -128,23 +131,14 @@ impl Simulation {
         }
         for a in 0..3 {
             if cfg.periodic[a] {
-                crate::error::check_positive(
-                    &format!("domain.periodic_length[{a}]"),
-                    cfg.box_len_m[a],
-                    "m",
-                )?;
+                crate::error::check_positive(&format!("domain.periodic_length[{a}]"), cfg.box_len_m[a], "m")?;
             }
         }
         let pool = rayon::ThreadPoolBuilder::new()
             .num_threads(cfg.threads)
             .thread_name(|i| format!("spreadscope-sim-{i}"))
             .build()
-            .map_err(|e| {
-                SimError::invalid(
-                    "threads",
-                    format!("could not start {} threads: {e}", cfg.threads),
-                )
-            })?;
+            .map_err(|e| SimError::invalid("threads", format!("could not start {} threads: {e}", cfg.threads)))?;
         let pairs = PairTable::new(&species, friction_overrides);
         let pool = std::sync::Arc::new(pool);
         Ok(Simulation {
@@ -164,6 +158,7 @@ impl Simulation {
             steps: 0,
             wall_force_n: Vec::new(),
             timings: Timings::default(),
+            fibres: Fibres::default(),
         })
     }
 
@@ -178,16 +173,9 @@ impl Simulation {
     }
 
     /// Adds a wall (before the first step). Returns its index.
-    pub fn add_wall(
-        &mut self,
-        shape: WallShape,
-        material: WallMaterial,
-    ) -> Result<usize, SimError> {
+    pub fn add_wall(&mut self, shape: WallShape, material: WallMaterial) -> Result<usize, SimError> {
         if !self.elements.is_empty() {
-            return Err(SimError::invalid(
-                "walls",
-                "walls must be added before elements",
-            ));
+            return Err(SimError::invalid("walls", "walls must be added before elements"));
         }
         material.validate(&format!("walls[{}]", self.walls.len()))?;
         let params = material.pair_params(&self.species);
@@ -233,12 +221,7 @@ impl Simulation {
     }
 
     /// Adds a fixed sphere (a contact partner that never moves, e.g. a frozen substrate layer).
-    pub fn add_fixed_sphere(
-        &mut self,
-        pos: DVec3,
-        radius: f64,
-        species: u16,
-    ) -> Result<u32, SimError> {
+    pub fn add_fixed_sphere(&mut self, pos: DVec3, radius: f64, species: u16) -> Result<u32, SimError> {
         self.sphere_material(radius, species, pos)?;
         Ok(self.push_element(
             pos,
@@ -251,6 +234,79 @@ impl Simulation {
             species,
             NO_BODY,
         ))
+    }
+
+    /// Adds a rigid fibre of `n` elements of radius `radius` with centre spacing `spacing`,
+    /// centred at `com` along `axis_dir`; returns its index (the elements' `body`).
+    #[allow(clippy::too_many_arguments)]
+    pub fn add_fibre(
+        &mut self,
+        com: DVec3,
+        axis_dir: DVec3,
+        vel: DVec3,
+        omega: DVec3,
+        n: usize,
+        radius: f64,
+        spacing: f64,
+        species: u16,
+    ) -> Result<u32, SimError> {
+        let m = self.sphere_material(radius, species, com)?;
+        crate::error::check_positive("fibre.spacing_m", spacing, "m")?;
+        if n == 0 || n > 100_000 {
+            return Err(SimError::invalid(
+                "fibre.elements",
+                format!("{n} must be in 1..=100000"),
+            ));
+        }
+        let len = axis_dir.length();
+        if !(len.is_finite() && len > 0.0) {
+            return Err(SimError::invalid("fibre.axis", "must be a finite non-zero vector"));
+        }
+        let a = axis_dir / len;
+        let props = union_properties(n, radius, spacing);
+        let mass = m.density_kg_m3 * props.volume_m3;
+        let (i1, i3) = (m.density_kg_m3 * props.transverse_m5, m.density_kg_m3 * props.axial_m5);
+        let q = glam::DQuat::from_rotation_arc(DVec3::Z, a);
+        let b = self.fibres.len() as u32;
+        let f = &mut self.fibres;
+        let l = {
+            // L = I ω with I = I₁(1 − aaᵀ) + I₃ aaᵀ.
+            let w_ax = a * omega.dot(a);
+            (omega - w_ax) * i1 + w_ax * i3
+        };
+        f.com.push(com);
+        f.vel.push(vel);
+        f.ang_mom.push(l);
+        f.omega.push(crate::bodies::omega_of(l, q, i1, i3));
+        f.quat.push(q);
+        f.mass.push(mass);
+        f.inertia_transverse.push(i1);
+        f.inertia_axial.push(i3);
+        f.first.push(self.elements.len() as u32);
+        f.count.push(n as u32);
+        f.wrench.push(Default::default());
+        f.vel_pred.push(vel);
+        f.omega_pred.push(omega);
+        f.half_extent_m.push(0.5 * (n as f64 - 1.0) * spacing);
+        for k in 0..n {
+            let off = (k as f64 - 0.5 * (n as f64 - 1.0)) * spacing;
+            let r = a * off;
+            self.push_element(
+                com + r,
+                vel + omega.cross(r),
+                omega,
+                radius,
+                mass,
+                0.0,
+                1.0 / i3,
+                species,
+                b,
+            );
+            if let Some(o) = self.elements.axial_offset_m.last_mut() {
+                *o = off;
+            }
+        }
+        Ok(b)
     }
 
     fn sphere_material(&self, radius: f64, species: u16, pos: DVec3) -> Result<Material, SimError> {
@@ -326,23 +382,25 @@ impl Simulation {
     /// Sorts elements, builds neighbour lists and computes the initial forces.
     pub fn prepare(&mut self) -> Result<(), SimError> {
         let range = 2.0 * self.max_radius() + self.cfg.skin_m;
+        let longest = self.fibres.half_extent_m.iter().copied().fold(0.0, f64::max);
+        // Unique minimum images need 2 ranges (plus the body extent, as only centres of mass
+        // are wrapped); a fibre must not reach its own image (SPEC §6).
+        let need = (2.0 * range + 2.0 * longest).max(2.0 * longest + 2.0 * self.max_radius() + range);
         for a in 0..3 {
-            if self.cfg.periodic[a]
-                && self.cfg.box_len_m[a] < 2.0 * range
-                && !self.elements.is_empty()
-            {
+            if self.cfg.periodic[a] && self.cfg.box_len_m[a] < need && !self.elements.is_empty() {
                 return Err(SimError::invalid(
                     format!("domain.periodic_length[{a}]"),
                     format!(
-                        "{:.6e} m is below twice the interaction range ({:.6e} m): an element would meet its own image",
-                        self.cfg.box_len_m[a],
-                        2.0 * range
+                        "{:.6e} m is too short: it must be at least {:.6e} m (twice the interaction range, plus the longest fibre) so that no element meets its own periodic image",
+                        self.cfg.box_len_m[a], need
                     ),
                 ));
             }
         }
+        sync_fibre_elements(&mut self.elements, &self.fibres, true);
         self.rebuild();
         self.compute_forces();
+        self.fibres.gather(&self.elements.wrench, &self.elements.pos);
         self.ready = true;
         Ok(())
     }
@@ -359,16 +417,34 @@ impl Simulation {
     fn rebuild(&mut self) {
         let space = self.space();
         let n = self.elements.len();
-        let e = &mut self.elements;
-        for p in e.pos.iter_mut() {
+        let wrap = |p: &mut DVec3| {
             for a in 0..3 {
                 if space.periodic[a] {
                     p[a] = space.lo[a] + (p[a] - space.lo[a]).rem_euclid(space.len[a]);
                 }
             }
+        };
+        let e = &mut self.elements;
+        for (p, b) in e.pos.iter_mut().zip(&e.body) {
+            if *b == NO_BODY {
+                wrap(p);
+            }
         }
+        self.fibres.com.iter_mut().for_each(wrap);
+        sync_fibre_elements(e, &self.fibres, false);
+        let fibres = &self.fibres;
+        let reference = |i: usize| {
+            if e.body[i] == NO_BODY {
+                e.pos[i]
+            } else {
+                fibres.com[e.body[i] as usize]
+            }
+        };
+        let extent = fibres.half_extent_m.iter().copied().fold(0.0, f64::max);
         let range = 2.0 * e.radius.iter().copied().fold(0.0, f64::max) + self.cfg.skin_m;
-        let width = range.max(1e-12);
+        // A slab is one interaction range plus both bodies' extents wide, so that every pair
+        // joins the same or adjacent slabs even though bodies are placed by their centre.
+        let width = (range + 2.0 * extent).max(1e-12);
         let (x0, slabs) = if space.periodic[0] {
             let mut s = ((space.len.x / width).floor() as usize).max(1);
             if s > 1 && s % 2 == 1 {
@@ -376,12 +452,10 @@ impl Simulation {
             }
             (space.lo.x, s)
         } else {
-            let (lo, hi) = e
-                .pos
-                .iter()
-                .fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), p| {
-                    (l.min(p.x), h.max(p.x))
-                });
+            let (lo, hi) = (0..n).fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), i| {
+                let x = reference(i).x;
+                (l.min(x), h.max(x))
+            });
             if n == 0 {
                 (0.0, 1)
             } else {
@@ -393,8 +467,7 @@ impl Simulation {
         } else {
             width
         };
-        let slab_of =
-            |x: f64| (((x - x0) / slab_w).floor().max(0.0) as usize).min(slabs - 1) as u32;
+        let slab_of = |x: f64| (((x - x0) / slab_w).floor().max(0.0) as usize).min(slabs - 1) as u32;
         // Locality key inside a slab: a coarse cell of the interaction range, y-major.
         let cell_key = |p: DVec3| {
             let cy = ((p.y / width).floor() as i64 & 0xFFFFF) as u64;
@@ -402,11 +475,20 @@ impl Simulation {
             let cx = ((p.x / width).floor() as i64 & 0xFFFFF) as u64;
             (cy << 40) | (cz << 20) | cx
         };
-        let mut order: Vec<(u32, u64, u32, u32)> = (0..n)
-            .map(|i| (slab_of(e.pos[i].x), cell_key(e.pos[i]), e.tag[i], i as u32))
+        // Bodies stay contiguous and in axial (tag) order: group by body, then tag.
+        let mut order: Vec<(u32, u64, u64, u32, u32)> = (0..n)
+            .map(|i| {
+                let p = reference(i);
+                let group = if e.body[i] == NO_BODY {
+                    e.tag[i] as u64
+                } else {
+                    (1 << 32) | e.body[i] as u64
+                };
+                (slab_of(p.x), cell_key(p), group, e.tag[i], i as u32)
+            })
             .collect();
         order.par_sort_unstable();
-        let perm: Vec<u32> = order.iter().map(|o| o.3).collect();
+        let perm: Vec<u32> = order.iter().map(|o| o.4).collect();
         let slab: Vec<u32> = order.iter().map(|o| o.0).collect();
         let old_tags = e.tag.clone();
         // History rows are indexed by the old order: map them before permuting.
@@ -416,9 +498,12 @@ impl Simulation {
         for (i, &t) in e.tag.iter().enumerate() {
             self.tag_index[t as usize] = i as u32;
         }
-        self.movable = (0..n)
-            .map(|i| e.inv_mass[i] > 0.0 || e.body[i] != NO_BODY)
-            .collect();
+        for i in (0..n).rev() {
+            if e.body[i] != NO_BODY {
+                self.fibres.first[e.body[i] as usize] = i as u32;
+            }
+        }
+        self.movable = (0..n).map(|i| e.inv_mass[i] > 0.0 || e.body[i] != NO_BODY).collect();
         let fixed: Vec<bool> = self.movable.iter().map(|m| !m).collect();
         let input = BuildInput {
             pos: &e.pos,
@@ -464,7 +549,9 @@ impl Simulation {
         let wrench = &mut e.wrench;
         let wall_hist = &mut e.wall_hist;
         let t0 = std::time::Instant::now();
-        let wall_force = self.pool.install(|| forces::contact_forces(&pass, nl, wrench, wall_hist));
+        let wall_force = self
+            .pool
+            .install(|| forces::contact_forces(&pass, nl, wrench, wall_hist));
         self.timings.forces_s += t0.elapsed().as_secs_f64();
         self.wall_force_n = wall_force;
     }
@@ -487,7 +574,16 @@ impl Simulation {
         let skin_half2 = 0.25 * self.cfg.skin_m * self.cfg.skin_m;
         let e = &mut self.elements;
         let movable = &self.movable;
-        let needs_rebuild = self.pool.install(|| advance(e, movable, g, dt)) > skin_half2;
+        let fibres = &mut self.fibres;
+        let worst = self.pool.install(|| {
+            let spheres = advance(e, movable, g, dt);
+            if fibres.is_empty() {
+                return spheres;
+            }
+            fibres.advance(g, dt);
+            spheres.max(sync_fibre_elements(e, fibres, true))
+        });
+        let needs_rebuild = worst > skin_half2;
         for w in self.walls.iter_mut() {
             if let WallShape::Roller(r) = &mut w.0 {
                 r.centre_x_m += r.velocity_m_s.x * dt;
@@ -505,18 +601,44 @@ impl Simulation {
         let t_kick = std::time::Instant::now();
         let e = &mut self.elements;
         let movable = &self.movable;
-        self.pool.install(|| kick(e, movable, g, half));
+        let fibres = &mut self.fibres;
+        self.pool.install(|| {
+            kick(e, movable, g, half);
+            if !fibres.is_empty() {
+                fibres.gather(&e.wrench, &e.pos);
+                fibres.kick(g, half);
+                sync_fibre_elements(e, fibres, false);
+            }
+        });
         self.timings.integrate_s += t_kick.elapsed().as_secs_f64();
         self.time_s += dt;
         self.steps += 1;
     }
 
-    /// Advances `n` steps.
+    /// Advances `n` steps, all inside one hand-over to the pool.
     pub fn run(&mut self, n: u64) -> Result<(), SimError> {
-        for _ in 0..n {
-            self.step()?;
+        self.run_with(n, |_| true).map(|_| ())
+    }
+
+    /// Advances up to `max_steps` steps inside one hand-over to the pool, calling `observe`
+    /// after each; stops early when it returns false. Returns the steps taken.
+    pub fn run_with<F>(&mut self, max_steps: u64, mut observe: F) -> Result<u64, SimError>
+    where
+        F: FnMut(&mut Simulation) -> bool + Send,
+    {
+        if !self.ready {
+            self.prepare()?;
         }
-        Ok(())
+        let pool = self.pool.clone();
+        Ok(pool.install(|| {
+            for k in 0..max_steps {
+                self.step_in_pool();
+                if !observe(self) {
+                    return k + 1;
+                }
+            }
+            max_steps
+        }))
     }
 
     /// The neighbour list (for diagnostics and metrics).
@@ -531,10 +653,7 @@ impl Simulation {
 
     /// Heap bytes held by the state, lists and history (not the thread pool).
     pub fn heap_bytes(&self) -> usize {
-        self.elements.heap_bytes()
-            + self.nl.heap_bytes()
-            + self.movable.capacity()
-            + self.tag_index.capacity() * 4
+        self.elements.heap_bytes() + self.nl.heap_bytes() + self.movable.capacity() + self.tag_index.capacity() * 4
     }
 
     /// FNV-1a hash of every element's tag, position, velocity and angular velocity bits,
@@ -605,17 +724,59 @@ fn advance(e: &mut Elements, movable: &[bool], g: DVec3, dt: f64) -> f64 {
         .reduce(|| 0.0, f64::max)
 }
 
+/// Writes fibre elements' state from their fibres: position c + a·offset, velocity
+/// v + ω × r, angular velocity ω; with `with_pred`, also the predicted velocities. Returns the
+/// largest squared displacement of a fibre element since the last build.
+fn sync_fibre_elements(e: &mut Elements, f: &Fibres, with_pred: bool) -> f64 {
+    if f.is_empty() {
+        return 0.0;
+    }
+    let (body, offset, ref_pos) = (&e.body, &e.axial_offset_m, &e.ref_pos);
+    e.pos
+        .par_chunks_mut(CHUNK)
+        .zip(e.vel.par_chunks_mut(CHUNK))
+        .zip(e.omega.par_chunks_mut(CHUNK))
+        .zip(e.vel_pred.par_chunks_mut(CHUNK).zip(e.omega_pred.par_chunks_mut(CHUNK)))
+        .enumerate()
+        .map(|(c, (((pos, vel), omega), (vp, wp)))| {
+            let mut worst: f64 = 0.0;
+            for k in 0..pos.len() {
+                let i = c * CHUNK + k;
+                let b = body[i];
+                if b == NO_BODY {
+                    continue;
+                }
+                let b = b as usize;
+                let r = crate::bodies::axis(f.quat[b]) * offset[i];
+                pos[k] = f.com[b] + r;
+                vel[k] = f.vel[b] + f.omega[b].cross(r);
+                omega[k] = f.omega[b];
+                if with_pred {
+                    vp[k] = f.vel_pred[b] + f.omega_pred[b].cross(r);
+                    wp[k] = f.omega_pred[b];
+                }
+                worst = worst.max(pos[k].distance_squared(ref_pos[i]));
+            }
+            worst
+        })
+        .reduce(|| 0.0, f64::max)
+}
+
 /// Second half kick of free spheres: v ← v + ½Δt a_{n+1}.
 fn kick(e: &mut Elements, movable: &[bool], g: DVec3, half: f64) {
-    e.vel.par_chunks_mut(CHUNK).zip(e.omega.par_chunks_mut(CHUNK)).enumerate().for_each(|(c, (vel, omega))| {
-        let base = c * CHUNK;
-        for k in 0..vel.len() {
-            let i = base + k;
-            if e.body[i] == NO_BODY && movable[i] {
-                let wr = &e.wrench[i];
-                vel[k] += (wr.force * e.inv_mass[i] + g) * half;
-                omega[k] += wr.torque * (e.inv_inertia[i] * half);
+    e.vel
+        .par_chunks_mut(CHUNK)
+        .zip(e.omega.par_chunks_mut(CHUNK))
+        .enumerate()
+        .for_each(|(c, (vel, omega))| {
+            let base = c * CHUNK;
+            for k in 0..vel.len() {
+                let i = base + k;
+                if e.body[i] == NO_BODY && movable[i] {
+                    let wr = &e.wrench[i];
+                    vel[k] += (wr.force * e.inv_mass[i] + g) * half;
+                    omega[k] += wr.torque * (e.inv_inertia[i] * half);
+                }
             }
-        }
-    });
+        });
 }

@@ -154,12 +154,7 @@ pub fn jkr_checks() -> Vec<Check> {
             cohesion::pull_off_force(r_eff, w),
             0.01,
         ),
-        Check::rel(
-            "JKR separation overlap δ_c (m)",
-            last_bonded_overlap,
-            dc,
-            0.01,
-        ),
+        Check::rel("JKR separation overlap δ_c (m)", last_bonded_overlap, dc, 0.01),
     ]
 }
 
@@ -174,14 +169,7 @@ pub fn rolling_checks() -> Vec<Check> {
         rolling: true,
         clip_normal: false,
     };
-    let (mut sim, tag) = resting_sphere(
-        m,
-        r,
-        2.0,
-        model,
-        DVec3::new(v0, 0.0, 0.0),
-        DVec3::new(0.0, v0 / r, 0.0),
-    );
+    let (mut sim, tag) = resting_sphere(m, r, 2.0, model, DVec3::new(v0, 0.0, 0.0), DVec3::new(0.0, v0 / r, 0.0));
     let dt = sim.cfg.dt_s;
     let expected = 5.0 / 7.0 * m.rolling_friction * G;
     let t_stop = v0 / expected;
@@ -204,12 +192,7 @@ pub fn rolling_checks() -> Vec<Check> {
     let i = sim.tag_index_of(tag);
     let slope = fit_slope(&ts, &vs);
     vec![
-        Check::rel(
-            "rolling deceleration (m/s²) = (5/7) μ_r g",
-            -slope,
-            expected,
-            0.01,
-        ),
+        Check::rel("rolling deceleration (m/s²) = (5/7) μ_r g", -slope, expected, 0.01),
         Check::bound(
             "rolling: speed after stopping / v0",
             sim.elements.vel[i].x.abs() / v0,
@@ -265,12 +248,7 @@ pub fn sliding_checks() -> Vec<Check> {
     let i = sim.tag_index_of(tag);
     let e = &sim.elements;
     vec![
-        Check::rel(
-            "sliding deceleration (m/s²) = μ g",
-            -fit_slope(&ts, &vs),
-            mu * G,
-            0.01,
-        ),
+        Check::rel("sliding deceleration (m/s²) = μ g", -fit_slope(&ts, &vs), mu * G, 0.01),
         Check::rel(
             "sliding: rolling speed = 5/7 v0 (m/s)",
             e.vel[i].x,
@@ -344,10 +322,7 @@ fn gas_drift(dt_fraction: f64, bound: f64) -> Vec<Check> {
         sim.step().expect("step");
         steps += 1;
         let now = contacting_pairs(&sim);
-        collisions += now
-            .iter()
-            .filter(|p| prev.binary_search(p).is_err())
-            .count();
+        collisions += now.iter().filter(|p| prev.binary_search(p).is_err()).count();
         prev = now;
         if steps % 50 == 0 {
             worst = worst.max(((sim.energies().total() - e0) / e0).abs());
@@ -400,6 +375,7 @@ pub fn determinism_checks() -> Vec<Check> {
             cohesion: true,
             velocity_jitter_m_s: 0.2,
             seed: 5,
+            fibre_mass_fraction: 0.0,
         };
         let mut sim = case.build().expect("bench case");
         sim.run(400).expect("run");
@@ -409,10 +385,7 @@ pub fn determinism_checks() -> Vec<Check> {
     let mut out = vec![Check::holds("determinism: pool of 1 thread", t1 == 1)];
     for t in [2, 3, 7] {
         let (h, tt) = hash(t);
-        out.push(Check::holds(
-            format!("determinism: pool of {t} threads"),
-            tt == t,
-        ));
+        out.push(Check::holds(format!("determinism: pool of {t} threads"), tt == t));
         out.push(Check::holds(
             format!("determinism: hash with {t} threads equals 1 thread"),
             h == h1,

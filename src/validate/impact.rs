@@ -186,26 +186,13 @@ impl Impact {
         let setup = |sim: &mut Simulation| -> Result<(u32, Option<u32>), crate::SimError> {
             match self.b {
                 Some((_, rb)) => {
-                    let ta = sim.add_sphere(
-                        DVec3::new(-ra - 0.5 * gap, 0.0, 0.0),
-                        self.v_a,
-                        self.w_a,
-                        ra,
-                        0,
-                    )?;
-                    let tb = sim.add_sphere(
-                        DVec3::new(rb + 0.5 * gap, 0.0, 0.0),
-                        self.v_b,
-                        self.w_b,
-                        rb,
-                        1,
-                    )?;
+                    let ta = sim.add_sphere(DVec3::new(-ra - 0.5 * gap, 0.0, 0.0), self.v_a, self.w_a, ra, 0)?;
+                    let tb = sim.add_sphere(DVec3::new(rb + 0.5 * gap, 0.0, 0.0), self.v_b, self.w_b, rb, 1)?;
                     Ok((ta, Some(tb)))
                 }
                 None => {
                     sim.add_wall(WallShape::Substrate, self.wall.clone())?;
-                    let ta =
-                        sim.add_sphere(DVec3::new(0.0, 0.0, ra + gap), self.v_a, self.w_a, ra, 0)?;
+                    let ta = sim.add_sphere(DVec3::new(0.0, 0.0, ra + gap), self.v_a, self.w_a, ra, 0)?;
                     Ok((ta, None))
                 }
             }
@@ -265,22 +252,20 @@ impl Impact {
                 .position(|&o| o <= 0.0)
                 .map(|k| k + k0)
                 .unwrap_or(overlaps.len() - 1);
-            let t_start =
-                (k0 - 1) as f64 * dt + dt * (-overlaps[k0 - 1]) / (overlaps[k0] - overlaps[k0 - 1]);
-            let t_end =
-                (k1 - 1) as f64 * dt + dt * overlaps[k1 - 1] / (overlaps[k1 - 1] - overlaps[k1]);
+            let t_start = (k0 - 1) as f64 * dt + dt * (-overlaps[k0 - 1]) / (overlaps[k0] - overlaps[k0 - 1]);
+            let t_end = (k1 - 1) as f64 * dt + dt * overlaps[k1 - 1] / (overlaps[k1 - 1] - overlaps[k1]);
             r.duration_s = t_end - t_start;
             let peak = |v: &[f64]| {
-                let (km, _) =
-                    v.iter()
-                        .enumerate()
-                        .fold((0, f64::NEG_INFINITY), |(bk, bv), (k, &x)| {
-                            if x > bv {
-                                (k, x)
-                            } else {
-                                (bk, bv)
-                            }
-                        });
+                let (km, _) = v.iter().enumerate().fold(
+                    (0, f64::NEG_INFINITY),
+                    |(bk, bv), (k, &x)| {
+                        if x > bv {
+                            (k, x)
+                        } else {
+                            (bk, bv)
+                        }
+                    },
+                );
                 if km == 0 || km + 1 >= v.len() {
                     v[km]
                 } else {
@@ -317,8 +302,7 @@ impl Impact {
                 )
             }
             None => {
-                let e_star =
-                    1.0 / (ma.normal_compliance() + self.wall.material.normal_compliance());
+                let e_star = 1.0 / (ma.normal_compliance() + self.wall.material.normal_compliance());
                 (mass_a, ra, e_star, -self.v_a.z)
             }
         }
@@ -363,10 +347,7 @@ impl Impact {
         let va = self.v_a - n * (p_n / m_a) + j / m_a;
         let wa = self.w_a + (n * ra).cross(j) / i_a;
         let (vb, wb) = if self.b.is_some() {
-            (
-                self.v_b + n * (p_n / m_b) - j / m_b,
-                self.w_b + (n * rb).cross(j) / i_b,
-            )
+            (self.v_b + n * (p_n / m_b) - j / m_b, self.w_b + (n * rb).cross(j) / i_b)
         } else {
             (DVec3::ZERO, DVec3::ZERO)
         };
@@ -395,19 +376,14 @@ pub fn hertz_checks() -> Vec<Check> {
     m.restitution = 1.0;
     let cases = [
         ("sphere-sphere", Impact::pair((m, 25e-6), (m, 20e-6), 1.0)),
-        (
-            "sphere-wall",
-            Impact::on_wall((m, 25e-6), steel_wall(1.0), 1.0, 0.0),
-        ),
+        ("sphere-wall", Impact::on_wall((m, 25e-6), steel_wall(1.0), 1.0, 0.0)),
     ];
     let mut out = Vec::new();
     for (name, imp) in cases {
         out.extend(closed_form_checks(&format!("hertz {name}"), &imp, 0.01));
         let (m_star, r_star, e_star, v0) = imp.effective();
-        let t_exact = 2.0
-            * HERTZ_DURATION_INTEGRAL
-            * crate::contact::normal::hertz_max_overlap(m_star, r_star, e_star, v0)
-            / v0;
+        let t_exact =
+            2.0 * HERTZ_DURATION_INTEGRAL * crate::contact::normal::hertz_max_overlap(m_star, r_star, e_star, v0) / v0;
         let err = |f: f64| {
             let mut i = imp.clone();
             i.dt_fraction = f;
@@ -431,18 +407,8 @@ fn closed_form_checks(name: &str, imp: &Impact, tol: f64) -> Vec<Check> {
     let tc = crate::contact::normal::hertz_contact_duration(m_star, r_star, e_star, v0);
     let fmax = 4.0 / 3.0 * e_star * r_star.sqrt() * dmax.powf(1.5);
     vec![
-        Check::rel(
-            format!("{name}: contact duration (s)"),
-            r.duration_s,
-            tc,
-            tol,
-        ),
-        Check::rel(
-            format!("{name}: peak overlap (m)"),
-            r.max_overlap_m,
-            dmax,
-            tol,
-        ),
+        Check::rel(format!("{name}: contact duration (s)"), r.duration_s, tc, tol),
+        Check::rel(format!("{name}: peak overlap (m)"), r.max_overlap_m, dmax, tol),
         Check::rel(format!("{name}: peak force (N)"), r.max_force_n, fmax, tol),
     ]
 }
@@ -468,10 +434,7 @@ pub fn chung_ooi_normal() -> Vec<Check> {
             0.01,
         ));
     }
-    for (n, rho, e_mod, nu) in [
-        ("Al oxide", 4000.0, 3.8e11, 0.23),
-        ("cast iron", 7000.0, 1.0e11, 0.25),
-    ] {
+    for (n, rho, e_mod, nu) in [("Al oxide", 4000.0, 3.8e11, 0.23), ("cast iron", 7000.0, 1.0e11, 0.25)] {
         for e in [0.2, 0.4, 0.6, 0.8, 1.0] {
             let m = material(e_mod, nu, rho, e, 0.0);
             out.extend(restitution_pair(
@@ -499,10 +462,7 @@ fn restitution_pair(name: &str, imp: &Impact, want: f64, v0: f64) -> Vec<Check> 
     let fine = at_step(imp, FINE_FRACTION / imp.dt_fraction).v_a.z / v0;
     vec![
         Check::rel(
-            format!(
-                "{name} e_in={} model (Δt = {FINE_FRACTION} Δt_R)",
-                imp.a.0.restitution
-            ),
+            format!("{name} e_in={} model (Δt = {FINE_FRACTION} Δt_R)", imp.a.0.restitution),
             fine,
             want,
             0.005,
@@ -538,12 +498,7 @@ fn oblique_checks(name: &str, imp: &Impact, scale: f64, r: f64) -> Vec<Check> {
         // Richardson extrapolation of first-order runs at Δt/64 and Δt/128.
         let (a, b) = (at_step(imp, 1.0 / 64.0), at_step(imp, 1.0 / 128.0));
         let x = |p: DVec3, q: DVec3| 2.0 * q - p;
-        let converged = (
-            x(a.v_a, b.v_a),
-            x(a.w_a, b.w_a),
-            x(a.v_b, b.v_b),
-            x(a.w_b, b.w_b),
-        );
+        let converged = (x(a.v_a, b.v_a), x(a.w_a, b.w_a), x(a.v_b, b.v_b), x(a.w_b, b.w_b));
         (
             converged.0,
             converged.1,
@@ -554,13 +509,7 @@ fn oblique_checks(name: &str, imp: &Impact, scale: f64, r: f64) -> Vec<Check> {
         )
     };
     let mut out = vec![
-        Check::scaled(
-            format!("{name} v_t after ({how})"),
-            got.v_a.x,
-            ref_va.x,
-            scale,
-            tol,
-        ),
+        Check::scaled(format!("{name} v_t after ({how})"), got.v_a.x, ref_va.x, scale, tol),
         Check::scaled(
             format!("{name} ω·R after ({how})"),
             got.w_a.y * r,
@@ -620,12 +569,7 @@ pub fn chung_ooi_oblique() -> Vec<Check> {
     for ratio in [0.3, 1.0, 2.0, 4.0] {
         let mut imp = Impact::on_wall((al_oxide, r), rigid_wall(), 3.9, 0.0);
         imp.w_a = DVec3::new(0.0, ratio * 3.9 / r, 0.0);
-        out.extend(oblique_checks(
-            &format!("C&O 6 v_n=3.9 ωR/v_n={ratio}"),
-            &imp,
-            3.9,
-            r,
-        ));
+        out.extend(oblique_checks(&format!("C&O 6 v_n=3.9 ωR/v_n={ratio}"), &imp, 3.9, r));
     }
     out
 }
@@ -659,12 +603,7 @@ pub fn chung_ooi_pairs() -> Vec<Check> {
         let mut imp = Impact::pair((al_oxide, r), (al_oxide, r), 2.0 * v);
         imp.w_a = DVec3::new(0.0, ratio * v / r, 0.0);
         imp.w_b = imp.w_a;
-        out.extend(oblique_checks(
-            &format!("C&O 7 equal spins ωR/v={ratio}"),
-            &imp,
-            v,
-            r,
-        ));
+        out.extend(oblique_checks(&format!("C&O 7 equal spins ωR/v={ratio}"), &imp, v, r));
     }
     // 8: a spinning sphere striking a resting one.
     for ratio in [0.5, 5.0] {
@@ -672,12 +611,7 @@ pub fn chung_ooi_pairs() -> Vec<Check> {
         imp.v_a = DVec3::new(2.0 * v, 0.0, 0.0);
         imp.v_b = DVec3::ZERO;
         imp.w_a = DVec3::new(0.0, ratio * 2.0 * v / r, 0.0);
-        out.extend(oblique_checks(
-            &format!("C&O 8 striker ωR/v={ratio}"),
-            &imp,
-            2.0 * v,
-            r,
-        ));
+        out.extend(oblique_checks(&format!("C&O 8 striker ωR/v={ratio}"), &imp, 2.0 * v, r));
     }
     out
 }
@@ -700,12 +634,7 @@ pub fn restitution_checks() -> Vec<Check> {
         m.restitution = e;
         let mut imp = Impact::on_wall((m, 25e-6), steel_wall(1.0), 0.5, 0.0);
         imp.model.clip_normal = true;
-        out.extend(restitution_pair(
-            "restitution clipped (SPEC §4)",
-            &imp,
-            want,
-            0.5,
-        ));
+        out.extend(restitution_pair("restitution clipped (SPEC §4)", &imp, want, 0.5));
     }
     out
 }

@@ -4,6 +4,7 @@
 //! Each case returns [`Check`] rows; the tests assert them and the CLI prints them.
 
 pub mod cases;
+pub mod fibres;
 pub mod impact;
 
 use serde::Serialize;
@@ -42,13 +43,7 @@ impl Check {
     }
 
     /// Compares with an absolute scale: rel_error = |measured − expected| / scale.
-    pub fn scaled(
-        name: impl Into<String>,
-        measured: f64,
-        expected: f64,
-        scale: f64,
-        tolerance: f64,
-    ) -> Check {
+    pub fn scaled(name: impl Into<String>, measured: f64, expected: f64, scale: f64, tolerance: f64) -> Check {
         Check::make(
             name,
             measured,
@@ -60,22 +55,10 @@ impl Check {
 
     /// A yes/no property (measured 1 = holds).
     pub fn holds(name: impl Into<String>, ok: bool) -> Check {
-        Check::make(
-            name,
-            if ok { 1.0 } else { 0.0 },
-            1.0,
-            if ok { 0.0 } else { 1.0 },
-            0.0,
-        )
+        Check::make(name, if ok { 1.0 } else { 0.0 }, 1.0, if ok { 0.0 } else { 1.0 }, 0.0)
     }
 
-    fn make(
-        name: impl Into<String>,
-        measured: f64,
-        expected: f64,
-        rel_error: f64,
-        tolerance: f64,
-    ) -> Check {
+    fn make(name: impl Into<String>, measured: f64, expected: f64, rel_error: f64, tolerance: f64) -> Check {
         let pass = rel_error.is_finite() && rel_error <= tolerance && measured.is_finite();
         Check {
             name: name.into(),
@@ -143,17 +126,40 @@ pub fn all_cases() -> Vec<Case> {
             name: "determinism",
             run: cases::determinism_checks,
         },
+        Case {
+            name: "fibre-mass",
+            run: fibres::mass_properties,
+        },
+        Case {
+            name: "fibre-tumbling",
+            run: fibres::tumbling,
+        },
+        Case {
+            name: "fibre-resting",
+            run: fibres::resting,
+        },
+        Case {
+            name: "fibre-sliding",
+            run: fibres::sliding,
+        },
+        Case {
+            name: "fibre-struck",
+            run: fibres::struck,
+        },
+        Case {
+            name: "fibre-pairs",
+            run: fibres::fibre_pairs,
+        },
+        Case {
+            name: "fibre-determinism",
+            run: fibres::determinism,
+        },
     ]
 }
 
 /// Formats checks as an aligned text table.
 pub fn table(checks: &[Check]) -> String {
-    let w = checks
-        .iter()
-        .map(|c| c.name.len())
-        .max()
-        .unwrap_or(4)
-        .max(4);
+    let w = checks.iter().map(|c| c.name.len()).max().unwrap_or(4).max(4);
     let mut s = format!(
         "{:<w$}  {:>14}  {:>14}  {:>10}  {:>10}  pass\n",
         "name", "measured", "expected", "rel_error", "tolerance"

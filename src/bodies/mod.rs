@@ -1,0 +1,164 @@
+//! Rigid multi-sphere bodies: short carbon fibres (SPEC §3).
+//!
+//! A fibre is a straight chain of equal spheres along its body z axis. Its mass and inertia
+//! are those of the union of the spheres ([`inertia`]). A fibre is axisymmetric, so its free
+//! rotation is that of a symmetric top, which has an exact solution: the axis precesses
+//! about the (fixed) angular momentum L at |L|/I₁ while the body turns about its own axis
+//! at L₃(1/I₃ − 1/I₁). Rotation is integrated as kick (torque changes L) – exact free
+//! rotation over Δt – kick, the splitting of Dullweber, Leimkuhler & McLachlan (1997) with
+//! the free part solved exactly: it keeps |L| and the kinetic energy to rounding in
+//! torque-free motion, for any aspect ratio (I₃ ≈ I₁/200 at 180 µm), where an explicit
+//! Euler-equation update would need a step set by the fast axial spin.
+
+pub mod inertia;
+
+use crate::particles::Wrench;
+use glam::{DQuat, DVec3};
+use rayon::prelude::*;
+
+/// Struct-of-arrays state of every fibre. Index = the `body` value of its elements.
+#[derive(Clone, Debug, Default)]
+pub struct Fibres {
+    /// Centre of mass (m).
+    pub com: Vec<DVec3>,
+    /// Velocity of the centre of mass (m/s).
+    pub vel: Vec<DVec3>,
+    /// Angular momentum about the centre of mass, space frame (kg·m²/s).
+    pub ang_mom: Vec<DVec3>,
+    /// Angular velocity, space frame (rad/s), derived from L and the orientation.
+    pub omega: Vec<DVec3>,
+    /// Orientation: body → world; the fibre axis is the body z axis.
+    pub quat: Vec<DQuat>,
+    /// Mass (kg).
+    pub mass: Vec<f64>,
+    /// Transverse principal moment I₁ = I₂ (kg·m²).
+    pub inertia_transverse: Vec<f64>,
+    /// Axial principal moment I₃ (kg·m²).
+    pub inertia_axial: Vec<f64>,
+    /// Index of the first element (elements of a fibre are contiguous, in axial order).
+    pub first: Vec<u32>,
+    /// Number of elements.
+    pub count: Vec<u32>,
+    /// Net force and torque about the centre of mass of the current step.
+    pub wrench: Vec<Wrench>,
+    /// Velocity predicted to the end of the step (see `sim`).
+    pub vel_pred: Vec<DVec3>,
+    /// Angular velocity predicted to the end of the step.
+    pub omega_pred: Vec<DVec3>,
+    /// Half the distance between the end element centres (m).
+    pub half_extent_m: Vec<f64>,
+}
+
+/// Space-frame fibre axis of an orientation.
+#[inline]
+pub fn axis(q: DQuat) -> DVec3 {
+    q * DVec3::Z
+}
+
+/// ω = I⁻¹L for a symmetric top: L/I₁ + (1/I₃ − 1/I₁)(L·a)a.
+#[inline]
+pub fn omega_of(l: DVec3, q: DQuat, i1: f64, i3: f64) -> DVec3 {
+    let a = axis(q);
+    l / i1 + a * ((1.0 / i3 - 1.0 / i1) * l.dot(a))
+}
+
+/// Exact torque-free rotation of a symmetric top over `dt`.
+#[inline]
+pub fn rotate_free(q: DQuat, l: DVec3, i1: f64, i3: f64, dt: f64) -> DQuat {
+    let lm = l.length();
+    if lm == 0.0 {
+        return q;
+    }
+    let about_l = DQuat::from_axis_angle(l / lm, lm * dt / i1);
+    let l3 = l.dot(axis(q));
+    let about_axis = DQuat::from_rotation_z((1.0 / i3 - 1.0 / i1) * l3 * dt);
+    (about_l * q * about_axis).normalize()
+}
+
+impl Fibres {
+    /// Number of fibres.
+    pub fn len(&self) -> usize {
+        self.com.len()
+    }
+
+    /// True when there is no fibre.
+    pub fn is_empty(&self) -> bool {
+        self.com.is_empty()
+    }
+
+    /// First half kick, drift, exact free rotation and prediction (see `sim`).
+    pub fn advance(&mut self, g: DVec3, dt: f64) {
+        let half = 0.5 * dt;
+        let n = self.len();
+        let (i1s, i3s, mass, wrench) = (&self.inertia_transverse, &self.inertia_axial, &self.mass, &self.wrench);
+        self.com
+            .par_iter_mut()
+            .zip(self.vel.par_iter_mut())
+            .zip(self.ang_mom.par_iter_mut())
+            .zip(self.quat.par_iter_mut())
+            .zip(self.omega.par_iter_mut())
+            .zip(self.vel_pred.par_iter_mut().zip(self.omega_pred.par_iter_mut()))
+            .enumerate()
+            .with_min_len(256)
+            .for_each(|(b, (((((com, v), l), q), w), (vp, wp)))| {
+                let (i1, i3) = (i1s[b], i3s[b]);
+                let dv = (wrench[b].force / mass[b] + g) * half;
+                let dl = wrench[b].torque * half;
+                *v += dv;
+                *l += dl;
+                *com += *v * dt;
+                *q = rotate_free(*q, *l, i1, i3, dt);
+                *w = omega_of(*l, *q, i1, i3);
+                *vp = *v + dv;
+                *wp = omega_of(*l + dl, *q, i1, i3);
+            });
+        debug_assert_eq!(n, self.len());
+    }
+
+    /// Second half kick from the step's wrench.
+    pub fn kick(&mut self, g: DVec3, half: f64) {
+        let (i1s, i3s, mass, wrench, quat) = (
+            &self.inertia_transverse,
+            &self.inertia_axial,
+            &self.mass,
+            &self.wrench,
+            &self.quat,
+        );
+        self.vel
+            .par_iter_mut()
+            .zip(self.ang_mom.par_iter_mut())
+            .zip(self.omega.par_iter_mut())
+            .enumerate()
+            .with_min_len(256)
+            .for_each(|(b, ((v, l), w))| {
+                *v += (wrench[b].force / mass[b] + g) * half;
+                *l += wrench[b].torque * half;
+                *w = omega_of(*l, quat[b], i1s[b], i3s[b]);
+            });
+    }
+
+    /// Sums the element wrenches of each fibre (in element order) into the fibre's force and
+    /// its torque about the centre of mass.
+    pub fn gather(&mut self, element_wrench: &[Wrench], element_pos: &[DVec3]) {
+        let (first, count, com) = (&self.first, &self.count, &self.com);
+        self.wrench
+            .par_iter_mut()
+            .enumerate()
+            .with_min_len(256)
+            .for_each(|(b, w)| {
+                let mut acc = Wrench::default();
+                let f0 = first[b] as usize;
+                for i in f0..f0 + count[b] as usize {
+                    let ew = element_wrench[i];
+                    acc.force += ew.force;
+                    acc.torque += (element_pos[i] - com[b]).cross(ew.force) + ew.torque;
+                }
+                *w = acc;
+            });
+    }
+
+    /// Heap bytes held.
+    pub fn heap_bytes(&self) -> usize {
+        self.com.capacity() * (24 * 7 + 32 + 8 * 4 + 8 + 48)
+    }
+}
