@@ -11,6 +11,7 @@ pub mod error;
 pub mod material;
 pub mod neighbours;
 pub mod particles;
+pub mod render;
 pub mod rng;
 pub mod sim;
 pub mod validate;
