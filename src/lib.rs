@@ -9,11 +9,14 @@ pub mod bodies;
 pub mod contact;
 pub mod error;
 pub mod material;
+pub mod metrics;
 pub mod neighbours;
 pub mod particles;
 pub mod render;
 pub mod rng;
+pub mod scene;
 pub mod sim;
+pub mod spread;
 pub mod validate;
 pub mod walls;
 

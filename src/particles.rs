@@ -52,6 +52,8 @@ pub struct Elements {
     /// Signed distance of a fibre element's centre from its fibre's centre of mass along the
     /// fibre axis (m); 0 for a sphere.
     pub axial_offset_m: Vec<f64>,
+    /// Frozen by the active region: kept as a contact partner, not integrated (SPEC §6).
+    pub frozen: Vec<bool>,
     /// Position at the last neighbour-list build (for the skin criterion).
     pub ref_pos: Vec<DVec3>,
     /// Contact history with each wall, `walls` entries per element, element-major.
@@ -67,6 +69,12 @@ impl Elements {
     /// True when there are no elements.
     pub fn is_empty(&self) -> bool {
         self.pos.is_empty()
+    }
+
+    /// Keeps the elements with `keep[i]` (in order), dropping the others.
+    pub fn retain(&mut self, keep: &[bool], walls: usize) {
+        let order: Vec<u32> = (0..self.len() as u32).filter(|&i| keep[i as usize]).collect();
+        self.permute(&order, walls);
     }
 
     /// Reorders every per-element array: new index k holds old index `order[k]`.
@@ -90,6 +98,7 @@ impl Elements {
         apply(&mut self.body, order);
         apply(&mut self.axial_offset_m, order);
         apply(&mut self.ref_pos, order);
+        apply(&mut self.frozen, order);
         if walls > 0 {
             let old = std::mem::take(&mut self.wall_hist);
             self.wall_hist = order
@@ -130,6 +139,7 @@ impl Elements {
         self.body.push(body);
         self.axial_offset_m.push(0.0);
         self.ref_pos.push(pos);
+        self.frozen.push(false);
         self.wall_hist
             .extend(std::iter::repeat_n(ContactHistory::default(), walls));
     }

@@ -3,9 +3,12 @@
 use anyhow::Result;
 use clap::{Parser, Subcommand};
 use spreadscope::bench::{run_settle, SettleCase};
+use spreadscope::scene::{overrides::apply_set, presets, Scene};
+use spreadscope::spread::{PileState, SpreadRun, Stage};
 use spreadscope::validate;
 use spreadscope::SimError;
 use std::io::IsTerminal;
+use std::path::{Path, PathBuf};
 
 #[derive(Parser, Debug)]
 #[command(
@@ -20,6 +23,70 @@ struct Cli {
 
 #[derive(Subcommand, Debug)]
 enum Command {
+    /// Runs a spreading case headless and writes summary.json, CSVs and plots.
+    Run {
+        /// Scene file (TOML).
+        scene: Option<PathBuf>,
+        /// A built-in scene instead of a file.
+        #[arg(long)]
+        preset: Option<String>,
+        /// Output directory.
+        #[arg(long)]
+        out: PathBuf,
+        /// Threads of the simulation pool (default: all cores).
+        #[arg(long)]
+        threads: Option<usize>,
+        /// Override a scene field by its dotted path, e.g. roller.pattern=counter.
+        #[arg(long = "set", value_name = "KEY=VALUE")]
+        sets: Vec<String>,
+        /// Write the settled pile (before spreading) to this file.
+        #[arg(long)]
+        save_state: Option<PathBuf>,
+        /// Start from a settled pile saved by --save-state instead of generating one.
+        #[arg(long)]
+        from_state: Option<PathBuf>,
+    },
+    /// Simulates a scene up to a time and draws that frame offscreen to PNG.
+    Render {
+        /// Scene file (TOML).
+        scene: Option<PathBuf>,
+        /// A built-in scene.
+        #[arg(long)]
+        preset: Option<String>,
+        /// A saved pile (its scene is the preset named in it, or --preset).
+        #[arg(long)]
+        state: Option<PathBuf>,
+        /// Output PNG.
+        #[arg(long)]
+        out: PathBuf,
+        /// Camera: side, top, gap, iso.
+        #[arg(long, default_value = "iso")]
+        view: String,
+        /// Colouring: species, speed, ux, height, coordination.
+        #[arg(long, default_value = "species")]
+        color: String,
+        /// Draw the contact force network.
+        #[arg(long)]
+        forces: bool,
+        /// Image size WxH in pixels.
+        #[arg(long, default_value = "1280x720")]
+        size: String,
+        /// Simulated time to draw (s); default: the end of settling.
+        #[arg(long)]
+        time: Option<f64>,
+        /// Override a scene field, as for `run`.
+        #[arg(long = "set", value_name = "KEY=VALUE")]
+        sets: Vec<String>,
+        /// Threads of the simulation pool.
+        #[arg(long)]
+        threads: Option<usize>,
+    },
+    /// Lists the built-in scenes, or prints one as a complete scene file.
+    Presets {
+        /// Print this preset as a scene file.
+        #[arg(long)]
+        show: Option<String>,
+    },
     /// Runs the physics verification suite (closed forms, converged solutions).
     Validate {
         /// Print a JSON array instead of a table.
@@ -96,8 +163,248 @@ pub fn main() -> i32 {
     }
 }
 
+fn default_threads(threads: Option<usize>) -> Result<usize> {
+    let t = threads.unwrap_or_else(|| std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1));
+    if t == 0 || t > 1024 {
+        return Err(SimError::invalid("--threads", format!("{t} must be in 1..=1024")).into());
+    }
+    Ok(t)
+}
+
+/// Loads the scene from a file or a preset and applies the --set overrides in order.
+fn load_scene(file: Option<&Path>, preset: Option<&str>, sets: &[String]) -> Result<Scene> {
+    let mut scene = match (file, preset) {
+        (Some(_), Some(_)) => {
+            return Err(SimError::invalid("--preset", "give a scene file or --preset, not both").into())
+        }
+        (Some(f), None) => {
+            let text =
+                std::fs::read_to_string(f).map_err(|e| SimError::invalid("SCENE", format!("{}: {e}", f.display())))?;
+            Scene::from_toml(&text)?
+        }
+        (None, Some(p)) => presets::preset(p)?,
+        (None, None) => return Err(SimError::invalid("SCENE", "give a scene file or --preset NAME").into()),
+    };
+    for s in sets {
+        scene = apply_set(&scene, s)?;
+    }
+    Ok(scene)
+}
+
+fn run_cmd(
+    scene: Scene,
+    out: &Path,
+    threads: usize,
+    save_state: Option<&Path>,
+    from_state: Option<&Path>,
+) -> Result<i32> {
+    let start = std::time::Instant::now();
+    let mut run = match from_state {
+        Some(p) => SpreadRun::from_state(scene, PileState::load(p)?, threads)?,
+        None => SpreadRun::generate(scene, threads)?,
+    };
+    let bar = indicatif::ProgressBar::with_draw_target(Some(1000), indicatif::ProgressDrawTarget::stderr());
+    bar.set_style(
+        indicatif::ProgressStyle::with_template(
+            "{spinner} [{elapsed_precise}] {bar:30} {percent:>3}% {msg} (ETA {eta})",
+        )
+        .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
+    );
+    let mut saved = false;
+    let mut report_save = |run: &SpreadRun| -> Result<()> {
+        if let (Some(p), false, Some(pile)) = (save_state, saved, run.pile.as_ref()) {
+            if run.stage != Stage::Settling {
+                pile.save(p)?;
+                saved = true;
+            }
+        }
+        Ok(())
+    };
+    while run.stage != Stage::Done {
+        run.advance(2000)?;
+        report_save(&run)?;
+        let el = start.elapsed().as_secs_f64();
+        bar.set_position((run.progress() * 1000.0) as u64);
+        bar.set_message(format!(
+            "{} t={:.3} ms roller x={:.3} mm {:.2e} element-steps/s",
+            run.stage.name(),
+            run.sim.time_s * 1e3,
+            run.roller().centre_x_m * 1e3,
+            run.element_steps / el.max(1e-9)
+        ));
+    }
+    bar.finish_and_clear();
+    let wall_s = start.elapsed().as_secs_f64();
+    let fin = run.write_outputs(out, wall_s)?;
+    for w in &run.warnings {
+        eprintln!("warning: {w}");
+    }
+    println!(
+        "{}: {} pattern, v = {} mm/s, |ω| = {:.3} rad/s: packing density {:.4}, solid fraction {:.4}, roughness {:.2} µm, {} elements, {} steps, {:.1} s, {:.3e} element-steps/s; wrote {}",
+        run.scene.name,
+        run.scene.roller.pattern,
+        run.scene.roller.speed_mm_s,
+        run.scene.roller.omega_rad_s,
+        fin.packing_density,
+        fin.solid_fraction,
+        fin.heightmap.rms_roughness() * 1e6,
+        run.sim.elements.len(),
+        run.steps,
+        wall_s,
+        run.element_steps / wall_s.max(1e-9),
+        out.display()
+    );
+    Ok(0)
+}
+
+fn parse_size(s: &str) -> Result<(u32, u32)> {
+    let bad = || {
+        SimError::invalid(
+            "--size",
+            format!("`{s}` is not WxH with whole pixel counts, e.g. 1280x720"),
+        )
+    };
+    let (w, h) = s.split_once(['x', 'X']).ok_or_else(bad)?;
+    let w: u32 = w.trim().parse().map_err(|_| bad())?;
+    let h: u32 = h.trim().parse().map_err(|_| bad())?;
+    if w == 0 || h == 0 {
+        return Err(bad().into());
+    }
+    Ok((w, h))
+}
+
+#[allow(clippy::too_many_arguments)]
+fn render_cmd(
+    scene_file: Option<&Path>,
+    preset: Option<&str>,
+    state: Option<&Path>,
+    sets: &[String],
+    out: &Path,
+    view: &str,
+    color: &str,
+    forces: bool,
+    size: &str,
+    time: Option<f64>,
+    threads: usize,
+) -> Result<i32> {
+    use spreadscope::render::{render_to_image, save_png, ColorMode, RenderError, ViewOptions, ViewPreset};
+    let view_p = ViewPreset::from_name(view)
+        .ok_or_else(|| SimError::invalid("--view", format!("`{view}` is not one of side, top, gap, iso")))?;
+    let mode = ColorMode::from_name(color).ok_or_else(|| {
+        SimError::invalid(
+            "--color",
+            format!("`{color}` is not one of species, speed, ux, height, coordination"),
+        )
+    })?;
+    let (w, h) = parse_size(size)?;
+    if let Some(t) = time {
+        if !(t.is_finite() && t >= 0.0) {
+            return Err(SimError::invalid("--time", format!("{t} must be a finite number of seconds ≥ 0")).into());
+        }
+    }
+    let mut run = match state {
+        Some(p) => {
+            let pile = PileState::load(p)?;
+            let name = preset.map(str::to_string).unwrap_or_else(|| pile.scene.clone());
+            let scene = load_scene(scene_file, if scene_file.is_some() { None } else { Some(&name) }, sets)?;
+            SpreadRun::from_state(scene, pile, threads)?
+        }
+        None => SpreadRun::generate(load_scene(scene_file, preset, sets)?, threads)?,
+    };
+    match time {
+        Some(t) => {
+            while run.sim.time_s < t && run.stage != Stage::Done {
+                let left = ((t - run.sim.time_s) / run.sim.cfg.dt_s).ceil().max(1.0) as u64;
+                run.advance(left.min(2000))?;
+            }
+        }
+        None => {
+            while run.stage == Stage::Settling {
+                run.advance(2000)?;
+            }
+        }
+    }
+    let frame = run.render_frame(forces);
+    let mut opts = ViewOptions::preset(view_p, mode);
+    opts.show_forces = forces;
+    let img = match render_to_image(&frame, &opts, w, h) {
+        Ok(i) => i,
+        Err(
+            e @ (RenderError::SizeTooLarge { .. }
+            | RenderError::EmptySize { .. }
+            | RenderError::ReadbackTooLarge { .. }
+            | RenderError::BufferTooLarge { .. }),
+        ) => return Err(SimError::invalid("--size", e.to_string()).into()),
+        Err(e) => return Err(anyhow::anyhow!("rendering failed: {e}")),
+    };
+    save_png(&img, out).map_err(|e| anyhow::anyhow!("{e}"))?;
+    println!(
+        "wrote {} ({}x{}, t = {:.4} ms, {} elements)",
+        out.display(),
+        w,
+        h,
+        run.sim.time_s * 1e3,
+        run.sim.elements.len()
+    );
+    Ok(0)
+}
+
 fn dispatch(cli: Cli) -> Result<i32> {
     match cli.command {
+        Some(Command::Run {
+            scene,
+            preset,
+            out,
+            threads,
+            sets,
+            save_state,
+            from_state,
+        }) => {
+            let scene = load_scene(scene.as_deref(), preset.as_deref(), &sets)?;
+            run_cmd(
+                scene,
+                &out,
+                default_threads(threads)?,
+                save_state.as_deref(),
+                from_state.as_deref(),
+            )
+        }
+        Some(Command::Render {
+            scene,
+            preset,
+            state,
+            out,
+            view,
+            color,
+            forces,
+            size,
+            time,
+            sets,
+            threads,
+        }) => render_cmd(
+            scene.as_deref(),
+            preset.as_deref(),
+            state.as_deref(),
+            &sets,
+            &out,
+            &view,
+            &color,
+            forces,
+            &size,
+            time,
+            default_threads(threads)?,
+        ),
+        Some(Command::Presets { show }) => {
+            match show {
+                Some(name) => print!("{}", presets::preset(&name)?.to_toml()),
+                None => {
+                    for (name, desc) in presets::PRESETS {
+                        println!("{name}  {desc}");
+                    }
+                }
+            }
+            Ok(0)
+        }
         None => validate_cmd(false, None),
         Some(Command::Validate { json, only }) => validate_cmd(json, only),
         Some(Command::Bench {

@@ -47,6 +47,8 @@ pub struct Fibres {
     pub omega_pred: Vec<DVec3>,
     /// Half the distance between the end element centres (m).
     pub half_extent_m: Vec<f64>,
+    /// Frozen by the active region (not integrated, velocities zero).
+    pub frozen: Vec<bool>,
 }
 
 /// Space-frame fibre axis of an orientation.
@@ -90,7 +92,13 @@ impl Fibres {
     pub fn advance(&mut self, g: DVec3, dt: f64) {
         let half = 0.5 * dt;
         let n = self.len();
-        let (i1s, i3s, mass, wrench) = (&self.inertia_transverse, &self.inertia_axial, &self.mass, &self.wrench);
+        let (i1s, i3s, mass, wrench, frozen) = (
+            &self.inertia_transverse,
+            &self.inertia_axial,
+            &self.mass,
+            &self.wrench,
+            &self.frozen,
+        );
         self.com
             .par_iter_mut()
             .zip(self.vel.par_iter_mut())
@@ -101,6 +109,11 @@ impl Fibres {
             .enumerate()
             .with_min_len(256)
             .for_each(|(b, (((((com, v), l), q), w), (vp, wp)))| {
+                if frozen[b] {
+                    *vp = DVec3::ZERO;
+                    *wp = DVec3::ZERO;
+                    return;
+                }
                 let (i1, i3) = (i1s[b], i3s[b]);
                 let dv = (wrench[b].force / mass[b] + g) * half;
                 let dl = wrench[b].torque * half;
@@ -117,12 +130,13 @@ impl Fibres {
 
     /// Second half kick from the step's wrench.
     pub fn kick(&mut self, g: DVec3, half: f64) {
-        let (i1s, i3s, mass, wrench, quat) = (
+        let (i1s, i3s, mass, wrench, quat, frozen) = (
             &self.inertia_transverse,
             &self.inertia_axial,
             &self.mass,
             &self.wrench,
             &self.quat,
+            &self.frozen,
         );
         self.vel
             .par_iter_mut()
@@ -131,6 +145,9 @@ impl Fibres {
             .enumerate()
             .with_min_len(256)
             .for_each(|(b, ((v, l), w))| {
+                if frozen[b] {
+                    return;
+                }
                 *v += (wrench[b].force / mass[b] + g) * half;
                 *l += wrench[b].torque * half;
                 *w = omega_of(*l, quat[b], i1s[b], i3s[b]);
@@ -155,6 +172,41 @@ impl Fibres {
                 }
                 *w = acc;
             });
+    }
+
+    /// Keeps the fibres with `keep[b]`; returns the new index of each old fibre (u32::MAX
+    /// for removed ones).
+    pub fn retain(&mut self, keep: &[bool]) -> Vec<u32> {
+        fn apply<T: Copy>(v: &mut Vec<T>, keep: &[bool]) {
+            let old = std::mem::take(v);
+            *v = old.into_iter().zip(keep).filter(|(_, k)| **k).map(|(x, _)| x).collect();
+        }
+        apply(&mut self.com, keep);
+        apply(&mut self.vel, keep);
+        apply(&mut self.ang_mom, keep);
+        apply(&mut self.omega, keep);
+        apply(&mut self.quat, keep);
+        apply(&mut self.mass, keep);
+        apply(&mut self.inertia_transverse, keep);
+        apply(&mut self.inertia_axial, keep);
+        apply(&mut self.first, keep);
+        apply(&mut self.count, keep);
+        apply(&mut self.wrench, keep);
+        apply(&mut self.vel_pred, keep);
+        apply(&mut self.omega_pred, keep);
+        apply(&mut self.half_extent_m, keep);
+        apply(&mut self.frozen, keep);
+        let mut next = 0u32;
+        keep.iter()
+            .map(|&k| {
+                if k {
+                    next += 1;
+                    next - 1
+                } else {
+                    u32::MAX
+                }
+            })
+            .collect()
     }
 
     /// Heap bytes held.

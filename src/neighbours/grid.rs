@@ -25,35 +25,45 @@ pub struct Space {
 }
 
 impl Space {
-    /// Minimum-image image shift k ∈ {−1, 0, 1} per axis for the vector d = p_j − p_i: the
-    /// periodic image of j nearest to i is at p_j + k·len.
+    /// Minimum-image image shift k ∈ {−2, …, 2} per axis for the vector d = p_j − p_i: the
+    /// periodic image of j nearest to i is at p_j + k·len. (Only centres of mass are wrapped
+    /// into the box, so a fibre's elements may lie outside it and |k| can reach 2.)
     #[inline]
     pub fn image(&self, d: DVec3) -> [i8; 3] {
         let mut k = [0i8; 3];
         for a in 0..3 {
             if self.periodic[a] {
                 let l = self.len[a];
-                k[a] = (-(d[a] / l).round()).clamp(-1.0, 1.0) as i8;
+                k[a] = (-(d[a] / l).round()).clamp(-2.0, 2.0) as i8;
             }
         }
         k
     }
 
-    /// The 27 shift vectors indexed by [`shift_code`].
-    pub fn shift_table(&self) -> [DVec3; 27] {
-        let mut t = [DVec3::ZERO; 27];
+    /// The 125 shift vectors indexed by [`shift_code`].
+    pub fn shift_table(&self) -> [DVec3; SHIFTS] {
+        let mut t = [DVec3::ZERO; SHIFTS];
         for (c, s) in t.iter_mut().enumerate() {
-            let k = [(c / 9) as f64 - 1.0, ((c / 3) % 3) as f64 - 1.0, (c % 3) as f64 - 1.0];
+            let k = [(c / 25) as f64 - 2.0, ((c / 5) % 5) as f64 - 2.0, (c % 5) as f64 - 2.0];
             *s = DVec3::new(k[0] * self.len.x, k[1] * self.len.y, k[2] * self.len.z);
         }
         t
     }
 }
 
-/// Code 0..27 of an image shift; 13 is no shift; the reverse pair has code 26 − c.
+/// Number of image shift codes.
+pub const SHIFTS: usize = 125;
+
+/// Code 0..125 of an image shift; 62 is no shift; the reverse pair has code 124 − c.
 #[inline]
 pub fn shift_code(k: [i8; 3]) -> u8 {
-    ((k[0] + 1) * 9 + (k[1] + 1) * 3 + (k[2] + 1)) as u8
+    ((k[0] + 2) * 25 + (k[1] + 2) * 5 + (k[2] + 2)) as u8
+}
+
+/// The code of the reverse pair (j, i) of a pair (i, j) with code `c`.
+#[inline]
+pub fn reverse_code(c: u8) -> u8 {
+    (SHIFTS as u8 - 1) - c
 }
 
 /// One size level: sparse cells sorted by key.

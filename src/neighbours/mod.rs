@@ -18,7 +18,7 @@ pub mod grid;
 
 use crate::contact::ContactHistory;
 use glam::DVec3;
-use grid::{assign_levels, shift_code, Level, Space};
+use grid::{assign_levels, reverse_code, shift_code, Level, Space};
 use rayon::prelude::*;
 
 /// The half neighbour list in CSR form, with history and slab bounds.
@@ -38,6 +38,9 @@ pub struct NeighbourList {
     pub wraps: bool,
     /// Number of builds so far.
     pub builds: u64,
+    /// History to use at the next build instead of the current rows' (after elements were
+    /// removed or a state was loaded): sorted (pair key, history as seen from the lower tag).
+    pub pending: Option<Vec<(u64, ContactHistory)>>,
 }
 
 /// Inputs of a build that describe the elements (already sorted by slab).
@@ -62,13 +65,17 @@ pub struct BuildInput<'a> {
     pub skin: f64,
 }
 
-type Canon = (u64, ContactHistory);
+/// A contact history entry keyed by its sorted pair of element tags.
+pub type Canon = (u64, ContactHistory);
 
 impl NeighbourList {
     /// Rebuilds the list for the (sorted) elements, carrying history over from the previous
     /// list, whose rows were indexed by `old_tags`.
     pub fn rebuild(&mut self, input: &BuildInput, old_tags: &[u32]) {
-        let saved = self.canonical_history(old_tags);
+        let saved = match self.pending.take() {
+            Some(p) => p,
+            None => self.canonical_history(old_tags),
+        };
         let n = input.pos.len();
         let (level_of, r_max) = assign_levels(input.radius);
         let levels: Vec<Level> = (0..r_max.len())
@@ -107,7 +114,7 @@ impl NeighbourList {
                                 if owns(input, i, j) {
                                     out.push((i as u32, j as u32, code));
                                 } else {
-                                    out.push((j as u32, i as u32, 26 - code));
+                                    out.push((j as u32, i as u32, reverse_code(code)));
                                 }
                             }
                         });
@@ -161,8 +168,8 @@ impl NeighbourList {
     }
 
     /// Active history entries keyed by the sorted tag pair; ξ stored as seen from the
-    /// lower tag.
-    fn canonical_history(&self, tags: &[u32]) -> Vec<Canon> {
+    /// lower tag. `tags` are the tags of the rows' elements.
+    pub fn canonical_history(&self, tags: &[u32]) -> Vec<Canon> {
         if self.row_start.len() != tags.len() + 1 {
             return Vec::new();
         }
@@ -231,8 +238,9 @@ impl NeighbourList {
     }
 }
 
+/// Sorted key of a tag pair, and whether (a, b) is reversed relative to it.
 #[inline]
-fn pair_key(a: u32, b: u32) -> (u64, bool) {
+pub fn pair_key(a: u32, b: u32) -> (u64, bool) {
     if a < b {
         (((a as u64) << 32) | b as u64, false)
     } else {
@@ -246,13 +254,16 @@ fn pairable(input: &BuildInput, i: usize, j: usize) -> bool {
     !same_body && !(input.fixed[i] && input.fixed[j])
 }
 
-/// Owner rule: the element in the lower slab (cyclically: slab n−1 owns pairs with slab 0),
-/// the lower index within one slab.
+/// Owner rule: the element in the lower slab (with periodic x, cyclically: slab n−1 owns
+/// pairs with slab 0), the lower index within one slab.
 #[inline]
 fn owns(input: &BuildInput, i: usize, j: usize) -> bool {
     let (si, sj) = (input.slab[i] as usize, input.slab[j] as usize);
     if si == sj {
         return i < j;
+    }
+    if !input.space.periodic[0] {
+        return si < sj;
     }
     let n = input.slabs;
     if (si + 1) % n == sj {

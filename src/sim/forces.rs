@@ -45,7 +45,7 @@ pub(crate) struct PairPass<'a> {
     pub pairs: &'a PairTable,
     pub model: ContactModel,
     pub dt: f64,
-    pub shifts: [DVec3; 27],
+    pub shifts: [DVec3; crate::neighbours::grid::SHIFTS],
     pub walls: &'a [(WallShape, Vec<PairParams>)],
     /// Distance within which a bonded JKR wall contact is still evaluated (m).
     pub margin: f64,

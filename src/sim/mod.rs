@@ -10,6 +10,11 @@
 
 mod energy;
 pub(crate) mod forces;
+mod manage;
+mod report;
+
+pub use manage::{BodyKind, BodyView, Removed};
+pub use report::ContactRecord;
 
 pub use energy::Energies;
 
@@ -77,16 +82,16 @@ pub struct Simulation {
     pub cfg: SimConfig,
     /// Element state.
     pub elements: Elements,
-    species: Vec<Material>,
-    pairs: PairTable,
-    walls: Vec<(WallShape, Vec<PairParams>)>,
+    pub(crate) species: Vec<Material>,
+    pub(crate) pairs: PairTable,
+    pub(crate) walls: Vec<(WallShape, Vec<PairParams>)>,
     wall_materials: Vec<WallMaterial>,
-    nl: NeighbourList,
+    pub(crate) nl: NeighbourList,
     pool: std::sync::Arc<rayon::ThreadPool>,
     movable: Vec<bool>,
-    tag_index: Vec<u32>,
-    next_tag: u32,
-    ready: bool,
+    pub(crate) tag_index: Vec<u32>,
+    pub(crate) next_tag: u32,
+    pub(crate) ready: bool,
     /// Simulated time (s).
     pub time_s: f64,
     /// Steps taken.
@@ -288,6 +293,7 @@ impl Simulation {
         f.vel_pred.push(vel);
         f.omega_pred.push(omega);
         f.half_extent_m.push(0.5 * (n as f64 - 1.0) * spacing);
+        f.frozen.push(false);
         for k in 0..n {
             let off = (k as f64 - 0.5 * (n as f64 - 1.0)) * spacing;
             let r = a * off;
@@ -383,15 +389,21 @@ impl Simulation {
     pub fn prepare(&mut self) -> Result<(), SimError> {
         let range = 2.0 * self.max_radius() + self.cfg.skin_m;
         let longest = self.fibres.half_extent_m.iter().copied().fold(0.0, f64::max);
-        // Unique minimum images need 2 ranges (plus the body extent, as only centres of mass
-        // are wrapped); a fibre must not reach its own image (SPEC §6).
-        let need = (2.0 * range + 2.0 * longest).max(2.0 * longest + 2.0 * self.max_radius() + range);
+        // Unique minimum images need two interaction ranges; a fibre must not reach its own
+        // image: the longest fibre (2·half extent + D) + D + skin (SPEC §6).
+        let e = &self.elements;
+        let fibre_d = 2.0
+            * (0..e.len())
+                .filter(|&i| e.body[i] != NO_BODY)
+                .map(|i| e.radius[i])
+                .fold(0.0, f64::max);
+        let need = (2.0 * range).max(2.0 * longest + 2.0 * fibre_d + self.cfg.skin_m);
         for a in 0..3 {
             if self.cfg.periodic[a] && self.cfg.box_len_m[a] < need && !self.elements.is_empty() {
                 return Err(SimError::invalid(
                     format!("domain.periodic_length[{a}]"),
                     format!(
-                        "{:.6e} m is too short: it must be at least {:.6e} m (twice the interaction range, plus the longest fibre) so that no element meets its own periodic image",
+                        "{:.6e} m is too short: it must be at least {:.6e} m (twice the interaction range, and the longest fibre + its diameter + the skin) so that no element meets its own periodic image",
                         self.cfg.box_len_m[a], need
                     ),
                 ));
@@ -399,13 +411,18 @@ impl Simulation {
         }
         sync_fibre_elements(&mut self.elements, &self.fibres, true);
         self.rebuild();
-        self.compute_forces();
-        self.fibres.gather(&self.elements.wrench, &self.elements.pos);
+        // Forces are computed here only before the first step: mid-run (after freezing or
+        // removal) the last step's forces stand, since evaluating the laws again would add
+        // a second Δt of slip to every tangential spring.
+        if self.steps == 0 {
+            self.compute_forces();
+            self.fibres.gather(&self.elements.wrench, &self.elements.pos);
+        }
         self.ready = true;
         Ok(())
     }
 
-    fn space(&self) -> Space {
+    pub(crate) fn space(&self) -> Space {
         Space {
             lo: self.cfg.box_lo_m,
             len: self.cfg.box_len_m,
@@ -503,7 +520,9 @@ impl Simulation {
                 self.fibres.first[e.body[i] as usize] = i as u32;
             }
         }
-        self.movable = (0..n).map(|i| e.inv_mass[i] > 0.0 || e.body[i] != NO_BODY).collect();
+        self.movable = (0..n)
+            .map(|i| (e.inv_mass[i] > 0.0 || e.body[i] != NO_BODY) && !e.frozen[i])
+            .collect();
         let fixed: Vec<bool> = self.movable.iter().map(|m| !m).collect();
         let input = BuildInput {
             pos: &e.pos,

@@ -1,0 +1,681 @@
+//! Scene files (TOML): every parameter of the spreading case, in the paper's units with the
+//! unit in the field name, converted to SI at the edge (SPEC §1). Unknown fields are refused.
+//!
+//! `presets` holds the built-in scenes; `overrides` the `--set KEY=VALUE` dotted paths.
+
+pub mod overrides;
+pub mod presets;
+
+use crate::error::{check_positive, check_range, SimError};
+use crate::material::Material;
+use serde::{Deserialize, Serialize};
+
+/// A complete spreading scene.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Scene {
+    /// Scene name (reported in summary.json).
+    pub name: String,
+    /// One line saying what the scene is for and which shortcuts it takes.
+    pub description: String,
+    /// Seed of the powder generation.
+    pub seed: u64,
+    /// `default` (SPEC §2, PA12 and CF columns swapped back) or `paper-as-printed`; setting
+    /// it with `--set` reloads the material tables below from that set.
+    pub material_set: String,
+    /// Bulk and surface properties of both species (real, unscaled values).
+    pub materials: Materials,
+    /// Model switches and the stiffness shortcuts.
+    pub physics: Physics,
+    /// Powder: size distributions, mix and the pile.
+    pub powder: Powder,
+    /// Domain and bed region.
+    pub domain: Domain,
+    /// The roller.
+    pub roller: RollerSpec,
+    /// The substrate.
+    pub substrate: Substrate,
+    /// The active region (freezing bodies far behind the roller).
+    pub active_region: ActiveRegion,
+    /// Measurement settings.
+    pub output: Output,
+}
+
+/// One species' real (unscaled) properties.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Species {
+    /// Density (kg/m³).
+    pub density_kg_m3: f64,
+    /// Young's modulus, real (GPa); the simulated one is this / `physics.stiffness_scale`.
+    pub youngs_modulus_gpa: f64,
+    /// Poisson's ratio.
+    pub poisson_ratio: f64,
+    /// Sliding friction with its own species.
+    pub friction: f64,
+    /// Rolling friction.
+    pub rolling_friction: f64,
+    /// Restitution.
+    pub restitution: f64,
+    /// Surface energy from the paper's table, real (mJ/m²), used as the work of adhesion W
+    /// (or 2γ when `physics.work_of_adhesion = "2gamma"`).
+    pub surface_energy_mj_m2: f64,
+}
+
+/// Both species and their pair friction.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Materials {
+    /// PA12 spheres.
+    pub pa12: Species,
+    /// Carbon fibres.
+    pub cf: Species,
+    /// Sliding friction PA12–CF.
+    pub pair_friction: f64,
+    /// Walls (substrate, roller): steel, real Young's modulus (GPa).
+    pub wall_youngs_modulus_gpa: f64,
+    /// Walls' Poisson's ratio.
+    pub wall_poisson_ratio: f64,
+}
+
+/// Model switches and stiffness shortcuts (SPEC §4–§6).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Physics {
+    /// JKR cohesion between particles.
+    pub cohesion: bool,
+    /// Rolling resistance.
+    pub rolling_resistance: bool,
+    /// Clip the net repulsive normal force at zero.
+    pub clip_normal_force: bool,
+    /// E_simulated = E_real / stiffness_scale (the paper: 100).
+    pub stiffness_scale: f64,
+    /// How W follows the stiffness scale: `E` (W / scale, as the paper) or `E^2/5` (keeps the
+    /// JKR separation energy).
+    pub work_rule: String,
+    /// `table` (W = the table's value) or `2gamma` (W = twice it).
+    pub work_of_adhesion: String,
+    /// Cap on each species' real Young's modulus (GPa); 0 = no cap. E.g. 2.3 sets E_CF = E_PA12.
+    pub modulus_cap_gpa: f64,
+    /// Δt as a fraction of the Rayleigh step (≤ 1; above 0.4 is warned about).
+    pub dt_fraction: f64,
+    /// Verlet skin (µm).
+    pub skin_um: f64,
+    /// Gravity (m/s²).
+    pub gravity_m_s2: f64,
+}
+
+/// The powder and its pile.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Powder {
+    /// PA12 diameter distribution: `uniform` (in diameter).
+    pub pa12_distribution: String,
+    /// Smallest PA12 diameter (µm).
+    pub pa12_diameter_min_um: f64,
+    /// Largest PA12 diameter (µm).
+    pub pa12_diameter_max_um: f64,
+    /// Include carbon fibres.
+    pub fibres: bool,
+    /// Fibre diameter D_f (µm).
+    pub fibre_diameter_um: f64,
+    /// Shortest fibre (µm).
+    pub fibre_length_min_um: f64,
+    /// Longest fibre (µm).
+    pub fibre_length_max_um: f64,
+    /// Centre spacing of fibre elements (µm): D_f/2 by default; D_f/4 … D_f.
+    pub fibre_spacing_um: f64,
+    /// Mass fraction of PA12 (0.7 for the paper's 7:3).
+    pub pa12_mass_fraction: f64,
+    /// Expected packing density of the bed, to size the powder (ρ_d).
+    pub expected_packing_density: f64,
+    /// Powder mass = margin × the bed's mass at the expected density.
+    pub powder_margin: f64,
+    /// Length in x of the box the powder is generated in, in front of the roller (mm).
+    pub pile_length_mm: f64,
+    /// Solid fraction of the generation box (sets its height).
+    pub generation_solid_fraction: f64,
+    /// The pile has settled when the kinetic energy per body falls below this (J).
+    pub settle_kinetic_energy_per_body_j: f64,
+    /// Settling stops at this simulated time at the latest (ms).
+    pub settle_max_time_ms: f64,
+}
+
+/// Domain and bed region (SPEC §6).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Domain {
+    /// Length of the bed in x, from the pile's rear edge to the end of the substrate (mm).
+    pub length_mm: f64,
+    /// Periodic width in y (mm).
+    pub width_mm: f64,
+    /// Margin left out of the bed area at its start and end for the packing density (mm).
+    pub bed_margin_mm: f64,
+}
+
+/// The roller (SPEC §1).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RollerSpec {
+    /// `forward`, `counter` or `none`.
+    pub pattern: String,
+    /// Translation speed v (mm/s).
+    pub speed_mm_s: f64,
+    /// |ω| (rad/s); the pattern gives the sense.
+    pub omega_rad_s: f64,
+    /// Radius (mm).
+    pub radius_mm: f64,
+    /// Height of the lowest line above the substrate: the layer thickness h (µm).
+    pub gap_um: f64,
+    /// Friction with particles = factor × the species' μ_s.
+    pub friction_factor: f64,
+}
+
+/// The substrate (SPEC §6).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Substrate {
+    /// `plane` (flat plate) or `particles` (a frozen layer of PA12 spheres on the plane).
+    pub kind: String,
+    /// Friction with particles = factor × the species' μ_s.
+    pub friction_factor: f64,
+    /// Work of adhesion with particles, real (mJ/m²); 0 = none.
+    pub work_of_adhesion_mj_m2: f64,
+}
+
+/// Freezing of bodies at rest far behind the roller (SPEC §6).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ActiveRegion {
+    /// Freezing on.
+    pub enabled: bool,
+    /// Bodies further than this behind the roller's lowest line may freeze (mm).
+    pub freeze_distance_mm: f64,
+    /// ... when slower than this (mm/s).
+    pub rest_speed_mm_s: f64,
+}
+
+/// Measurement settings (SPEC §7).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Output {
+    /// Time between timeseries rows (ms).
+    pub interval_ms: f64,
+    /// Height-map cell (µm).
+    pub heightmap_cell_um: f64,
+    /// Region of interest in the roller frame, x' from (mm).
+    pub roi_x_min_mm: f64,
+    /// Region of interest x' to (mm).
+    pub roi_x_max_mm: f64,
+    /// Bin of the u_x field in x' and z (µm).
+    pub ux_bin_um: f64,
+    /// A deposited body is at rest below this speed (mm/s).
+    pub rest_speed_mm_s: f64,
+    /// ... for this long (ms).
+    pub rest_window_ms: f64,
+}
+
+/// Geometry derived from a scene (SI). x = 0 is the start of the bed (the pile's rear edge).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Layout {
+    /// Generation box start in x (m): just clear of the roller's front surface.
+    pub pile_x0_m: f64,
+    /// Generation box end in x (m).
+    pub pile_x1_m: f64,
+    /// Generation box top (m).
+    pub pile_top_m: f64,
+    /// Bed region start (m).
+    pub bed_x0_m: f64,
+    /// Bed region end (m): the end of the substrate.
+    pub bed_x1_m: f64,
+    /// Margin left out at both ends of the bed for the packing density (m).
+    pub bed_margin_m: f64,
+    /// Powder mass to generate (kg).
+    pub powder_mass_kg: f64,
+    /// Domain length (m).
+    pub length_m: f64,
+    /// Periodic width (m).
+    pub width_m: f64,
+    /// Layer thickness h (m).
+    pub gap_m: f64,
+    /// Roller lowest-line x while the pile settles (m), clear of the generation box.
+    pub roller_x0_m: f64,
+}
+
+/// Roller rotation pattern (SPEC §1).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Pattern {
+    /// ω_y > 0: the bottom surface moves against the travel direction.
+    Forward,
+    /// ω_y < 0: the bottom surface moves with the travel direction.
+    Counter,
+    /// ω_y = 0.
+    None,
+}
+
+impl Pattern {
+    /// Parses `forward` / `counter` / `none`.
+    pub fn parse(s: &str) -> Result<Pattern, SimError> {
+        match s {
+            "forward" => Ok(Pattern::Forward),
+            "counter" => Ok(Pattern::Counter),
+            "none" => Ok(Pattern::None),
+            other => Err(SimError::invalid(
+                "roller.pattern",
+                format!("`{other}` is not one of forward, counter, none"),
+            )),
+        }
+    }
+
+    /// The name used in scene files.
+    pub fn name(self) -> &'static str {
+        match self {
+            Pattern::Forward => "forward",
+            Pattern::Counter => "counter",
+            Pattern::None => "none",
+        }
+    }
+
+    /// Signed ω_y for |ω|.
+    pub fn omega_y(self, magnitude: f64) -> f64 {
+        match self {
+            Pattern::Forward => magnitude,
+            Pattern::Counter => -magnitude,
+            Pattern::None => 0.0,
+        }
+    }
+}
+
+/// The two material sets of SPEC §2.
+pub fn material_set(name: &str) -> Result<Materials, SimError> {
+    let pa12 = Species {
+        density_kg_m3: 1010.0,
+        youngs_modulus_gpa: 2.3,
+        poisson_ratio: 0.4,
+        friction: 0.3,
+        rolling_friction: 0.01,
+        restitution: 0.8,
+        surface_energy_mj_m2: 38.0,
+    };
+    let cf = Species {
+        density_kg_m3: 1760.0,
+        youngs_modulus_gpa: 230.0,
+        poisson_ratio: 0.3,
+        friction: 0.45,
+        rolling_friction: 0.01,
+        restitution: 0.5,
+        surface_energy_mj_m2: 32.0,
+    };
+    let walls = |pa12, cf| Materials {
+        pa12,
+        cf,
+        pair_friction: 0.4,
+        wall_youngs_modulus_gpa: 210.0,
+        wall_poisson_ratio: 0.3,
+    };
+    match name {
+        "default" => Ok(walls(pa12, cf)),
+        // The table as printed: the density, modulus and Poisson columns of PA12 and CF swapped.
+        "paper-as-printed" => Ok(walls(
+            Species {
+                density_kg_m3: cf.density_kg_m3,
+                youngs_modulus_gpa: cf.youngs_modulus_gpa,
+                poisson_ratio: cf.poisson_ratio,
+                ..pa12
+            },
+            Species {
+                density_kg_m3: pa12.density_kg_m3,
+                youngs_modulus_gpa: pa12.youngs_modulus_gpa,
+                poisson_ratio: pa12.poisson_ratio,
+                ..cf
+            },
+        )),
+        other => Err(SimError::invalid(
+            "material_set",
+            format!("`{other}` is not one of default, paper-as-printed"),
+        )),
+    }
+}
+
+impl Scene {
+    /// The scene as TOML (every field).
+    pub fn to_toml(&self) -> String {
+        toml::to_string(self).unwrap_or_else(|e| format!("# could not serialise the scene: {e}\n"))
+    }
+
+    /// Parses a scene file's text; unknown fields and bad values are refused with the field.
+    pub fn from_toml(text: &str) -> Result<Scene, SimError> {
+        let scene: Scene = toml::from_str(text).map_err(|e| toml_error(&e))?;
+        scene.validate()?;
+        Ok(scene)
+    }
+
+    /// Checks every value, naming the field and the allowed range.
+    pub fn validate(&self) -> Result<(), SimError> {
+        if self.material_set != "default" && self.material_set != "paper-as-printed" {
+            material_set(&self.material_set)?;
+        }
+        for (name, s) in [("pa12", &self.materials.pa12), ("cf", &self.materials.cf)] {
+            let f = |k: &str| format!("materials.{name}.{k}");
+            check_positive(&f("density_kg_m3"), s.density_kg_m3, "kg/m³")?;
+            check_positive(&f("youngs_modulus_gpa"), s.youngs_modulus_gpa, "GPa")?;
+            check_range(&f("poisson_ratio"), s.poisson_ratio, 0.0, 0.499, "")?;
+            check_range(&f("friction"), s.friction, 0.0, 10.0, "")?;
+            check_range(&f("rolling_friction"), s.rolling_friction, 0.0, 1.0, "")?;
+            check_range(&f("restitution"), s.restitution, 0.01, 1.0, "")?;
+            check_range(&f("surface_energy_mj_m2"), s.surface_energy_mj_m2, 0.0, 1e4, "mJ/m²")?;
+        }
+        check_range("materials.pair_friction", self.materials.pair_friction, 0.0, 10.0, "")?;
+        check_positive(
+            "materials.wall_youngs_modulus_gpa",
+            self.materials.wall_youngs_modulus_gpa,
+            "GPa",
+        )?;
+        check_range(
+            "materials.wall_poisson_ratio",
+            self.materials.wall_poisson_ratio,
+            0.0,
+            0.499,
+            "",
+        )?;
+        let p = &self.physics;
+        check_range("physics.stiffness_scale", p.stiffness_scale, 1.0, 1e6, "")?;
+        if p.work_rule != "E" && p.work_rule != "E^2/5" {
+            return Err(SimError::invalid(
+                "physics.work_rule",
+                format!("`{}` is not one of E, E^2/5", p.work_rule),
+            ));
+        }
+        if p.work_of_adhesion != "table" && p.work_of_adhesion != "2gamma" {
+            return Err(SimError::invalid(
+                "physics.work_of_adhesion",
+                format!("`{}` is not one of table, 2gamma", p.work_of_adhesion),
+            ));
+        }
+        check_range("physics.modulus_cap_gpa", p.modulus_cap_gpa, 0.0, 1e4, "GPa")?;
+        if !(p.dt_fraction > 0.0 && p.dt_fraction <= 1.0) {
+            return Err(SimError::invalid(
+                "physics.dt_fraction",
+                format!(
+                    "{} is outside (0, 1]: above 1 the Rayleigh criterion is violated",
+                    p.dt_fraction
+                ),
+            ));
+        }
+        check_range("physics.skin_um", p.skin_um, 0.01, 1000.0, "µm")?;
+        check_range("physics.gravity_m_s2", p.gravity_m_s2, 0.0, 1000.0, "m/s²")?;
+        let w = &self.powder;
+        if w.pa12_distribution != "uniform" {
+            return Err(SimError::invalid(
+                "powder.pa12_distribution",
+                format!("`{}` is not one of uniform", w.pa12_distribution),
+            ));
+        }
+        check_positive("powder.pa12_diameter_min_um", w.pa12_diameter_min_um, "µm")?;
+        check_range(
+            "powder.pa12_diameter_max_um",
+            w.pa12_diameter_max_um,
+            w.pa12_diameter_min_um,
+            1e4,
+            "µm",
+        )?;
+        check_positive("powder.fibre_diameter_um", w.fibre_diameter_um, "µm")?;
+        check_range(
+            "powder.fibre_length_min_um",
+            w.fibre_length_min_um,
+            w.fibre_diameter_um,
+            1e4,
+            "µm",
+        )?;
+        check_range(
+            "powder.fibre_length_max_um",
+            w.fibre_length_max_um,
+            w.fibre_length_min_um,
+            1e4,
+            "µm",
+        )?;
+        check_range(
+            "powder.fibre_spacing_um",
+            w.fibre_spacing_um,
+            0.25 * w.fibre_diameter_um,
+            w.fibre_diameter_um,
+            "µm",
+        )?;
+        check_range("powder.pa12_mass_fraction", w.pa12_mass_fraction, 0.0, 1.0, "")?;
+        if !w.fibres && w.pa12_mass_fraction < 1.0 {
+            return Err(SimError::invalid(
+                "powder.pa12_mass_fraction",
+                "must be 1 when powder.fibres = false",
+            ));
+        }
+        if w.fibres && w.pa12_mass_fraction == 1.0 {
+            return Err(SimError::invalid(
+                "powder.fibres",
+                "must be false when powder.pa12_mass_fraction = 1",
+            ));
+        }
+        check_range(
+            "powder.expected_packing_density",
+            w.expected_packing_density,
+            0.01,
+            1.0,
+            "",
+        )?;
+        check_range("powder.powder_margin", w.powder_margin, 0.1, 100.0, "")?;
+        check_positive("powder.pile_length_mm", w.pile_length_mm, "mm")?;
+        check_range(
+            "powder.generation_solid_fraction",
+            w.generation_solid_fraction,
+            0.01,
+            0.3,
+            "",
+        )?;
+        check_positive(
+            "powder.settle_kinetic_energy_per_body_j",
+            w.settle_kinetic_energy_per_body_j,
+            "J",
+        )?;
+        check_positive("powder.settle_max_time_ms", w.settle_max_time_ms, "ms")?;
+        let d = &self.domain;
+        check_positive("domain.length_mm", d.length_mm, "mm")?;
+        check_positive("domain.width_mm", d.width_mm, "mm")?;
+        check_range("domain.bed_margin_mm", d.bed_margin_mm, 0.0, d.length_mm, "mm")?;
+        let need_um = if w.fibres {
+            w.fibre_length_max_um + w.fibre_diameter_um + p.skin_um
+        } else {
+            0.0
+        };
+        let range_um = 2.0 * (w.pa12_diameter_max_um + p.skin_um);
+        let need_um = need_um.max(range_um);
+        if d.width_mm * 1000.0 <= need_um {
+            return Err(SimError::invalid(
+                "domain.width_mm",
+                format!(
+                    "{} mm is too narrow: the periodic width must exceed {:.3} mm (the longest fibre + D_f + skin, and twice the largest sphere's range) so that nothing meets its own image",
+                    d.width_mm,
+                    need_um / 1000.0
+                ),
+            ));
+        }
+        let r = &self.roller;
+        let pattern = Pattern::parse(&r.pattern)?;
+        check_range("roller.speed_mm_s", r.speed_mm_s, 0.0, 1e5, "mm/s")?;
+        check_range("roller.omega_rad_s", r.omega_rad_s, 0.0, 1e5, "rad/s")?;
+        if pattern == Pattern::None && r.omega_rad_s > 0.0 {
+            return Err(SimError::invalid(
+                "roller.omega_rad_s",
+                format!(
+                    "{} rad/s with roller.pattern = none: a non-rotating roller needs omega_rad_s = 0",
+                    r.omega_rad_s
+                ),
+            ));
+        }
+        check_positive("roller.radius_mm", r.radius_mm, "mm")?;
+        check_range("roller.gap_um", r.gap_um, 0.0, 1e5, "µm")?;
+        check_range("roller.friction_factor", r.friction_factor, 0.0, 100.0, "")?;
+        let s = &self.substrate;
+        if s.kind != "plane" && s.kind != "particles" {
+            return Err(SimError::invalid(
+                "substrate.kind",
+                format!("`{}` is not one of plane, particles", s.kind),
+            ));
+        }
+        check_range("substrate.friction_factor", s.friction_factor, 0.0, 100.0, "")?;
+        check_range(
+            "substrate.work_of_adhesion_mj_m2",
+            s.work_of_adhesion_mj_m2,
+            0.0,
+            1e4,
+            "mJ/m²",
+        )?;
+        let a = &self.active_region;
+        check_positive("active_region.freeze_distance_mm", a.freeze_distance_mm, "mm")?;
+        check_positive("active_region.rest_speed_mm_s", a.rest_speed_mm_s, "mm/s")?;
+        let o = &self.output;
+        check_positive("output.interval_ms", o.interval_ms, "ms")?;
+        check_range("output.heightmap_cell_um", o.heightmap_cell_um, 0.5, 1000.0, "µm")?;
+        check_range("output.roi_x_max_mm", o.roi_x_max_mm, o.roi_x_min_mm, 100.0, "mm")?;
+        check_range("output.ux_bin_um", o.ux_bin_um, 1.0, 1000.0, "µm")?;
+        check_positive("output.rest_speed_mm_s", o.rest_speed_mm_s, "mm/s")?;
+        check_positive("output.rest_window_ms", o.rest_window_ms, "ms")?;
+        self.layout()?;
+        Ok(())
+    }
+
+    /// Density of the paper's Eq. 8 denominator: 0.7 ρ_PA12 + 0.3 ρ_CF by the mass split.
+    pub fn reference_density(&self) -> f64 {
+        let f = self.powder.pa12_mass_fraction;
+        f * self.materials.pa12.density_kg_m3 + (1.0 - f) * self.materials.cf.density_kg_m3
+    }
+
+    /// The true density of the mixture (mass / solid volume).
+    pub fn true_density(&self) -> f64 {
+        let f = self.powder.pa12_mass_fraction;
+        1.0 / (f / self.materials.pa12.density_kg_m3 + (1.0 - f) / self.materials.cf.density_kg_m3)
+    }
+
+    /// x of the roller's front surface at height z, relative to its lowest line (m).
+    pub fn roller_front_m(&self, z: f64) -> f64 {
+        let r = self.roller.radius_mm * 1e-3;
+        let dz = r + self.roller.gap_um * 1e-6 - z;
+        if dz <= 0.0 {
+            r
+        } else {
+            (r * r - dz * dz).max(0.0).sqrt()
+        }
+    }
+
+    /// Derived geometry: pile box, bed region, powder mass (SI). x = 0 is the start of the
+    /// bed (the pile's rear edge); the bed runs to the domain length; the roller starts
+    /// behind the pile, clear of it.
+    pub fn layout(&self) -> Result<Layout, SimError> {
+        let h = self.roller.gap_um * 1e-6;
+        let width = self.domain.width_mm * 1e-3;
+        let length = self.domain.length_mm * 1e-3;
+        let pile_len = self.powder.pile_length_mm * 1e-3;
+        let margin = self.domain.bed_margin_mm * 1e-3;
+        let mass = self.powder.powder_margin
+            * self.powder.expected_packing_density
+            * length
+            * width
+            * h
+            * self.reference_density();
+        let solid = mass / self.true_density();
+        let height = solid / (self.powder.generation_solid_fraction * pile_len * width);
+        let top = height + 2.0 * self.powder.pa12_diameter_max_um * 1e-6;
+        let l = Layout {
+            pile_x0_m: 0.0,
+            pile_x1_m: pile_len,
+            pile_top_m: top,
+            bed_x0_m: 0.0,
+            bed_x1_m: length,
+            bed_margin_m: margin,
+            powder_mass_kg: mass,
+            length_m: length,
+            width_m: width,
+            gap_m: h,
+            roller_x0_m: -(self.roller_front_m(top) + 20e-6),
+        };
+        if pile_len > length {
+            return Err(SimError::invalid(
+                "powder.pile_length_mm",
+                format!(
+                    "{} mm is longer than the bed (domain.length_mm = {})",
+                    self.powder.pile_length_mm, self.domain.length_mm
+                ),
+            ));
+        }
+        if length <= 2.0 * margin {
+            return Err(SimError::invalid(
+                "domain.bed_margin_mm",
+                format!(
+                    "{} mm leaves no bed area: twice the margin must be below domain.length_mm = {}",
+                    self.domain.bed_margin_mm, self.domain.length_mm
+                ),
+            ));
+        }
+        Ok(l)
+    }
+
+    /// Signed ω_y of the roller (rad/s).
+    pub fn roller_omega_y(&self) -> f64 {
+        Pattern::parse(&self.roller.pattern)
+            .map(|p| p.omega_y(self.roller.omega_rad_s))
+            .unwrap_or(0.0)
+    }
+
+    /// Simulated species materials (SI): E and W scaled by the stiffness rule, E capped.
+    pub fn simulated_species(&self) -> [Material; 2] {
+        let p = &self.physics;
+        let conv = |s: &Species| {
+            let mut e_real = s.youngs_modulus_gpa * 1e9;
+            if p.modulus_cap_gpa > 0.0 {
+                e_real = e_real.min(p.modulus_cap_gpa * 1e9);
+            }
+            let w_real = s.surface_energy_mj_m2 * 1e-3 * if p.work_of_adhesion == "2gamma" { 2.0 } else { 1.0 };
+            Material {
+                density_kg_m3: s.density_kg_m3,
+                youngs_modulus_pa: e_real / p.stiffness_scale,
+                poisson_ratio: s.poisson_ratio,
+                restitution: s.restitution,
+                friction: s.friction,
+                rolling_friction: s.rolling_friction,
+                work_of_adhesion_j_m2: if p.cohesion { w_real * self.work_scale() } else { 0.0 },
+            }
+        };
+        [conv(&self.materials.pa12), conv(&self.materials.cf)]
+    }
+
+    /// The factor applied to real W: 1/scale (rule E) or scale^{−2/5} (rule E^2/5).
+    pub fn work_scale(&self) -> f64 {
+        if self.physics.work_rule == "E" {
+            1.0 / self.physics.stiffness_scale
+        } else {
+            self.physics.stiffness_scale.powf(-0.4)
+        }
+    }
+
+    /// Simulated wall material (steel, scaled like the particles).
+    pub fn simulated_wall(&self) -> Material {
+        Material {
+            density_kg_m3: 7800.0,
+            youngs_modulus_pa: self.materials.wall_youngs_modulus_gpa * 1e9 / self.physics.stiffness_scale,
+            poisson_ratio: self.materials.wall_poisson_ratio,
+            restitution: 1.0,
+            friction: 0.0,
+            rolling_friction: 0.0,
+            work_of_adhesion_j_m2: 0.0,
+        }
+    }
+}
+
+/// Maps a TOML error to the field it names (unknown field, wrong type).
+fn toml_error(e: &toml::de::Error) -> SimError {
+    let msg = e.message().to_string();
+    let field = msg
+        .split('`')
+        .nth(1)
+        .map(|s| s.to_string())
+        .unwrap_or_else(|| "scene".to_string());
+    SimError::invalid(field, msg.replace('\n', " "))
+}

@@ -1,0 +1,234 @@
+//! Managing bodies during a run: views of every body, freezing and waking (the active
+//! region of SPEC §6), removal of bodies that leave the domain, history export and import.
+
+use super::Simulation;
+use crate::contact::ContactHistory;
+use crate::neighbours::{pair_key, Canon};
+use crate::particles::NO_BODY;
+use glam::DVec3;
+
+/// What a body is.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum BodyKind {
+    /// A free PA12 sphere (element index).
+    Sphere(usize),
+    /// A fibre (fibre index).
+    Fibre(usize),
+    /// A fixed element (e.g. the frozen substrate layer), not counted as powder.
+    Fixed(usize),
+}
+
+/// One body's state, for metrics.
+#[derive(Clone, Copy, Debug)]
+pub struct BodyView {
+    /// Stable key: the tag of its (first) element.
+    pub key: u32,
+    /// What it is.
+    pub kind: BodyKind,
+    /// Centre of mass (m).
+    pub com: DVec3,
+    /// Velocity of the centre of mass (m/s).
+    pub vel: DVec3,
+    /// Mass (kg).
+    pub mass: f64,
+    /// Solid volume (m³).
+    pub volume: f64,
+    /// Frozen by the active region.
+    pub frozen: bool,
+}
+
+/// Bodies and mass removed by [`Simulation::remove_outside_x`].
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Removed {
+    /// PA12 spheres removed.
+    pub spheres: usize,
+    /// Fibres removed.
+    pub fibres: usize,
+    /// Their mass (kg).
+    pub mass_kg: f64,
+}
+
+impl Simulation {
+    /// Every body, spheres in element order then fibres in fibre order.
+    pub fn bodies(&self) -> Vec<BodyView> {
+        let e = &self.elements;
+        let mut out = Vec::with_capacity(e.len());
+        for i in 0..e.len() {
+            if e.body[i] != NO_BODY {
+                continue;
+            }
+            let rho = self.species[e.material[i] as usize].density_kg_m3;
+            let volume = 4.0 / 3.0 * std::f64::consts::PI * e.radius[i].powi(3);
+            let fixed = e.inv_mass[i] == 0.0;
+            out.push(BodyView {
+                key: e.tag[i],
+                kind: if fixed { BodyKind::Fixed(i) } else { BodyKind::Sphere(i) },
+                com: e.pos[i],
+                vel: e.vel[i],
+                mass: if fixed { rho * volume } else { e.mass[i] },
+                volume,
+                frozen: e.frozen[i],
+            });
+        }
+        let f = &self.fibres;
+        for b in 0..f.len() {
+            let first = f.first[b] as usize;
+            let rho = self.species[e.material[first] as usize].density_kg_m3;
+            out.push(BodyView {
+                key: e.tag[first],
+                kind: BodyKind::Fibre(b),
+                com: f.com[b],
+                vel: f.vel[b],
+                mass: f.mass[b],
+                volume: f.mass[b] / rho,
+                frozen: f.frozen[b],
+            });
+        }
+        out
+    }
+
+    /// Freezes (or wakes) spheres by element index and fibres by fibre index. Frozen bodies
+    /// keep their place as contact partners, stop being integrated (velocities zeroed), and
+    /// pairs of two frozen elements leave the neighbour list at the next step.
+    pub fn set_frozen(&mut self, spheres: &[usize], fibres: &[usize], frozen: bool) {
+        if spheres.is_empty() && fibres.is_empty() {
+            return;
+        }
+        let e = &mut self.elements;
+        for &i in spheres {
+            e.frozen[i] = frozen;
+            if frozen {
+                e.vel[i] = DVec3::ZERO;
+                e.omega[i] = DVec3::ZERO;
+            }
+        }
+        let f = &mut self.fibres;
+        for &b in fibres {
+            f.frozen[b] = frozen;
+            if frozen {
+                f.vel[b] = DVec3::ZERO;
+                f.ang_mom[b] = DVec3::ZERO;
+                f.omega[b] = DVec3::ZERO;
+            }
+            let first = f.first[b] as usize;
+            for i in first..first + f.count[b] as usize {
+                e.frozen[i] = frozen;
+                if frozen {
+                    e.vel[i] = DVec3::ZERO;
+                    e.omega[i] = DVec3::ZERO;
+                }
+            }
+        }
+        self.ready = false;
+    }
+
+    /// Removes every body whose centre of mass is outside [x_min, x_max] (whole fibres,
+    /// never loose elements); returns what was removed. Contact history of the rest is kept.
+    pub fn remove_outside_x(&mut self, x_min: f64, x_max: f64) -> Removed {
+        let mut removed = Removed::default();
+        let out_of = |x: f64| x < x_min || x > x_max;
+        let e = &self.elements;
+        let f = &self.fibres;
+        let keep_fibre: Vec<bool> = (0..f.len()).map(|b| !out_of(f.com[b].x)).collect();
+        let mut keep: Vec<bool> = vec![true; e.len()];
+        for i in 0..e.len() {
+            if e.body[i] == NO_BODY {
+                if out_of(e.pos[i].x) && e.inv_mass[i] > 0.0 {
+                    keep[i] = false;
+                    removed.spheres += 1;
+                    removed.mass_kg += e.mass[i];
+                }
+            } else if !keep_fibre[e.body[i] as usize] {
+                keep[i] = false;
+            }
+        }
+        for (b, k) in keep_fibre.iter().enumerate() {
+            if !k {
+                removed.fibres += 1;
+                removed.mass_kg += f.mass[b];
+            }
+        }
+        if removed.spheres == 0 && removed.fibres == 0 {
+            return removed;
+        }
+        let (pairs, walls) = self.export_history();
+        let nw = self.walls.len();
+        self.elements.retain(&keep, nw);
+        let remap = self.fibres.retain(&keep_fibre);
+        for b in self.elements.body.iter_mut() {
+            if *b != NO_BODY {
+                *b = remap[*b as usize];
+            }
+        }
+        let e = &self.elements;
+        let mut first_seen = vec![false; self.fibres.len()];
+        for i in 0..e.len() {
+            if e.body[i] != NO_BODY && !first_seen[e.body[i] as usize] {
+                first_seen[e.body[i] as usize] = true;
+                self.fibres.first[e.body[i] as usize] = i as u32;
+            }
+        }
+        self.import_history(pairs, &walls);
+        removed
+    }
+
+    /// Contact history: (pair key of the sorted tags, history as seen from the lower tag),
+    /// sorted; and each element's wall histories as (tag, wall, history).
+    pub fn export_history(&self) -> (Vec<Canon>, Vec<(u32, u8, ContactHistory)>) {
+        let pairs = match &self.nl.pending {
+            Some(p) => p.clone(),
+            None => self.nl.canonical_history(&self.elements.tag),
+        };
+        let nw = self.walls.len();
+        let e = &self.elements;
+        let mut walls = Vec::new();
+        for i in 0..e.len() {
+            for w in 0..nw {
+                let h = e.wall_hist[i * nw + w];
+                if h != ContactHistory::default() {
+                    walls.push((e.tag[i], w as u8, h));
+                }
+            }
+        }
+        (pairs, walls)
+    }
+
+    /// Sets the contact history from [`Simulation::export_history`]'s form (tags must match
+    /// the elements present); it takes effect at the next neighbour build.
+    pub fn import_history(&mut self, mut pairs: Vec<Canon>, walls: &[(u32, u8, ContactHistory)]) {
+        pairs.sort_unstable_by_key(|c| c.0);
+        self.nl.pending = Some(pairs);
+        let nw = self.walls.len();
+        let mut index = vec![u32::MAX; self.next_tag as usize];
+        for (i, &t) in self.elements.tag.iter().enumerate() {
+            index[t as usize] = i as u32;
+        }
+        for &(tag, w, h) in walls {
+            if let Some(&i) = index.get(tag as usize) {
+                if i != u32::MAX && (w as usize) < nw {
+                    self.elements.wall_hist[i as usize * nw + w as usize] = h;
+                }
+            }
+        }
+        self.ready = false;
+    }
+
+    /// The sorted key of two element tags (see [`Simulation::export_history`]).
+    pub fn history_key(a: u32, b: u32) -> u64 {
+        pair_key(a, b).0
+    }
+
+    /// Index of the element with `tag` without preparing (usize::MAX... clamped to 0 when
+    /// absent); valid between steps.
+    pub fn index_of_tag_readonly(&self, tag: u32) -> usize {
+        match self.tag_index.get(tag as usize) {
+            Some(&i) if i != u32::MAX && (i as usize) < self.elements.len() => i as usize,
+            _ => self.elements.tag.iter().position(|&t| t == tag).unwrap_or(0),
+        }
+    }
+
+    /// The next tag that will be assigned.
+    pub fn next_tag(&self) -> u32 {
+        self.next_tag
+    }
+}
