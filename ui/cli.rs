@@ -3,7 +3,7 @@
 use anyhow::Result;
 use clap::{Parser, Subcommand};
 use spreadscope::bench::{run_settle, SettleCase};
-use spreadscope::scene::{overrides::apply_set, presets, Scene};
+use spreadscope::scene::{overrides::apply_sets, presets, Scene};
 use spreadscope::spread::{PileState, SpreadRun, Stage};
 use spreadscope::validate;
 use spreadscope::SimError;
@@ -185,8 +185,8 @@ fn load_scene(file: Option<&Path>, preset: Option<&str>, sets: &[String]) -> Res
         (None, Some(p)) => presets::preset(p)?,
         (None, None) => return Err(SimError::invalid("SCENE", "give a scene file or --preset NAME").into()),
     };
-    for s in sets {
-        scene = apply_set(&scene, s)?;
+    if !sets.is_empty() {
+        scene = apply_sets(&scene, sets)?;
     }
     Ok(scene)
 }

@@ -3,9 +3,27 @@
 use super::{material_set, Scene};
 use crate::error::SimError;
 
-/// Applies `key=value` to the scene. The value is read as TOML (a number, `true`/`false`, or
-/// a bare word taken as a string). `material_set=NAME` also reloads the material tables.
+/// Applies every `key=value` in order, then validates the result once (so a combination
+/// may pass through values that are only valid together).
+pub fn apply_sets(scene: &Scene, assignments: &[String]) -> Result<Scene, SimError> {
+    let mut s = scene.clone();
+    for a in assignments {
+        s = set_unchecked(&s, a)?;
+    }
+    s.validate()?;
+    Ok(s)
+}
+
+/// Applies `key=value` to the scene and validates it. The value is read as TOML (a number,
+/// `true`/`false`, or a bare word taken as a string). `material_set=NAME` also reloads the
+/// material tables.
 pub fn apply_set(scene: &Scene, assignment: &str) -> Result<Scene, SimError> {
+    let s = set_unchecked(scene, assignment)?;
+    s.validate()?;
+    Ok(s)
+}
+
+fn set_unchecked(scene: &Scene, assignment: &str) -> Result<Scene, SimError> {
     let (key, raw) = assignment
         .split_once('=')
         .ok_or_else(|| SimError::invalid("--set", format!("`{assignment}` is not KEY=VALUE")))?;
@@ -57,7 +75,6 @@ pub fn apply_set(scene: &Scene, assignment: &str) -> Result<Scene, SimError> {
     if key == "material_set" {
         out.materials = material_set(&out.material_set)?;
     }
-    out.validate()?;
     Ok(out)
 }
 

@@ -101,7 +101,7 @@ impl Controls {
             color_mode: ColorMode::Species,
             show_forces: false,
             force_threshold_n: 0.0,
-            camera: Some(ViewPreset::Side),
+            camera: Some(ViewPreset::Gap),
             presets,
             file_text: String::new(),
             state_text: String::new(),

@@ -69,14 +69,15 @@ impl Gpu {
             .find(|f| matches!(f, wgpu::TextureFormat::Bgra8Unorm | wgpu::TextureFormat::Rgba8Unorm))
             .or_else(|| caps.formats.first().copied())
             .ok_or_else(|| ExplorerError::NoGpu("the surface offers no texture format".to_owned()))?;
-        eprintln!("TEMP present modes {:?} formats {:?}", caps.present_modes, caps.formats);
-        let present_mode = if let Ok(m) = std::env::var("TEMP_PRESENT") { match m.as_str() { "fifo" => wgpu::PresentMode::Fifo, "imm" => wgpu::PresentMode::Immediate, _ => wgpu::PresentMode::Mailbox } } else if caps.present_modes.contains(&wgpu::PresentMode::Mailbox) {
+        let present_mode = if caps.present_modes.contains(&wgpu::PresentMode::Mailbox) {
             wgpu::PresentMode::Mailbox
         } else {
             wgpu::PresentMode::AutoVsync
         };
+        // Copying the 3D view into the surface is cheaper than sampling it through egui.
+        let copy_dst = caps.usages & wgpu::TextureUsages::COPY_DST;
         let config = wgpu::SurfaceConfiguration {
-            usage: wgpu::TextureUsages::RENDER_ATTACHMENT,
+            usage: wgpu::TextureUsages::RENDER_ATTACHMENT | copy_dst,
             format,
             color_space: wgpu::SurfaceColorSpace::Auto,
             width: size.width.max(1),
@@ -100,6 +101,11 @@ impl Gpu {
     /// The first GPU error reported since the last call, if any.
     pub fn take_error(&self) -> Option<String> {
         self.errors.lock().map_or_else(|_| Some("GPU error handler poisoned".to_owned()), |mut e| e.take())
+    }
+
+    /// True when the surface can be a copy destination.
+    pub fn surface_takes_copies(&self) -> bool {
+        self.config.usage.contains(wgpu::TextureUsages::COPY_DST)
     }
 
     /// Reconfigures the surface for a new window size (ignored while minimised).
@@ -134,7 +140,8 @@ impl Gpu {
 /// An offscreen copy of the window: the final (egui) pass is drawn into it as well, then
 /// copied into a padded read-back buffer.
 pub struct Capture {
-    texture: wgpu::Texture,
+    /// The texture the frame is drawn into.
+    pub texture: wgpu::Texture,
     /// The view the egui pass draws into.
     pub view: wgpu::TextureView,
     buffer: wgpu::Buffer,
@@ -158,7 +165,9 @@ impl Capture {
             sample_count: 1,
             dimension: wgpu::TextureDimension::D2,
             format: config.format,
-            usage: wgpu::TextureUsages::RENDER_ATTACHMENT | wgpu::TextureUsages::COPY_SRC,
+            usage: wgpu::TextureUsages::RENDER_ATTACHMENT
+                | wgpu::TextureUsages::COPY_SRC
+                | wgpu::TextureUsages::COPY_DST,
             view_formats: &[],
         });
         let view = texture.create_view(&wgpu::TextureViewDescriptor::default());

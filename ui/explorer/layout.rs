@@ -40,13 +40,17 @@ pub fn layout_ui(ui: &mut egui::Ui, parts: UiParts<'_>, out: &mut Vec<UiAction>)
         fps,
         status,
     } = parts;
+    // No panel fill: the window is cleared to the panel colour (cheaper on a CPU rasterizer).
+    let frame = egui::Frame::side_top_panel(ui.style()).fill(Color32::TRANSPARENT);
     egui::Panel::left("controls")
+        .frame(frame)
         .exact_size(CONTROLS_W)
         .resizable(false)
         .show(ui, |ui| {
-            egui::ScrollArea::vertical().show(ui, |ui| controls_column(ui, controls, published, out));
+            if std::env::var_os("TEMP_NOCONTROLS").is_none() { egui::ScrollArea::vertical().show(ui, |ui| controls_column(ui, controls, published, out)); }
         });
     egui::Panel::bottom("stats")
+        .frame(frame)
         .resizable(false)
         .show(ui, |ui| {
             ui.horizontal_top(|ui| {
@@ -55,7 +59,7 @@ pub fn layout_ui(ui: &mut egui::Ui, parts: UiParts<'_>, out: &mut Vec<UiAction>)
                     stats_ui(ui, published, fps);
                 });
                 ui.separator();
-                ui.vertical(|ui| history.plots_ui(ui, PLOT_H));
+                if std::env::var_os("TEMP_NOPLOTS").is_none() { ui.vertical(|ui| history.plots_ui(ui, PLOT_H)); }
             });
         });
     egui::CentralPanel::no_frame().show(ui, |ui| {

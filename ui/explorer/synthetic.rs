@@ -149,7 +149,7 @@ impl SyntheticSim {
             mass: Vec::new(),
             force: Vec::new(),
             coordination: Vec::new(),
-            grid: CellGrid::new(0.0, DOMAIN_X_M, WIDTH_M, 1.5e-3, 72e-6),
+            grid: CellGrid::new(0.0, DOMAIN_X_M, WIDTH_M, 1.0e-3, 72e-6),
             contacts: 0,
             time_s: 0.0,
             steps: 0,

@@ -15,6 +15,7 @@ pub struct CellGrid {
     start: Vec<u32>,
     items: Vec<u32>,
     cell_of: Vec<u32>,
+    fill: Vec<u32>,
 }
 
 /// The 13 forward neighbours of a cell (the other 13 see this cell as theirs).
@@ -82,7 +83,8 @@ impl CellGrid {
         }
         self.items.clear();
         self.items.resize(positions.len(), 0);
-        let mut fill = self.start.clone();
+        self.fill.clone_from(&self.start);
+        let fill = &mut self.fill;
         for (i, &c) in self.cell_of.iter().enumerate() {
             let slot = &mut fill[c as usize];
             self.items[*slot as usize] = i as u32;
@@ -114,6 +116,9 @@ impl CellGrid {
                 for cx in 0..nx {
                     let here = self.index([cx, cy, cz]);
                     let own = &self.items[self.start[here] as usize..self.start[here + 1] as usize];
+                    if own.is_empty() {
+                        continue;
+                    }
                     for (k, &i) in own.iter().enumerate() {
                         for &j in &own[k + 1..] {
                             visit(i as usize, j as usize);

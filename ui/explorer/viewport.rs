@@ -1,7 +1,12 @@
 //! [`Viewport`]: the 3D view. The renderer draws into a texture sized to the view's rect
-//! (in physical pixels), which egui shows as an image; mouse drags orbit the free camera,
-//! right or middle drags pan it, the wheel zooms. A frame is prepared and drawn again only
-//! when the snapshot, the options, the camera or the size changed.
+//! (in physical pixels); mouse drags orbit the free camera, right or middle drags pan it,
+//! the wheel zooms. A frame is prepared and drawn again only when the snapshot, the
+//! options, the camera or the size changed.
+//!
+//! The texture reaches the window by a copy into the surface before egui draws over it
+//! ([`Composite::Copy`], the default: on a CPU rasterizer sampling a 700 × 400 image
+//! through egui costs more than drawing it), or, where the surface cannot be a copy
+//! destination, as an egui image ([`Composite::Image`]).
 
 use egui::{pos2, Rect, Sense};
 use spreadscope::render::{orbit_for, CameraChoice, OrbitCamera, RenderFrame, Renderer, ViewOptions, ViewPreset};
@@ -9,19 +14,31 @@ use spreadscope::render::{orbit_for, CameraChoice, OrbitCamera, RenderFrame, Ren
 use super::controls::{Controls, UiAction};
 use super::legend::legends_ui;
 
-/// The texture format of the 3D view: egui samples native textures as gamma-encoded
-/// `Rgba8Unorm`, and the renderer encodes sRGB in its shader for a non-sRGB target.
-pub const VIEW_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Rgba8Unorm;
+/// The texture format of the 3D view shown as an egui image: egui samples native textures
+/// as gamma-encoded `Rgba8Unorm`, and the renderer encodes sRGB in its shader for a
+/// non-sRGB target.
+pub const IMAGE_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Rgba8Unorm;
+
+/// How the 3D view's texture reaches the window.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Composite {
+    /// Copied into the surface (of this format) at the view's rect, before the egui pass.
+    Copy(wgpu::TextureFormat),
+    /// Drawn by egui as an image.
+    Image,
+}
 /// Wheel zoom per point of scroll.
 const ZOOM_PER_POINT: f64 = 0.003;
 
 struct Target {
+    texture: wgpu::Texture,
     view: wgpu::TextureView,
     size: (u32, u32),
 }
 
 /// The 3D view's renderer, texture and camera.
 pub struct Viewport {
+    composite: Composite,
     renderer: Renderer,
     target: Option<Target>,
     texture_id: Option<egui::TextureId>,
@@ -34,13 +51,18 @@ pub struct Viewport {
 }
 
 impl Viewport {
-    /// A view drawing through a new [`Renderer`] on `device`.
-    pub fn new(device: &wgpu::Device, queue: &wgpu::Queue) -> Self {
+    /// A view drawing through a new [`Renderer`] on `device`, composited as `composite`.
+    pub fn new(device: &wgpu::Device, queue: &wgpu::Queue, composite: Composite) -> Self {
+        let format = match composite {
+            Composite::Copy(f) => f,
+            Composite::Image => IMAGE_FORMAT,
+        };
         Self {
-            renderer: Renderer::new(device, queue, VIEW_FORMAT),
+            composite,
+            renderer: Renderer::new(device, queue, format),
             target: None,
             texture_id: None,
-            preset: Some(ViewPreset::Side),
+            preset: Some(ViewPreset::Gap),
             orbit: None,
             rect: Rect::NOTHING,
             pixels_per_point: 1.0,
@@ -177,6 +199,39 @@ impl Viewport {
         Ok(true)
     }
 
+    /// With [`Composite::Copy`], records the copy of the view into `dst` (the surface or a
+    /// screenshot of its size and format) at the view's rect; otherwise does nothing.
+    pub fn composite_into(&self, encoder: &mut wgpu::CommandEncoder, dst: &wgpu::Texture) {
+        let (Composite::Copy(_), Some(t)) = (self.composite, &self.target) else {
+            return;
+        };
+        let [x, y, _, _] = self.rect_px();
+        let w = t.size.0.min(dst.width().saturating_sub(x));
+        let h = t.size.1.min(dst.height().saturating_sub(y));
+        if w == 0 || h == 0 {
+            return;
+        }
+        encoder.copy_texture_to_texture(
+            t.texture.as_image_copy(),
+            wgpu::TexelCopyTextureInfo {
+                texture: dst,
+                mip_level: 0,
+                origin: wgpu::Origin3d { x, y, z: 0 },
+                aspect: wgpu::TextureAspect::All,
+            },
+            wgpu::Extent3d {
+                width: w,
+                height: h,
+                depth_or_array_layers: 1,
+            },
+        );
+    }
+
+    /// How the view reaches the window.
+    pub fn composite(&self) -> Composite {
+        self.composite
+    }
+
     fn resize(&mut self, device: &wgpu::Device, egui_renderer: &mut egui_wgpu::Renderer, size: (u32, u32)) {
         let texture = device.create_texture(&wgpu::TextureDescriptor {
             label: Some("explorer 3D view"),
@@ -188,18 +243,22 @@ impl Viewport {
             mip_level_count: 1,
             sample_count: 1,
             dimension: wgpu::TextureDimension::D2,
-            format: VIEW_FORMAT,
-            usage: wgpu::TextureUsages::RENDER_ATTACHMENT | wgpu::TextureUsages::TEXTURE_BINDING,
+            format: self.renderer.color_format(),
+            usage: wgpu::TextureUsages::RENDER_ATTACHMENT
+                | wgpu::TextureUsages::TEXTURE_BINDING
+                | wgpu::TextureUsages::COPY_SRC,
             view_formats: &[],
         });
         let view = texture.create_view(&wgpu::TextureViewDescriptor::default());
-        // One texel per pixel: nearest sampling keeps the picture exact.
-        let filter = wgpu::FilterMode::Nearest;
-        match self.texture_id {
-            Some(id) => egui_renderer.update_egui_texture_from_wgpu_texture(device, &view, filter, id),
-            None => self.texture_id = Some(egui_renderer.register_native_texture(device, &view, filter)),
+        if self.composite == Composite::Image {
+            // One texel per pixel: nearest sampling keeps the picture exact.
+            let filter = wgpu::FilterMode::Nearest;
+            match self.texture_id {
+                Some(id) => egui_renderer.update_egui_texture_from_wgpu_texture(device, &view, filter, id),
+                None => self.texture_id = Some(egui_renderer.register_native_texture(device, &view, filter)),
+            }
         }
-        self.target = Some(Target { view, size });
+        self.target = Some(Target { texture, view, size });
         self.drawn = None;
     }
 }

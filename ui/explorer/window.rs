@@ -12,16 +12,8 @@ use winit::window::Window;
 
 use super::error::ExplorerError;
 use super::gpu::{Capture, Gpu};
-use super::viewport::Viewport;
+use super::viewport::{Composite, Viewport};
 
-/// The colour the egui pass clears to (the light theme's panel grey; only visible before the
-/// first 3D frame).
-const CLEAR: wgpu::Color = wgpu::Color {
-    r: 0.93,
-    g: 0.93,
-    b: 0.93,
-    a: 1.0,
-};
 
 /// The window and everything drawn into it.
 pub struct WindowState {
@@ -72,9 +64,18 @@ impl WindowState {
             None,
             Some(max_side),
         );
-        let options = egui_wgpu::RendererOptions::default();
+        // Dithering costs a CPU rasterizer time per pixel and changes pixels frame to frame.
+        let options = egui_wgpu::RendererOptions {
+            dithering: false,
+            ..egui_wgpu::RendererOptions::default()
+        };
         let egui_renderer = egui_wgpu::Renderer::new(&gpu.device, gpu.config.format, options);
-        let viewport = Viewport::new(&gpu.device, &gpu.queue);
+        let composite = if gpu.surface_takes_copies() {
+            Composite::Copy(gpu.config.format)
+        } else {
+            Composite::Image
+        };
+        let viewport = Viewport::new(&gpu.device, &gpu.queue, composite);
         Ok(Self {
             window,
             gpu,
@@ -133,16 +134,23 @@ impl WindowState {
         let extra = self
             .egui_renderer
             .update_buffers(device, queue, &mut encoder, &primitives, &screen);
+        let clear = clear_color(self.egui_ctx.global_style().visuals.panel_fill, config.format);
+        let pass = Pass {
+            primitives: &primitives,
+            screen: &screen,
+            clear,
+        };
         let view = surface.texture.create_view(&wgpu::TextureViewDescriptor::default());
-        egui_pass(&mut encoder, &view, &self.egui_renderer, &primitives, &screen);
+        self.compose(&mut encoder, &surface.texture, &view, &pass);
         let copy = capture.then(|| {
             let c = Capture::new(device, config);
-            egui_pass(&mut encoder, &c.view, &self.egui_renderer, &primitives, &screen);
+            self.compose(&mut encoder, &c.texture, &c.view, &pass);
             c.copy(&mut encoder);
             c
         });
         lap(&mut self.stage_s[2]);
         queue.submit(extra.into_iter().chain([encoder.finish()]));
+        if std::env::var_os("TEMP_WAIT").is_some() { let _ = device.poll(wgpu::PollType::wait_indefinitely()); }
         lap(&mut self.stage_s[3]);
         self.window.pre_present_notify();
         queue.present(surface);
@@ -157,6 +165,23 @@ impl WindowState {
         Ok(Some(captured))
     }
 
+    /// Composes one target: the 3D view, then egui over it.
+    fn compose(&self, encoder: &mut wgpu::CommandEncoder, texture: &wgpu::Texture, view: &wgpu::TextureView, pass: &Pass<'_>) {
+        match self.viewport.composite() {
+            Composite::Copy(_) => {
+                // The panels have no fill: the clear is their background.
+                drop(begin(encoder, view, wgpu::LoadOp::Clear(pass.clear)));
+                self.viewport.composite_into(encoder, texture);
+                let mut rp = begin(encoder, view, wgpu::LoadOp::Load);
+                self.egui_renderer.render(&mut rp, pass.primitives, pass.screen);
+            }
+            Composite::Image => {
+                let mut rp = begin(encoder, view, wgpu::LoadOp::Clear(pass.clear));
+                self.egui_renderer.render(&mut rp, pass.primitives, pass.screen);
+            }
+        }
+    }
+
     /// Uploads egui's new and changed textures (its font atlas, mostly).
     fn apply_textures(&mut self, output: &mut egui::FullOutput) {
         let (device, queue) = (&self.gpu.device, &self.gpu.queue);
@@ -168,15 +193,16 @@ impl WindowState {
     }
 }
 
-/// One egui pass over `target`, cleared first.
-fn egui_pass(
-    encoder: &mut wgpu::CommandEncoder,
-    target: &wgpu::TextureView,
-    renderer: &egui_wgpu::Renderer,
-    primitives: &[egui::ClippedPrimitive],
-    screen: &egui_wgpu::ScreenDescriptor,
-) {
-    let mut pass = encoder
+/// What the egui pass draws.
+struct Pass<'a> {
+    primitives: &'a [egui::ClippedPrimitive],
+    screen: &'a egui_wgpu::ScreenDescriptor,
+    clear: wgpu::Color,
+}
+
+/// A colour pass over `target` (no depth).
+fn begin(encoder: &mut wgpu::CommandEncoder, target: &wgpu::TextureView, load: wgpu::LoadOp<wgpu::Color>) -> wgpu::RenderPass<'static> {
+    encoder
         .begin_render_pass(&wgpu::RenderPassDescriptor {
             label: Some("explorer egui"),
             color_attachments: &[Some(wgpu::RenderPassColorAttachment {
@@ -184,7 +210,7 @@ fn egui_pass(
                 depth_slice: None,
                 resolve_target: None,
                 ops: wgpu::Operations {
-                    load: wgpu::LoadOp::Clear(CLEAR),
+                    load,
                     store: wgpu::StoreOp::Store,
                 },
             })],
@@ -193,6 +219,25 @@ fn egui_pass(
             occlusion_query_set: None,
             multiview_mask: None,
         })
-        .forget_lifetime();
-    renderer.render(&mut pass, primitives, screen);
+        .forget_lifetime()
+}
+
+/// An egui colour as the clear value of a target of `format` (linear for sRGB formats).
+fn clear_color(c: egui::Color32, format: wgpu::TextureFormat) -> wgpu::Color {
+    let ch = |v: u8| {
+        let x = f64::from(v) / 255.0;
+        if !format.is_srgb() {
+            x
+        } else if x <= 0.04045 {
+            x / 12.92
+        } else {
+            ((x + 0.055) / 1.055).powf(2.4)
+        }
+    };
+    wgpu::Color {
+        r: ch(c.r()),
+        g: ch(c.g()),
+        b: ch(c.b()),
+        a: 1.0,
+    }
 }
