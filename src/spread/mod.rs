@@ -487,6 +487,7 @@ impl SpreadRun {
             fresh.warnings = warnings;
             fresh.element_steps = self.element_steps;
             fresh.steps = self.steps;
+            fresh.sim.timings = self.sim.timings;
             *self = fresh;
         }
         Ok(())

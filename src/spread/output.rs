@@ -194,6 +194,13 @@ impl SpreadRun {
             "simulated_time_s": self.sim.time_s,
             "wall_s": wall_s,
             "element_steps_per_s": if wall_s > 0.0 { self.element_steps / wall_s } else { 0.0 },
+            "time_breakdown_s": {
+                "neighbour_builds": self.sim.timings.rebuild_s,
+                "contact_forces": self.sim.timings.forces_s,
+                "integration": self.sim.timings.integrate_s,
+                "measurements_and_rest": (wall_s - self.sim.timings.rebuild_s - self.sim.timings.forces_s - self.sim.timings.integrate_s).max(0.0),
+                "neighbour_builds_count": self.sim.neighbours().builds,
+            },
             "seed": s.seed,
             "material_set": s.material_set,
             "substrate": s.substrate.kind,
