@@ -327,6 +327,8 @@ fn render_cmd(
     let frame = run.render_frame(forces);
     let mut opts = ViewOptions::preset(view_p, mode);
     opts.show_forces = forces;
+    // Seen from above, the roller would hide the bed under it (Fig. 4 shows the bed alone).
+    opts.show_roller = view_p != ViewPreset::Top;
     let img = match render_to_image(&frame, &opts, w, h) {
         Ok(i) => i,
         Err(

@@ -121,6 +121,38 @@ pub fn domain_bounds(frame: &RenderFrame) -> Aabb {
     )
 }
 
+/// What the side and iso views frame: the domain and elements, and the part of the roller
+/// that reaches down into the powder (its surface below twice the powder's top, or the
+/// layer), so a 5 mm roller does not dwarf a 0.1 mm layer.
+pub fn working_bounds(frame: &RenderFrame) -> Aabb {
+    let elements = element_bounds(frame);
+    if elements.is_empty() {
+        return scene_bounds(frame);
+    }
+    let mut b = domain_bounds(frame);
+    b.add_box(&elements);
+    if let Some(r) = frame.roller.filter(|r| r.is_drawable()) {
+        let rad = f64::from(r.radius_m.abs());
+        let (cx, cz) = (f64::from(r.centre_x_m), f64::from(r.centre_z_m));
+        let top = elements.max.z;
+        let z_clip = (2.0 * top).max(3.0 * f64::from(frame.domain.layer_m)).min(cz + rad);
+        let dz = cz - z_clip;
+        let half = if dz.abs() < rad { (rad * rad - dz * dz).sqrt() } else { 0.0 };
+        let lowest = cz - rad;
+        if z_clip > lowest {
+            b.add_box(&Aabb::new(
+                DVec3::new(cx - half, 0.0, lowest),
+                DVec3::new(cx + half, f64::from(frame.domain.y_width_m), z_clip),
+            ));
+        }
+    }
+    let size = b.size().max_element();
+    if !(size.is_finite() && size > 0.0) {
+        return scene_bounds(frame);
+    }
+    b
+}
+
 /// Everything a frame shows: elements, roller and domain.
 pub fn scene_bounds(frame: &RenderFrame) -> Aabb {
     let mut b = domain_bounds(frame);

@@ -3,7 +3,7 @@
 
 use glam::DVec3;
 
-use crate::render::bounds::{domain_bounds, element_bounds, scene_bounds, Aabb};
+use crate::render::bounds::{domain_bounds, element_bounds, scene_bounds, working_bounds, Aabb};
 use crate::render::camera::{Camera, Projection};
 use crate::render::frame::RenderFrame;
 use crate::render::orbit::OrbitCamera;
@@ -69,8 +69,8 @@ pub fn orbit_for(preset: &ViewPreset, frame: &RenderFrame, aspect: f64) -> Orbit
     } else {
         1.0
     };
-    let bounds = scene_bounds(frame);
-    let distance = 4.0 * bounds.radius();
+    let bounds = working_bounds(frame);
+    let distance = 4.0 * scene_bounds(frame).radius();
     match preset {
         ViewPreset::Side => {
             let (centre, height) = fit_rect([bounds.min.x, bounds.max.x], [bounds.min.z, bounds.max.z], aspect, 1.05);

@@ -77,7 +77,7 @@ impl SpreadRun {
                 angle_rad: r.angle_rad as f32,
             }),
             domain: DomainBox {
-                x_min_m: self.layout.roller_x0_m.min(0.0) as f32,
+                x_min_m: 0.0,
                 x_max_m: self.layout.length_m as f32,
                 y_width_m: self.layout.width_m as f32,
                 layer_m: self.layout.gap_m as f32,

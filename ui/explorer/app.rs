@@ -43,6 +43,8 @@ pub enum ShotTarget {
 pub struct AppSettings {
     /// Inner size of the window, logical pixels.
     pub window_size: [u32; 2],
+    /// The first camera preset.
+    pub view: spreadscope::render::ViewPreset,
     /// Close after this long (from the first frame).
     pub exit_after: Option<Duration>,
     /// Write the last frame here before closing.
@@ -78,13 +80,14 @@ impl App {
     /// An app over a running simulation thread.
     pub fn new(settings: AppSettings, sim: SimThread, hooks: Option<TestHooks>, presets: Vec<String>) -> Self {
         let published = sim.latest().latest().unwrap_or_default();
+        let controls = Controls::new(presets, settings.view);
         Self {
             settings,
             sim,
             hooks,
             win: None,
             error: None,
-            controls: Controls::new(presets),
+            controls,
             history: History::default(),
             published,
             sequence: 0,
@@ -292,7 +295,10 @@ impl ApplicationHandler for App {
             return;
         }
         match WindowState::open(event_loop, self.settings.window_size, self.settings.verbose) {
-            Ok(win) => self.win = Some(win),
+            Ok(mut win) => {
+                win.viewport.set_camera(Some(self.settings.view), &self.published.snapshot.frame);
+                self.win = Some(win);
+            }
             Err(e) => self.fail(event_loop, e),
         }
     }

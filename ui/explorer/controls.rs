@@ -91,8 +91,9 @@ struct Touched {
 }
 
 impl Controls {
-    /// Controls listing `presets`; the roller values come from the first snapshots.
-    pub fn new(presets: Vec<String>) -> Self {
+    /// Controls listing `presets`, starting with camera `view`; the roller values come from
+    /// the first snapshots.
+    pub fn new(presets: Vec<String>, view: ViewPreset) -> Self {
         Self {
             pattern: Pattern::Forward,
             speed_mm_s: 100.0,
@@ -101,7 +102,7 @@ impl Controls {
             color_mode: ColorMode::Species,
             show_forces: false,
             force_threshold_n: 0.0,
-            camera: Some(ViewPreset::Gap),
+            camera: Some(view),
             presets,
             file_text: String::new(),
             state_text: String::new(),
@@ -207,10 +208,10 @@ impl Controls {
     pub fn run_ui(&mut self, ui: &mut egui::Ui, out: &mut Vec<UiAction>) {
         ui.horizontal(|ui| {
             if self.paused {
-                if ui.button("▶ resume").on_hover_text(tooltips::RESUME).clicked() {
+                if ui.button("resume").on_hover_text(tooltips::RESUME).clicked() {
                     out.push(UiAction::Resume);
                 }
-            } else if ui.button("⏸ pause").on_hover_text(tooltips::PAUSE).clicked() {
+            } else if ui.button("pause").on_hover_text(tooltips::PAUSE).clicked() {
                 out.push(UiAction::Pause);
             }
             if ui.button("step").on_hover_text(tooltips::STEP).clicked() {
@@ -300,7 +301,7 @@ impl Controls {
                 out.push(UiAction::SetCamera(None));
             }
         });
-        if ui.button("📷 screenshot").on_hover_text(tooltips::SCREENSHOT).clicked() {
+        if ui.button("save screenshot").on_hover_text(tooltips::SCREENSHOT).clicked() {
             out.push(UiAction::Screenshot(self.next_screenshot_path()));
         }
     }

@@ -1,6 +1,6 @@
-//! [`layout_ui`]: the explorer's window. Controls in a left panel; the statistics and the
-//! live plots in a bottom strip; the 3D view fills the rest, with its legends and the
-//! latest message of the simulation drawn over it.
+//! [`layout_ui`]: the explorer's window. Controls and statistics in a left panel; the live
+//! plots in a bottom strip; the 3D view fills the rest, with its legends and the latest
+//! message of the simulation drawn over it.
 
 use egui::{Color32, RichText};
 
@@ -47,20 +47,13 @@ pub fn layout_ui(ui: &mut egui::Ui, parts: UiParts<'_>, out: &mut Vec<UiAction>)
         .exact_size(CONTROLS_W)
         .resizable(false)
         .show(ui, |ui| {
-            if std::env::var_os("TEMP_NOCONTROLS").is_none() { egui::ScrollArea::vertical().show(ui, |ui| controls_column(ui, controls, published, out)); }
+            if std::env::var_os("TEMP_NOCONTROLS").is_none() { egui::ScrollArea::vertical().show(ui, |ui| controls_column(ui, controls, published, fps, out)); }
         });
-    egui::Panel::bottom("stats")
+    egui::Panel::bottom("plots")
         .frame(frame)
         .resizable(false)
         .show(ui, |ui| {
-            ui.horizontal_top(|ui| {
-                ui.vertical(|ui| {
-                    ui.set_width(178.0);
-                    stats_ui(ui, published, fps);
-                });
-                ui.separator();
-                if std::env::var_os("TEMP_NOPLOTS").is_none() { ui.vertical(|ui| history.plots_ui(ui, PLOT_H)); }
-            });
+            if std::env::var_os("TEMP_NOPLOTS").is_none() { history.plots_ui(ui, PLOT_H); }
         });
     egui::CentralPanel::no_frame().show(ui, |ui| {
         let frame = &published.snapshot.frame;
@@ -86,7 +79,7 @@ pub fn layout_ui(ui: &mut egui::Ui, parts: UiParts<'_>, out: &mut Vec<UiAction>)
     });
 }
 
-fn controls_column(ui: &mut egui::Ui, controls: &mut Controls, published: &Published, out: &mut Vec<UiAction>) {
+fn controls_column(ui: &mut egui::Ui, controls: &mut Controls, published: &Published, fps: f64, out: &mut Vec<UiAction>) {
     ui.add_space(4.0);
     ui.label(RichText::new("spreadscope explorer").strong());
     section(ui, "Roller", true, |ui| {
@@ -94,6 +87,7 @@ fn controls_column(ui: &mut egui::Ui, controls: &mut Controls, published: &Publi
         controls.roller_ui(ui, radius, out);
     });
     section(ui, "Run", true, |ui| controls.run_ui(ui, out));
+    section(ui, "Statistics", true, |ui| stats_ui(ui, published, fps));
     section(ui, "View", true, |ui| controls.view_ui(ui, out));
     section(ui, "Scene", false, |ui| controls.scene_ui(ui, &published.run.source, out));
     let shortcuts = &published.run.shortcuts;

@@ -67,6 +67,8 @@ pub struct ExplorerOptions {
     pub exit_after_s: Option<f64>,
     /// Save the last frame as drawn, egui included, to this PNG when closing (`--screenshot`).
     pub screenshot: Option<PathBuf>,
+    /// The camera preset the 3D view starts with (default: the gap close-up).
+    pub view: spreadscope::render::ViewPreset,
     /// Inner window size, logical pixels (default 960 × 540).
     pub window_size: [u32; 2],
     /// Worker threads the simulation should use (the opener reads this when it builds the
@@ -85,6 +87,7 @@ impl Default for ExplorerOptions {
             presets: vec!["default".to_owned(), "quick".to_owned(), "paper".to_owned()],
             exit_after_s: None,
             screenshot: None,
+            view: spreadscope::render::ViewPreset::Gap,
             window_size: DEFAULT_WINDOW_SIZE,
             sim_threads: default_sim_threads(),
             verbose: false,
@@ -157,6 +160,7 @@ pub fn run_explorer(opts: ExplorerOptions, opener: Opener) -> Result<(), Explore
         .map_err(|e| ExplorerError::Thread(format!("cannot start it ({e})")))?;
     let settings = app::AppSettings {
         window_size: opts.window_size,
+        view: opts.view,
         exit_after,
         screenshot: opts.screenshot,
         verbose: opts.verbose,

@@ -132,10 +132,10 @@ pub fn stats_ui(ui: &mut egui::Ui, p: &Published, fps: f64) {
             "Angular velocity about +y now: > 0 forward-rotating, < 0 counter-rotating.",
         ),
     ];
-    egui::Grid::new("stats").num_columns(2).spacing([8.0, 1.0]).show(ui, |ui| {
+    egui::Grid::new("stats").num_columns(2).spacing([10.0, 0.0]).show(ui, |ui| {
         for (name, value, tip) in rows {
-            ui.label(egui::RichText::new(name).small()).on_hover_text(tip);
-            ui.label(egui::RichText::new(value).small().monospace());
+            ui.label(egui::RichText::new(name).size(11.5)).on_hover_text(tip);
+            ui.label(egui::RichText::new(value).monospace().size(11.5));
             ui.end_row();
         }
     });
