@@ -128,6 +128,10 @@ enum BenchCase {
         /// Fraction of the total mass in carbon fibres (0.3 = the paper's 7:3 mix).
         #[arg(long, default_value_t = 0.0)]
         fibre_mass_fraction: f64,
+        /// Also write the initial state as a LIGGGHTS data file (spheres only), for
+        /// benches/liggghts_settle.sh.
+        #[arg(long)]
+        export_lammps: Option<PathBuf>,
     },
 }
 
@@ -419,6 +423,7 @@ fn dispatch(cli: Cli) -> Result<i32> {
                     json,
                     seed,
                     fibre_mass_fraction,
+                    export_lammps,
                 },
         }) => {
             let threads = threads.unwrap_or_else(|| std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1));
@@ -436,6 +441,12 @@ fn dispatch(cli: Cli) -> Result<i32> {
                 seed,
                 fibre_mass_fraction,
             };
+            if let Some(p) = export_lammps {
+                if fibre_mass_fraction > 0.0 {
+                    return Err(SimError::invalid("--export-lammps", "exports spheres only: use --fibre-mass-fraction 0").into());
+                }
+                spreadscope::bench::write_lammps_data(&case.build()?, &p)?;
+            }
             let tty = std::io::stderr().is_terminal();
             let r = run_settle(&case, steps, |s| {
                 if tty {

@@ -33,8 +33,17 @@ impl Space {
         let mut k = [0i8; 3];
         for a in 0..3 {
             if self.periodic[a] {
-                let l = self.len[a];
-                k[a] = (-(d[a] / l).round()).clamp(-2.0, 2.0) as i8;
+                // Comparisons instead of round(): |k| ≤ 2, and this runs for every candidate.
+                let (l, mut x) = (self.len[a], d[a]);
+                let half = 0.5 * l;
+                while x > half && k[a] > -2 {
+                    x -= l;
+                    k[a] -= 1;
+                }
+                while x < -half && k[a] < 2 {
+                    x += l;
+                    k[a] += 1;
+                }
             }
         }
         k

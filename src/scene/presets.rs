@@ -4,7 +4,7 @@ use super::*;
 
 /// Names and one-line descriptions of the presets.
 pub const PRESETS: [(&str, &str); 3] = [
-    ("default", "the explorer's scene: a whole roller pass in about a minute on 2 cores (1.2 mm bed, shortcuts stated in the file)"),
+    ("default", "the explorer's scene: a whole roller pass in about a minute on 2 cores (0.9 mm bed, shortcuts stated in the file)"),
     ("quick", "the smallest complete case for tests and CI (0.6 mm bed, ~4e8 element-steps, shortcuts stated in the file)"),
     ("paper", "the paper's parameters (E/100, fibres at D/2, Δt = 0.2 Δt_R, 0.5 mm wide) on a 2 mm bed; --set domain.length_mm=100 for the full domain"),
 ];
@@ -141,9 +141,8 @@ pub fn default_scene() -> Scene {
             "0.25 mm periodic width, 1.2 mm bed"
         )
     );
-    s.domain.width_mm = 0.25;
-    s.domain.length_mm = 1.2;
-    s.powder.pile_length_mm = 0.5;
+    s.domain.length_mm = 0.9;
+    s.powder.pile_length_mm = 0.6;
     s
 }
 
