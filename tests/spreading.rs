@@ -428,3 +428,19 @@ fn presets_show_round_trips() {
         assert_eq!(back, s, "{name}");
     }
 }
+
+/// The settled pile shipped for the explorer's default scene loads into the `default`
+/// preset and spreads.
+#[test]
+fn shipped_default_pile_loads_and_spreads() {
+    let text = include_str!("../ui/assets/default_pile.json");
+    let pile: spreadscope::spread::PileState = serde_json::from_str(text).expect("a pile state");
+    assert_eq!(pile.scene, "default");
+    assert_eq!(pile.seed, presets::default_scene().seed);
+    let width = presets::default_scene().domain.width_mm * 1e-3;
+    assert!(pile.spheres.iter().all(|s| s.pos[1] >= 0.0 && s.pos[1] < width), "made with the current default width");
+    let mut run = SpreadRun::from_state(presets::default_scene(), pile, 2).expect("loads");
+    assert_eq!(run.stage, Stage::Spreading);
+    run.advance(500).expect("spreads");
+    assert!(run.sim.elements.pos.iter().all(|p| p.is_finite()));
+}
