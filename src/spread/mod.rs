@@ -290,33 +290,30 @@ impl SpreadRun {
         }
     }
 
-    /// Sets the roller's translation speed (mm/s) and signed ω_y (rad/s) now (explorer).
-    pub fn set_roller_motion(&mut self, speed_mm_s: f64, omega_y: f64) {
-        self.scene.roller.speed_mm_s = speed_mm_s;
-        self.scene.roller.omega_rad_s = omega_y.abs();
-        self.scene.roller.pattern = if omega_y > 0.0 {
-            "forward"
-        } else if omega_y < 0.0 {
-            "counter"
-        } else {
-            "none"
+    /// Sets the roller's translation speed (mm/s), pattern and |ω| (rad/s) now (explorer);
+    /// `none` with |ω| > 0 is refused.
+    pub fn set_roller_motion(&mut self, speed_mm_s: f64, pattern: crate::scene::Pattern, omega_rad_s: f64) -> Result<(), SimError> {
+        crate::error::check_range("roller.speed_mm_s", speed_mm_s, 0.0, 1e5, "mm/s")?;
+        crate::error::check_range("roller.omega_rad_s", omega_rad_s, 0.0, 1e5, "rad/s")?;
+        if pattern == crate::scene::Pattern::None && omega_rad_s > 0.0 {
+            return Err(SimError::invalid("roller.omega_rad_s", "a non-rotating roller needs |ω| = 0"));
         }
-        .into();
+        self.scene.roller.speed_mm_s = speed_mm_s;
+        self.scene.roller.omega_rad_s = omega_rad_s;
+        self.scene.roller.pattern = pattern.name().into();
         if self.stage == Stage::Spreading {
             if let Some(WallShape::Roller(r)) = self.sim.wall_shape_mut(ROLLER) {
                 r.velocity_m_s = DVec3::new(speed_mm_s * 1e-3, 0.0, 0.0);
-                r.omega_y_rad_s = omega_y;
+                r.omega_y_rad_s = pattern.omega_y(omega_rad_s);
             }
         }
+        Ok(())
     }
 
     /// Top of the settled powder (m).
     fn powder_top(&self) -> f64 {
         let e = &self.sim.elements;
-        (0..e.len())
-            .filter(|&i| e.inv_mass[i] > 0.0 || e.body[i] != NO_BODY)
-            .map(|i| e.pos[i].z + e.radius[i])
-            .fold(0.0, f64::max)
+        (0..e.len()).filter(|&i| e.inv_mass[i] > 0.0 || e.body[i] != NO_BODY).map(|i| e.pos[i].z + e.radius[i]).fold(0.0, f64::max)
     }
 
     fn start_spreading(&mut self) {
