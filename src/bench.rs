@@ -248,14 +248,34 @@ pub fn write_lammps_data(sim: &Simulation, path: &std::path::Path) -> Result<(),
     let len = sim.cfg.box_len_m;
     let top = e.pos.iter().map(|p| p.z).fold(0.0, f64::max) + 1e-3;
     let mut out = String::new();
-    let _ = writeln!(out, "spreadscope bench settle case\n\n{} atoms\n1 atom types\n", e.len());
-    let _ = writeln!(out, "0 {:.9e} xlo xhi\n0 {:.9e} ylo yhi\n0 {:.9e} zlo zhi\n\nAtoms\n", len.x, len.y, top);
+    let _ = writeln!(
+        out,
+        "spreadscope bench settle case\n\n{} atoms\n1 atom types\n",
+        e.len()
+    );
+    let _ = writeln!(
+        out,
+        "0 {:.9e} xlo xhi\n0 {:.9e} ylo yhi\n0 {:.9e} zlo zhi\n\nAtoms\n",
+        len.x, len.y, top
+    );
     let mut idx: Vec<usize> = (0..e.len()).collect();
     idx.sort_by_key(|&i| e.tag[i]);
     for (k, &i) in idx.iter().enumerate() {
         let rho = sim.species()[e.material[i] as usize].density_kg_m3;
         let p = e.pos[i];
-        let _ = writeln!(out, "{} 1 {:.9e} {} {:.9e} {:.9e} {:.9e}", k + 1, 2.0 * e.radius[i], rho, p.x, p.y, p.z);
+        let _ = writeln!(
+            out,
+            "{} 1 {:.9e} {} {:.9e} {:.9e} {:.9e}",
+            k + 1,
+            2.0 * e.radius[i],
+            rho,
+            p.x,
+            p.y,
+            p.z
+        );
     }
-    std::fs::write(path, out).map_err(|source| SimError::Io { path: path.display().to_string(), source })
+    std::fs::write(path, out).map_err(|source| SimError::Io {
+        path: path.display().to_string(),
+        source,
+    })
 }

@@ -4,6 +4,8 @@
 //! The library holds the engine, scenes, metrics and the offscreen renderer; the binary in
 //! `ui/` holds the command line and the interactive explorer.
 
+#![recursion_limit = "256"]
+
 pub mod bench;
 pub mod bodies;
 pub mod contact;

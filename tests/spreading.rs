@@ -438,9 +438,80 @@ fn shipped_default_pile_loads_and_spreads() {
     assert_eq!(pile.scene, "default");
     assert_eq!(pile.seed, presets::default_scene().seed);
     let width = presets::default_scene().domain.width_mm * 1e-3;
-    assert!(pile.spheres.iter().all(|s| s.pos[1] >= 0.0 && s.pos[1] < width), "made with the current default width");
+    assert!(
+        pile.spheres.iter().all(|s| s.pos[1] >= 0.0 && s.pos[1] < width),
+        "made with the current default width"
+    );
     let mut run = SpreadRun::from_state(presets::default_scene(), pile, 2).expect("loads");
     assert_eq!(run.stage, Stage::Spreading);
     run.advance(500).expect("spreads");
     assert!(run.sim.elements.pos.iter().all(|p| p.is_finite()));
+}
+
+/// Seed-to-seed spread (sample standard deviation) of ρ_d on the reduced `quick` of these
+/// tests: seeds 1–4 gave 0.122, 0.227, 0.350, 0.304 (`spreadscope run --preset quick --set
+/// domain.length_mm=0.35 --set powder.pile_length_mm=0.3 --set powder.settle_max_time_ms=8
+/// --set seed=N`), σ = 0.10 — on a 0.15 mm bed area the pile-to-pile noise is large (SPEC
+/// §7). The active region on and off must agree within 2σ.
+const RHO_SPREAD: f64 = 0.10;
+
+/// The active region changes the result by less than the statistical spread, and does less
+/// work (element-steps integrated, a deterministic count rather than a timing).
+#[test]
+fn active_region_agrees_and_does_less_work() {
+    let mut base = SpreadRun::generate(small_quick(), 2).expect("generate");
+    while base.stage == Stage::Settling {
+        base.advance(2000).expect("settle");
+    }
+    let pile = base.pile.clone().expect("pile");
+    let mut results = Vec::new();
+    for enabled in [true, false] {
+        let mut scene = small_quick();
+        scene.active_region.enabled = enabled;
+        // On a 0.35 mm bed the default 0.3 mm would leave almost nothing behind to freeze.
+        scene.active_region.freeze_distance_mm = 0.1;
+        scene.active_region.rest_speed_mm_s = 5.0;
+        let mut run = SpreadRun::from_state(scene, pile.clone(), 2).expect("from state");
+        run.run_to_end(|_| {}).expect("run");
+        results.push((run.measure().packing_density, run.active_element_steps));
+    }
+    let (on, off) = (results[0], results[1]);
+    assert!(
+        (on.0 - off.0).abs() < 2.0 * RHO_SPREAD,
+        "ρ_d with freezing {} vs without {}",
+        on.0,
+        off.0
+    );
+    assert!(
+        on.1 < 0.9 * off.1,
+        "freezing integrated {} element-steps vs {} without",
+        on.1,
+        off.1
+    );
+}
+
+/// A rough substrate: a frozen layer of PA12 spheres that stays put under the powder.
+#[test]
+fn rough_substrate_layer_is_fixed_and_supports_the_powder() {
+    let mut scene = small_quick();
+    scene.substrate.kind = "particles".into();
+    let mut run = SpreadRun::generate(scene, 2).expect("generate");
+    let fixed: Vec<(u32, DVec3)> = {
+        let e = &run.sim.elements;
+        (0..e.len())
+            .filter(|&i| e.inv_mass[i] == 0.0 && e.body[i] == u32::MAX)
+            .map(|i| (e.tag[i], e.pos[i]))
+            .collect()
+    };
+    assert!(fixed.len() > 50, "a layer of fixed spheres: {}", fixed.len());
+    assert!(
+        run.z_ref_m > 30e-6,
+        "the bed is measured from the layer's mean top: {}",
+        run.z_ref_m
+    );
+    run.advance(4000).expect("advance");
+    for (tag, p) in &fixed {
+        let i = run.sim.index_of(*tag).expect("still there");
+        assert_eq!(run.sim.elements.pos[i], *p, "a fixed particle moved");
+    }
 }

@@ -443,7 +443,11 @@ fn dispatch(cli: Cli) -> Result<i32> {
             };
             if let Some(p) = export_lammps {
                 if fibre_mass_fraction > 0.0 {
-                    return Err(SimError::invalid("--export-lammps", "exports spheres only: use --fibre-mass-fraction 0").into());
+                    return Err(SimError::invalid(
+                        "--export-lammps",
+                        "exports spheres only: use --fibre-mass-fraction 0",
+                    )
+                    .into());
                 }
                 spreadscope::bench::write_lammps_data(&case.build()?, &p)?;
             }

@@ -137,7 +137,11 @@ pub fn working_bounds(frame: &RenderFrame) -> Aabb {
         let top = elements.max.z;
         let z_clip = (2.0 * top).max(3.0 * f64::from(frame.domain.layer_m)).min(cz + rad);
         let dz = cz - z_clip;
-        let half = if dz.abs() < rad { (rad * rad - dz * dz).sqrt() } else { 0.0 };
+        let half = if dz.abs() < rad {
+            (rad * rad - dz * dz).sqrt()
+        } else {
+            0.0
+        };
         let lowest = cz - rad;
         if z_clip > lowest {
             b.add_box(&Aabb::new(

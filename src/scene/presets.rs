@@ -112,7 +112,7 @@ fn unreachable_materials() -> Materials {
 pub fn quick() -> Scene {
     let mut s = paper();
     s.name = "quick".into();
-    s.description = "shortcuts: E/1000 and W/1000 (pull-off/weight 10× below the paper's), CF modulus capped at PA12's (Δt ×10), fibre elements spaced D_f (half the elements), Δt = 0.25 Δt_R, 0.21 mm periodic width, 0.6 mm bed, active region 0.3 mm behind the roller (and resting powder out of its reach ahead); see the accuracy report for what each costs".into();
+    s.description = "shortcuts: E/1000 and W/1000 (pull-off/weight 10× below the paper's), CF modulus capped at PA12's (Δt ×10), fibre elements spaced D_f (half the elements), Δt = 0.25 Δt_R, 0.21 mm periodic width, 0.6 mm bed, active region: bodies slower than 5 mm/s frozen 0.3 mm behind the roller or out of its reach ahead; see the accuracy report for what each costs".into();
     s.physics.stiffness_scale = 1000.0;
     s.physics.modulus_cap_gpa = 2.3;
     s.physics.dt_fraction = 0.25;
@@ -126,6 +126,7 @@ pub fn quick() -> Scene {
     s.domain.length_mm = 0.6;
     s.domain.bed_margin_mm = 0.1;
     s.active_region.freeze_distance_mm = 0.3;
+    s.active_region.rest_speed_mm_s = 5.0;
     s.output.interval_ms = 0.2;
     s
 }

@@ -227,6 +227,14 @@ impl Simulation {
         }
     }
 
+    /// Elements integrated each step (not fixed, not frozen).
+    pub fn active_elements(&self) -> usize {
+        let e = &self.elements;
+        (0..e.len())
+            .filter(|&i| (e.inv_mass[i] > 0.0 || e.body[i] != NO_BODY) && !e.frozen[i])
+            .count()
+    }
+
     /// The next tag that will be assigned.
     pub fn next_tag(&self) -> u32 {
         self.next_tag

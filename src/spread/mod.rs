@@ -107,6 +107,9 @@ pub struct SpreadRun {
     settle_checked_s: f64,
     /// Element-steps taken (for throughput).
     pub element_steps: f64,
+    /// Element-steps of integrated (not frozen, not fixed) elements: the work the active
+    /// region saves, counted deterministically.
+    pub active_element_steps: f64,
     /// Steps taken.
     pub steps: u64,
 }
@@ -267,6 +270,7 @@ impl SpreadRun {
             crossed_in_row: 0.0,
             settle_checked_s: 0.0,
             element_steps: 0.0,
+            active_element_steps: 0.0,
             steps: 0,
         })
     }
@@ -292,11 +296,19 @@ impl SpreadRun {
 
     /// Sets the roller's translation speed (mm/s), pattern and |ω| (rad/s) now (explorer);
     /// `none` with |ω| > 0 is refused.
-    pub fn set_roller_motion(&mut self, speed_mm_s: f64, pattern: crate::scene::Pattern, omega_rad_s: f64) -> Result<(), SimError> {
+    pub fn set_roller_motion(
+        &mut self,
+        speed_mm_s: f64,
+        pattern: crate::scene::Pattern,
+        omega_rad_s: f64,
+    ) -> Result<(), SimError> {
         crate::error::check_range("roller.speed_mm_s", speed_mm_s, 0.0, 1e5, "mm/s")?;
         crate::error::check_range("roller.omega_rad_s", omega_rad_s, 0.0, 1e5, "rad/s")?;
         if pattern == crate::scene::Pattern::None && omega_rad_s > 0.0 {
-            return Err(SimError::invalid("roller.omega_rad_s", "a non-rotating roller needs |ω| = 0"));
+            return Err(SimError::invalid(
+                "roller.omega_rad_s",
+                "a non-rotating roller needs |ω| = 0",
+            ));
         }
         self.scene.roller.speed_mm_s = speed_mm_s;
         self.scene.roller.omega_rad_s = omega_rad_s;
@@ -313,7 +325,10 @@ impl SpreadRun {
     /// Top of the settled powder (m).
     fn powder_top(&self) -> f64 {
         let e = &self.sim.elements;
-        (0..e.len()).filter(|&i| e.inv_mass[i] > 0.0 || e.body[i] != NO_BODY).map(|i| e.pos[i].z + e.radius[i]).fold(0.0, f64::max)
+        (0..e.len())
+            .filter(|&i| e.inv_mass[i] > 0.0 || e.body[i] != NO_BODY)
+            .map(|i| e.pos[i].z + e.radius[i])
+            .fold(0.0, f64::max)
     }
 
     fn start_spreading(&mut self) {
@@ -392,8 +407,10 @@ impl SpreadRun {
             };
             let chunk = (((next - self.sim.time_s) / dt).ceil().max(1.0) as u64).min(steps - taken);
             let n = self.sim.elements.len() as f64;
+            let active = self.sim.active_elements() as f64;
             self.sim.run(chunk)?;
             self.element_steps += n * chunk as f64;
+            self.active_element_steps += active * chunk as f64;
             self.steps += chunk;
             taken += chunk;
             self.check_health()?;
@@ -483,6 +500,7 @@ impl SpreadRun {
             let mut fresh = SpreadRun::from_state(self.scene.clone(), pile, self.threads)?;
             fresh.warnings = warnings;
             fresh.element_steps = self.element_steps;
+            fresh.active_element_steps = self.active_element_steps;
             fresh.steps = self.steps;
             fresh.sim.timings = self.sim.timings;
             *self = fresh;
@@ -582,38 +600,39 @@ impl SpreadRun {
     fn update_freezing(&mut self, xr: f64) {
         let a = &self.scene.active_region;
         let (dist, rest) = (a.freeze_distance_mm * 1e-3, a.rest_speed_mm_s * 1e-3);
-        // Ahead of the roller, resting bodies out of its reach (its front at the pile's top,
-        // plus two large diameters) freeze too, and wake as the roller comes.
-        let ahead =
-            self.scene.roller_front_m(self.layout.pile_top_m) + 4.0 * self.scene.powder.pa12_diameter_max_um * 1e-6;
-        let outside = |x: f64| x < xr - dist || x > xr + ahead;
+        // Ahead of the roller, a resting body freezes while the roller's front surface at the
+        // body's top is more than two large diameters away, and wakes as the roller comes.
+        let margin = 4.0 * self.scene.powder.pa12_diameter_max_um * 1e-6;
+        let scene = &self.scene;
+        let reach = |z_top: f64| scene.roller_front_m(z_top) + margin;
+        let outside_at = |x: f64, z_top: f64| x < xr - dist || x > xr + reach(z_top);
         let e = &self.sim.elements;
         let f = &self.sim.fibres;
+        let sphere_out = |i: usize| outside_at(e.pos[i].x, e.pos[i].z + e.radius[i]);
+        let fibre_out = |b: usize| {
+            outside_at(
+                f.com[b].x,
+                f.com[b].z + f.half_extent_m[b] + e.radius[f.first[b] as usize],
+            )
+        };
         let mut freeze_s = Vec::new();
         let mut freeze_f = Vec::new();
         for i in 0..e.len() {
-            if e.body[i] == NO_BODY
-                && e.inv_mass[i] > 0.0
-                && !e.frozen[i]
-                && outside(e.pos[i].x)
-                && e.vel[i].length() < rest
+            if e.body[i] == NO_BODY && e.inv_mass[i] > 0.0 && !e.frozen[i] && sphere_out(i) && e.vel[i].length() < rest
             {
                 freeze_s.push(i);
             }
         }
         for b in 0..f.len() {
-            if !f.frozen[b]
-                && outside(f.com[b].x)
-                && f.vel[b].length() + f.omega[b].length() * f.half_extent_m[b] < rest
-            {
+            if !f.frozen[b] && fibre_out(b) && f.vel[b].length() + f.omega[b].length() * f.half_extent_m[b] < rest {
                 freeze_f.push(b);
             }
         }
         // Wake: frozen bodies inside the active region, or touched by a moving element.
         let mut wake_s: Vec<usize> = (0..e.len())
-            .filter(|&i| e.frozen[i] && e.body[i] == NO_BODY && !outside(e.pos[i].x))
+            .filter(|&i| e.frozen[i] && e.body[i] == NO_BODY && !sphere_out(i))
             .collect();
-        let mut wake_f: Vec<usize> = (0..f.len()).filter(|&b| f.frozen[b] && !outside(f.com[b].x)).collect();
+        let mut wake_f: Vec<usize> = (0..f.len()).filter(|&b| f.frozen[b] && !fibre_out(b)).collect();
         for c in self.sim.contact_records() {
             let (i, j) = c.elements;
             for (p, q) in [(i, j), (j, i)] {

@@ -194,6 +194,8 @@ impl SpreadRun {
             "simulated_time_s": self.sim.time_s,
             "wall_s": wall_s,
             "element_steps_per_s": if wall_s > 0.0 { self.element_steps / wall_s } else { 0.0 },
+            "element_steps": self.element_steps,
+            "active_element_steps": self.active_element_steps,
             "time_breakdown_s": {
                 "neighbour_builds": self.sim.timings.rebuild_s,
                 "contact_forces": self.sim.timings.forces_s,
