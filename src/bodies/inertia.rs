@@ -75,32 +75,32 @@ pub fn elements_for_length(length_m: f64, diameter_m: f64, spacing_m: f64) -> us
     (((length_m - diameter_m) / spacing_m).round().max(0.0) as usize) + 1
 }
 
+/// An independent check of [`union_properties`]: the same quantities by midpoint quadrature
+/// (`steps` slices) of the radius profile ρ(z)² = max_k (r² − (z − z_k)²), which takes the
+/// maximum over every sphere instead of assigning slices.
+pub fn quadrature(n: usize, r: f64, s: f64, steps: usize) -> UnionProperties {
+    let half = 0.5 * (n as f64 - 1.0) * s + r;
+    let dz = 2.0 * half / steps as f64;
+    let mut out = UnionProperties {
+        volume_m3: 0.0,
+        axial_m5: 0.0,
+        transverse_m5: 0.0,
+    };
+    for i in 0..steps {
+        let z = -half + (i as f64 + 0.5) * dz;
+        let rho2 = (0..n)
+            .map(|k| r * r - (z - (k as f64 - 0.5 * (n as f64 - 1.0)) * s).powi(2))
+            .fold(0.0f64, f64::max);
+        out.volume_m3 += PI * rho2 * dz;
+        out.axial_m5 += 0.5 * PI * rho2 * rho2 * dz;
+        out.transverse_m5 += (0.25 * PI * rho2 * rho2 + PI * rho2 * z * z) * dz;
+    }
+    out
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    /// Independent check: the volume and moments of the union by fine quadrature of the
-    /// radius profile ρ(z)² = max_k (r² − (z − z_k)²).
-    fn quadrature(n: usize, r: f64, s: f64) -> UnionProperties {
-        let half = 0.5 * (n as f64 - 1.0) * s + r;
-        let steps = 200_000;
-        let dz = 2.0 * half / steps as f64;
-        let mut out = UnionProperties {
-            volume_m3: 0.0,
-            axial_m5: 0.0,
-            transverse_m5: 0.0,
-        };
-        for i in 0..steps {
-            let z = -half + (i as f64 + 0.5) * dz;
-            let rho2 = (0..n)
-                .map(|k| r * r - (z - (k as f64 - 0.5 * (n as f64 - 1.0)) * s).powi(2))
-                .fold(0.0f64, f64::max);
-            out.volume_m3 += PI * rho2 * dz;
-            out.axial_m5 += 0.5 * PI * rho2 * rho2 * dz;
-            out.transverse_m5 += (0.25 * PI * rho2 * rho2 + PI * rho2 * z * z) * dz;
-        }
-        out
-    }
 
     #[test]
     fn union_matches_quadrature_and_lens_formula() {
@@ -108,7 +108,7 @@ mod tests {
         for s in [0.5 * r, r, 2.0 * r] {
             for n in [2, 3, 7, 18, 36] {
                 let exact = union_properties(n, r, s);
-                let q = quadrature(n, r, s);
+                let q = quadrature(n, r, s, 200_000);
                 for (a, b) in [
                     (exact.volume_m3, q.volume_m3),
                     (exact.axial_m5, q.axial_m5),

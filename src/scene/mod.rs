@@ -286,8 +286,8 @@ impl Pattern {
     }
 }
 
-/// The two material sets of SPEC §2.
-pub fn material_set(name: &str) -> Result<Materials, SimError> {
+/// SPEC §2's default material set (the table's PA12 and CF columns swapped back).
+pub fn default_materials() -> Materials {
     let pa12 = Species {
         density_kg_m3: 1010.0,
         youngs_modulus_gpa: 2.3,
@@ -306,13 +306,20 @@ pub fn material_set(name: &str) -> Result<Materials, SimError> {
         restitution: 0.5,
         surface_energy_mj_m2: 32.0,
     };
-    let walls = |pa12, cf| Materials {
+    Materials {
         pa12,
         cf,
         pair_friction: 0.4,
         wall_youngs_modulus_gpa: 210.0,
         wall_poisson_ratio: 0.3,
-    };
+    }
+}
+
+/// The two material sets of SPEC §2.
+pub fn material_set(name: &str) -> Result<Materials, SimError> {
+    let d = default_materials();
+    let (pa12, cf) = (d.pa12, d.cf);
+    let walls = |pa12, cf| Materials { pa12, cf, ..d };
     match name {
         "default" => Ok(walls(pa12, cf)),
         // The table as printed: the density, modulus and Poisson columns of PA12 and CF swapped.

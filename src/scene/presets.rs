@@ -16,7 +16,7 @@ pub fn paper() -> Scene {
         description: PRESETS[2].1.into(),
         seed: 1,
         material_set: "default".into(),
-        materials: material_set("default").unwrap_or_else(|_| unreachable_materials()),
+        materials: default_materials(),
         physics: Physics {
             cohesion: true,
             rolling_resistance: true,
@@ -78,33 +78,6 @@ pub fn paper() -> Scene {
             rest_speed_mm_s: 1.0,
             rest_window_ms: 0.5,
         },
-    }
-}
-
-fn unreachable_materials() -> Materials {
-    // material_set("default") cannot fail; this keeps the preset builders free of unwrap.
-    Materials {
-        pa12: Species {
-            density_kg_m3: 1010.0,
-            youngs_modulus_gpa: 2.3,
-            poisson_ratio: 0.4,
-            friction: 0.3,
-            rolling_friction: 0.01,
-            restitution: 0.8,
-            surface_energy_mj_m2: 38.0,
-        },
-        cf: Species {
-            density_kg_m3: 1760.0,
-            youngs_modulus_gpa: 230.0,
-            poisson_ratio: 0.3,
-            friction: 0.45,
-            rolling_friction: 0.01,
-            restitution: 0.5,
-            surface_energy_mj_m2: 32.0,
-        },
-        pair_friction: 0.4,
-        wall_youngs_modulus_gpa: 210.0,
-        wall_poisson_ratio: 0.3,
     }
 }
 

@@ -4,7 +4,7 @@
 use super::impact::{pa12, steel_wall};
 use super::Check;
 use crate::bench::{cf_default, SettleCase};
-use crate::bodies::inertia::union_properties;
+use crate::bodies::inertia::{quadrature, union_properties};
 use crate::bodies::{axis, omega_of};
 use crate::contact::ContactModel;
 use crate::material::{effective_youngs_modulus, rayleigh_time_step, Material};
@@ -16,24 +16,6 @@ use std::f64::consts::PI;
 const G: f64 = 9.81;
 const R: f64 = 5e-6;
 
-/// Independent quadrature of the union's radius profile ρ(z)² = max_k (r² − (z − z_k)²).
-fn quadrature(n: usize, r: f64, s: f64) -> [f64; 3] {
-    let half = 0.5 * (n as f64 - 1.0) * s + r;
-    let steps = 20_000;
-    let dz = 2.0 * half / steps as f64;
-    let mut out = [0.0; 3];
-    for i in 0..steps {
-        let z = -half + (i as f64 + 0.5) * dz;
-        let rho2 = (0..n)
-            .map(|k| r * r - (z - (k as f64 - 0.5 * (n as f64 - 1.0)) * s).powi(2))
-            .fold(0.0f64, f64::max);
-        out[0] += PI * rho2 * dz;
-        out[1] += 0.5 * PI * rho2 * rho2 * dz;
-        out[2] += (0.25 * PI * rho2 * rho2 + PI * rho2 * z * z) * dz;
-    }
-    out
-}
-
 /// Volume, axial and transverse inertia for n = 2…36 and s = D/4, D/2, D against quadrature
 /// (worst relative error per spacing), and the simulation's fibre mass.
 pub fn mass_properties() -> Vec<Check> {
@@ -42,11 +24,12 @@ pub fn mass_properties() -> Vec<Check> {
         let mut worst = [0.0f64; 3];
         for n in 2..=36 {
             let p = union_properties(n, R, s);
-            let q = quadrature(n, R, s);
-            for (w, (a, b)) in worst
-                .iter_mut()
-                .zip([(p.volume_m3, q[0]), (p.axial_m5, q[1]), (p.transverse_m5, q[2])])
-            {
+            let q = quadrature(n, R, s, 20_000);
+            for (w, (a, b)) in worst.iter_mut().zip([
+                (p.volume_m3, q.volume_m3),
+                (p.axial_m5, q.axial_m5),
+                (p.transverse_m5, q.transverse_m5),
+            ]) {
                 *w = w.max((a - b).abs() / b);
             }
         }
