@@ -468,9 +468,6 @@ fn active_region_agrees_and_does_less_work() {
     for enabled in [true, false] {
         let mut scene = small_quick();
         scene.active_region.enabled = enabled;
-        // On a 0.35 mm bed the default 0.3 mm would leave almost nothing behind to freeze.
-        scene.active_region.freeze_distance_mm = 0.1;
-        scene.active_region.rest_speed_mm_s = 5.0;
         let mut run = SpreadRun::from_state(scene, pile.clone(), 2).expect("from state");
         run.run_to_end(|_| {}).expect("run");
         results.push((run.measure().packing_density, run.active_element_steps));

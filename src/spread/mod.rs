@@ -101,10 +101,8 @@ pub struct SpreadRun {
     pub z_ref_m: f64,
     threads: usize,
     spread_start_s: f64,
-    next_sample_s: f64,
-    next_row_s: f64,
+    samples: u64,
     crossed_in_row: f64,
-    settle_checked_s: f64,
     /// Element-steps taken (for throughput).
     pub element_steps: f64,
     /// Element-steps of integrated (not frozen, not fixed) elements: the work the active
@@ -265,10 +263,8 @@ impl SpreadRun {
             z_ref_m: z_ref,
             threads,
             spread_start_s: 0.0,
-            next_sample_s: 0.0,
-            next_row_s: 0.0,
+            samples: 0,
             crossed_in_row: 0.0,
-            settle_checked_s: 0.0,
             element_steps: 0.0,
             active_element_steps: 0.0,
             steps: 0,
@@ -352,8 +348,6 @@ impl SpreadRun {
         }
         self.stage = Stage::Spreading;
         self.spread_start_s = self.sim.time_s;
-        self.next_sample_s = self.sim.time_s;
-        self.next_row_s = self.sim.time_s;
     }
 
     /// Bodies as the metrics see them (fixed substrate particles excluded).
@@ -397,15 +391,15 @@ impl SpreadRun {
         if self.stage == Stage::Done {
             return Ok(0);
         }
-        let dt = self.sim.cfg.dt_s;
         let mut taken = 0;
         while taken < steps && self.stage != Stage::Done {
-            // Run in chunks up to the next sampling time.
-            let next = match self.stage {
-                Stage::Settling => self.settle_checked_s + self.scene.output.interval_ms * 1e-3,
-                _ => self.next_sample_s,
-            };
-            let chunk = (((next - self.sim.time_s) / dt).ceil().max(1.0) as u64).min(steps - taken);
+            // Run in chunks up to the next sampling step. Samples fall on whole multiples of
+            // a step count, so where a caller's budget cuts a chunk never moves them (a time
+            // comparison could, by one step, through rounding of the accumulated time).
+            let every = self.sample_every_steps();
+            let since = self.sim.steps;
+            let to_next = every - since % every;
+            let chunk = to_next.min(steps - taken);
             let n = self.sim.elements.len() as f64;
             let active = self.sim.active_elements() as f64;
             self.sim.run(chunk)?;
@@ -414,17 +408,10 @@ impl SpreadRun {
             self.steps += chunk;
             taken += chunk;
             self.check_health()?;
-            match self.stage {
-                Stage::Settling => {
-                    if self.sim.time_s >= next - 0.5 * dt {
-                        self.settle_checked_s = self.sim.time_s;
-                        self.settle_check()?;
-                    }
-                }
-                _ => {
-                    if self.sim.time_s >= self.next_sample_s - 0.5 * dt {
-                        self.sample()?;
-                    }
+            if self.sim.steps % every == 0 {
+                match self.stage {
+                    Stage::Settling => self.settle_check()?,
+                    _ => self.sample()?,
                 }
             }
         }
@@ -508,6 +495,17 @@ impl SpreadRun {
         Ok(())
     }
 
+    /// Steps between samples (flow, freezing; settle checks while settling): a tenth of the
+    /// output interval while spreading, the whole interval while settling.
+    fn sample_every_steps(&self) -> u64 {
+        let t = if self.stage == Stage::Settling {
+            self.scene.output.interval_ms * 1e-3
+        } else {
+            self.sample_dt()
+        };
+        ((t / self.sim.cfg.dt_s).round() as u64).max(1)
+    }
+
     /// Seconds between flow samples: a tenth of the output interval.
     fn sample_dt(&self) -> f64 {
         0.1 * self.scene.output.interval_ms * 1e-3
@@ -538,11 +536,10 @@ impl SpreadRun {
         if self.scene.active_region.enabled {
             self.update_freezing(xr);
         }
-        if t >= self.next_row_s - 0.5 * self.sim.cfg.dt_s {
+        self.samples += 1;
+        if self.samples % 10 == 1 {
             self.record_row(&bodies, xr);
-            self.next_row_s += o.interval_ms * 1e-3;
         }
-        self.next_sample_s += self.sample_dt();
         if xr >= self.layout.bed_x1_m {
             self.record_row(&bodies, xr);
             self.stage = Stage::Done;
