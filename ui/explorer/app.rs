@@ -1,0 +1,414 @@
+//! [`App`]: the winit application. Each frame it applies hook requests, takes the newest
+//! snapshot (never waiting for one), runs the egui pass, applies the resulting actions,
+//! draws the 3D view into its texture and egui into the surface (and, for a screenshot,
+//! into an offscreen copy that is read back), then presents. Frames are paced to at most
+//! [`MAX_FPS`] on a GPU and [`MAX_FPS_CPU_ADAPTER`] on a CPU rasterizer, where every frame
+//! costs the simulation core time.
+
+use std::collections::VecDeque;
+use std::path::PathBuf;
+use std::sync::mpsc::Sender;
+use std::sync::Arc;
+use std::time::{Duration, Instant};
+
+use winit::application::ApplicationHandler;
+use winit::event::WindowEvent;
+use winit::event_loop::{ActiveEventLoop, ControlFlow};
+use winit::window::WindowId;
+
+use spreadscope::render::ViewPreset;
+
+use super::compose::PANEL_REFRESH;
+use super::controls::{Controls, UiAction};
+use super::error::ExplorerError;
+use super::hooks::{FrameReport, HookRequest, Screenshot, TestHooks};
+use super::layout::{layout_ui, UiParts};
+use super::live::{Pattern, SimCommand};
+use super::panels::History;
+use super::sim_thread::{Command, Published, SimThread};
+use super::window::WindowState;
+
+/// The first seconds of a run, left out of the mean frame rate (shaders compile then).
+const WARM_UP: Duration = Duration::from_secs(2);
+
+/// Most frames per second the window draws on a GPU.
+pub const MAX_FPS: f64 = 60.0;
+/// Most frames per second on a CPU rasterizer (lavapipe, llvmpipe): a little above the
+/// 30 the explorer promises, the rest of the cores is the simulation's.
+pub const MAX_FPS_CPU_ADAPTER: f64 = 36.0;
+
+/// Where a captured frame goes.
+#[derive(Debug)]
+pub enum ShotTarget {
+    /// The screenshot button: a PNG, reported in the status line.
+    Button(PathBuf),
+    /// `--screenshot` at exit: a PNG, an error fails the run.
+    Final(PathBuf),
+    /// A test hook.
+    Hook(Sender<Result<Screenshot, String>>),
+}
+
+/// Start-up settings of the app.
+#[derive(Debug)]
+pub struct AppSettings {
+    /// Inner size of the window, logical pixels.
+    pub window_size: [u32; 2],
+    /// The first camera preset.
+    pub view: ViewPreset,
+    /// Close after this long (from the first frame).
+    pub exit_after: Option<Duration>,
+    /// Write the last frame here before closing.
+    pub screenshot: Option<PathBuf>,
+    /// Print the adapter and the frame rate on stderr.
+    pub verbose: bool,
+}
+
+/// The explorer's winit application.
+pub struct App {
+    settings: AppSettings,
+    sim: SimThread,
+    hooks: Option<TestHooks>,
+    win: Option<WindowState>,
+    /// The first error; the loop exits when one is set.
+    pub error: Option<ExplorerError>,
+    controls: Controls,
+    history: History,
+    published: Arc<Published>,
+    sequence: u64,
+    shots: Vec<ShotTarget>,
+    closing: bool,
+    started: Option<Instant>,
+    next_frame: Instant,
+    frames: u64,
+    frame_times: VecDeque<Instant>,
+    status: Option<(String, Instant)>,
+    /// Wall seconds summed over frames: the egui pass, and the whole frame.
+    ui_s: [f64; 2],
+    /// Frame count and time when the warm-up (shader compilation) was over.
+    warm: Option<(u64, Instant)>,
+    /// egui saw input since the panels were last drawn.
+    ui_input: bool,
+    /// When the cached panels were last drawn.
+    panels_drawn: Option<Instant>,
+    max_fps: f64,
+}
+
+impl App {
+    /// An app over a running simulation thread.
+    pub fn new(settings: AppSettings, sim: SimThread, hooks: Option<TestHooks>, presets: Vec<String>) -> Self {
+        let published = sim.latest().latest().unwrap_or_default();
+        let controls = Controls::new(presets, settings.view);
+        Self {
+            settings,
+            sim,
+            hooks,
+            win: None,
+            error: None,
+            controls,
+            history: History::default(),
+            published,
+            sequence: 0,
+            shots: Vec::new(),
+            closing: false,
+            started: None,
+            next_frame: Instant::now(),
+            frames: 0,
+            frame_times: VecDeque::new(),
+            status: None,
+            ui_s: [0.0; 2],
+            warm: None,
+            ui_input: true,
+            panels_drawn: None,
+            max_fps: MAX_FPS,
+        }
+    }
+
+    fn fail(&mut self, event_loop: &ActiveEventLoop, e: ExplorerError) {
+        self.error.get_or_insert(e);
+        event_loop.exit();
+    }
+
+    /// Applies one action: the controls' state first, then the simulation or the view.
+    fn apply(&mut self, action: UiAction) {
+        self.controls.note(&action);
+        self.ui_input = true;
+        let sim = |c: SimCommand| Command::Sim(c);
+        match action {
+            UiAction::SetPattern(Pattern::None) => {
+                // `none` is refused while |ω| > 0: stop the rotation first.
+                self.sim.send(sim(SimCommand::SetOmegaRadS(0.0)));
+                self.sim.send(sim(SimCommand::SetPattern(Pattern::None)));
+            }
+            UiAction::SetPattern(p) => {
+                self.sim.send(sim(SimCommand::SetPattern(p)));
+                self.sim
+                    .send(sim(SimCommand::SetOmegaRadS(self.controls.omega_abs_rad_s)));
+            }
+            UiAction::SetSpeedMmS(v) => self.sim.send(sim(SimCommand::SetSpeedMmS(v))),
+            UiAction::SetOmegaRadS(w) => self.sim.send(sim(SimCommand::SetOmegaRadS(w))),
+            UiAction::Pause => self.sim.send(Command::Pause),
+            UiAction::Resume => self.sim.send(Command::Resume),
+            UiAction::Step => self.sim.send(Command::Step),
+            UiAction::Reset => self.sim.send(Command::Reset),
+            UiAction::Open(source) => self.sim.send(Command::Open(source)),
+            UiAction::SetCamera(c) => {
+                if let Some(win) = &mut self.win {
+                    win.viewport.set_camera(c, &self.published.snapshot.frame);
+                }
+            }
+            UiAction::Screenshot(path) => self.shots.push(ShotTarget::Button(path)),
+            UiAction::SetColorMode(_) | UiAction::SetForces(_) | UiAction::SetForceThresholdN(_) => {}
+        }
+    }
+
+    fn take_hook_requests(&mut self) {
+        let requests: Vec<HookRequest> = match &self.hooks {
+            Some(hooks) => hooks.requests.try_iter().collect(),
+            None => return,
+        };
+        for r in requests {
+            match r {
+                HookRequest::Ui(a) => self.apply(a),
+                HookRequest::Screenshot(tx) => self.shots.push(ShotTarget::Hook(tx)),
+                HookRequest::Quit => self.begin_close(),
+            }
+        }
+    }
+
+    /// Closing takes one more frame when the last one must be saved.
+    fn begin_close(&mut self) {
+        if !self.closing {
+            self.closing = true;
+            if let Some(path) = self.settings.screenshot.clone() {
+                self.shots.push(ShotTarget::Final(path));
+            }
+        }
+    }
+
+    fn fps(&self) -> f64 {
+        match (self.frame_times.front(), self.frame_times.back()) {
+            (Some(a), Some(b)) if b > a => (self.frame_times.len() - 1) as f64 / (*b - *a).as_secs_f64(),
+            _ => 0.0,
+        }
+    }
+
+    fn frame(&mut self, event_loop: &ActiveEventLoop) {
+        let now = Instant::now();
+        let started = *self.started.get_or_insert(now);
+        self.take_hook_requests();
+        if self.settings.exit_after.is_some_and(|d| now - started >= d) {
+            self.begin_close();
+        }
+        if let Some((seq, p)) = self.sim.latest().newer_than(self.sequence) {
+            self.sequence = seq;
+            self.controls.follow(&p);
+            self.history.record(&p);
+            self.published = p;
+        }
+        let mut actions = Vec::new();
+        let fps = self.fps();
+        let Some(win) = &mut self.win else {
+            return;
+        };
+        let raw = win.egui_state.take_egui_input(&win.window);
+        let status = self
+            .status
+            .as_ref()
+            .filter(|(_, t)| t.elapsed() < Duration::from_secs(5));
+        let mut output = win.egui_ctx.clone().run_ui(raw, |ui| {
+            let parts = UiParts {
+                controls: &mut self.controls,
+                history: &self.history,
+                published: &self.published,
+                viewport: &mut win.viewport,
+                fps,
+                status: status.map(|(s, _)| s.as_str()),
+            };
+            layout_ui(ui, parts, &mut actions);
+        });
+        self.ui_s[0] += now.elapsed().as_secs_f64();
+        let platform = std::mem::take(&mut output.platform_output);
+        win.egui_state.handle_platform_output(&win.window, platform);
+        actions.into_iter().for_each(|a| self.apply(a));
+        let shots = std::mem::take(&mut self.shots);
+        let Some(win) = &mut self.win else {
+            return;
+        };
+        let opts = win.viewport.options(&self.controls);
+        let frame = &self.published.snapshot.frame;
+        let animating = output
+            .viewport_output
+            .get(&egui::ViewportId::ROOT)
+            .is_some_and(|v| v.repaint_delay.is_zero());
+        let refresh = self.ui_input || animating || self.panels_drawn.is_none_or(|t| now - t >= PANEL_REFRESH);
+        match win.draw(output, frame, self.sequence, &opts, refresh, !shots.is_empty()) {
+            Ok(Some(Some(image))) => {
+                self.deliver(shots, image);
+                self.mark_panels(refresh, now);
+            }
+            Ok(Some(None)) => self.mark_panels(refresh, now),
+            Ok(None) => self.shots = shots,
+            Err(e) => return self.fail(event_loop, e),
+        }
+        self.frames += 1;
+        self.ui_s[1] += now.elapsed().as_secs_f64();
+        self.frame_times.push_back(now);
+        while self.frame_times.len() > 2 && now - self.frame_times[0] > Duration::from_secs(1) {
+            self.frame_times.pop_front();
+        }
+        if self.warm.is_none() && now - started >= WARM_UP {
+            self.warm = Some((self.frames, now));
+        }
+        self.report(now - started);
+        if self.closing && !self.shots.iter().any(|s| matches!(s, ShotTarget::Final(_))) {
+            if self.settings.verbose {
+                self.print_profile();
+            }
+            event_loop.exit();
+        }
+    }
+
+    fn mark_panels(&mut self, refreshed: bool, now: Instant) {
+        if refreshed {
+            self.panels_drawn = Some(now);
+            self.ui_input = false;
+        }
+    }
+
+    /// The frame rate and where a frame's time went, on stderr.
+    fn print_profile(&self) {
+        let n = self.frames.max(1) as f64;
+        let ms = |s: f64| s / n * 1e3;
+        let [ui, total] = self.ui_s;
+        let mean = self.warm.map_or(0.0, |(f, t)| {
+            (self.frames - f) as f64 / t.elapsed().as_secs_f64().max(1e-9)
+        });
+        eprint!(
+            "explorer: {} frames, {mean:.1} frames/s after the first {}s ({:.1} in the last second); per frame: egui pass {:.1} ms",
+            self.frames,
+            WARM_UP.as_secs(),
+            self.fps(),
+            ms(ui)
+        );
+        if let Some(w) = &self.win {
+            let st = w.stage_s;
+            eprint!(
+                ", acquire {:.1}, 3D {:.1}, egui draw {:.1}, submit {:.1}, present {:.1} ms; 3D redrawn {} times",
+                ms(st[0]),
+                ms(st[1]),
+                ms(st[2]),
+                ms(st[3]),
+                ms(st[4]),
+                w.viewport.frames_drawn()
+            );
+        }
+        let run = &self.published.run;
+        eprintln!(
+            ", whole frame {:.1} ms; simulation {:.0} steps/s, {:.2e} simulated s per wall s",
+            ms(total),
+            run.steps_per_s,
+            run.sim_s_per_wall_s
+        );
+    }
+
+    fn report(&self, wall: Duration) {
+        let Some(hooks) = &self.hooks else {
+            return;
+        };
+        let p = &self.published;
+        let _ = hooks.reports.send(FrameReport {
+            frame: self.frames,
+            fps: self.fps(),
+            wall_s: wall.as_secs_f64(),
+            snapshot_sequence: self.sequence,
+            stats: p.snapshot.stats.clone(),
+            paused: p.run.paused,
+            notice: p.run.notice.as_ref().map(|n| n.text.clone()),
+            scene_draws: self.win.as_ref().map_or(0, |w| w.viewport.frames_drawn()),
+        });
+    }
+
+    fn deliver(&mut self, shots: Vec<ShotTarget>, image: Result<image::RgbaImage, String>) {
+        let viewport_px = self.win.as_ref().map_or([0; 4], |w| w.viewport.rect_px());
+        for shot in shots {
+            match shot {
+                ShotTarget::Hook(tx) => {
+                    let _ = tx.send(image.clone().map(|image| Screenshot { image, viewport_px }));
+                }
+                ShotTarget::Button(path) => {
+                    let saved = image.as_ref().map_err(Clone::clone).and_then(|i| save(i, &path));
+                    let text = match saved {
+                        Ok(()) => format!("saved {}", path.display()),
+                        Err(e) => format!("screenshot failed: {e}"),
+                    };
+                    self.status = Some((text, Instant::now()));
+                }
+                ShotTarget::Final(path) => {
+                    if let Err(e) = image.as_ref().map_err(Clone::clone).and_then(|i| save(i, &path)) {
+                        self.error
+                            .get_or_insert(ExplorerError::Screenshot(format!("{}: {e}", path.display())));
+                    }
+                }
+            }
+        }
+    }
+}
+
+impl ApplicationHandler for App {
+    fn resumed(&mut self, event_loop: &ActiveEventLoop) {
+        if self.win.is_some() {
+            return;
+        }
+        match WindowState::open(event_loop, self.settings.window_size, self.settings.verbose) {
+            Ok(mut win) => {
+                let cpu = win.gpu.adapter_info.device_type == wgpu::DeviceType::Cpu;
+                if cpu {
+                    self.max_fps = MAX_FPS_CPU_ADAPTER;
+                }
+                win.viewport
+                    .set_camera(Some(self.settings.view), &self.published.snapshot.frame);
+                self.controls.camera = Some(self.settings.view);
+                self.win = Some(win);
+            }
+            Err(e) => self.fail(event_loop, e),
+        }
+    }
+
+    fn window_event(&mut self, event_loop: &ActiveEventLoop, _id: WindowId, event: WindowEvent) {
+        let Some(win) = &mut self.win else {
+            return;
+        };
+        if win.egui_state.on_window_event(&win.window, &event).repaint {
+            self.ui_input = true;
+        }
+        match event {
+            WindowEvent::CloseRequested => {
+                self.begin_close();
+                if !self.shots.iter().any(|s| matches!(s, ShotTarget::Final(_))) {
+                    event_loop.exit();
+                }
+            }
+            WindowEvent::Resized(size) => win.gpu.resize(size.width, size.height),
+            WindowEvent::RedrawRequested => {
+                let interval = Duration::from_secs_f64(1.0 / self.max_fps);
+                self.next_frame = (self.next_frame + interval).max(Instant::now());
+                self.frame(event_loop);
+            }
+            _ => {}
+        }
+    }
+
+    fn about_to_wait(&mut self, event_loop: &ActiveEventLoop) {
+        let Some(win) = &self.win else {
+            return;
+        };
+        if Instant::now() >= self.next_frame {
+            win.window.request_redraw();
+        }
+        event_loop.set_control_flow(ControlFlow::WaitUntil(self.next_frame));
+    }
+}
+
+fn save(image: &image::RgbaImage, path: &std::path::Path) -> Result<(), String> {
+    spreadscope::render::save_png(image, path).map_err(|e| e.to_string())
+}

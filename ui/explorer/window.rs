@@ -1,0 +1,314 @@
+//! [`WindowState`]: the window, its GPU, egui's context, input state and renderers, and
+//! the 3D [`Viewport`]; [`WindowState::draw`] records and presents one frame (the 3D view
+//! into its texture when it changed, then the composition of [`super::compose`]), and for
+//! a screenshot composes the same frame into an offscreen copy that is read back (the
+//! window as drawn).
+
+use std::sync::Arc;
+use std::time::Instant;
+
+use spreadscope::render::{RenderFrame, ViewOptions};
+use winit::event_loop::ActiveEventLoop;
+use winit::window::Window;
+
+use super::compose::{clear_color, split, Layers, Prepared};
+use super::error::ExplorerError;
+use super::gpu::{Capture, Gpu};
+use super::viewport::{Composite, Viewport};
+
+/// The window and everything drawn into it.
+pub struct WindowState {
+    /// The window.
+    pub window: Arc<Window>,
+    /// Its GPU.
+    pub gpu: Gpu,
+    /// egui's context (cheap to clone).
+    pub egui_ctx: egui::Context,
+    /// egui's winit input state.
+    pub egui_state: egui_winit::State,
+    /// egui's wgpu renderers and the cached panel layer.
+    pub layers: Layers,
+    /// The 3D view.
+    pub viewport: Viewport,
+    /// Wall seconds spent in the stages of [`WindowState::draw`], summed over frames:
+    /// acquire, 3D prepare + record, egui tessellate + upload + record, submit, present.
+    pub stage_s: [f64; 5],
+    frames: FramePair,
+    /// The offscreen frame drawn last time, shown at the start of the next.
+    ready: Option<usize>,
+}
+
+/// Two offscreen frames of the surface's size and format, drawn into in turn.
+#[derive(Default)]
+struct FramePair {
+    textures: [Option<(wgpu::Texture, wgpu::TextureView)>; 2],
+    current: usize,
+    shown: u64,
+}
+
+impl FramePair {
+    /// The frame to draw into now, (re)created at the surface's size.
+    fn target(
+        &mut self,
+        device: &wgpu::Device,
+        config: &wgpu::SurfaceConfiguration,
+    ) -> Option<&(wgpu::Texture, wgpu::TextureView)> {
+        let slot = &mut self.textures[self.current];
+        let fits = slot
+            .as_ref()
+            .is_some_and(|(t, _)| (t.width(), t.height()) == (config.width, config.height));
+        if !fits {
+            let texture = device.create_texture(&wgpu::TextureDescriptor {
+                label: Some("explorer frame"),
+                size: wgpu::Extent3d {
+                    width: config.width,
+                    height: config.height,
+                    depth_or_array_layers: 1,
+                },
+                mip_level_count: 1,
+                sample_count: 1,
+                dimension: wgpu::TextureDimension::D2,
+                format: config.format,
+                usage: wgpu::TextureUsages::RENDER_ATTACHMENT
+                    | wgpu::TextureUsages::COPY_SRC
+                    | wgpu::TextureUsages::COPY_DST,
+                view_formats: &[],
+            });
+            let view = texture.create_view(&wgpu::TextureViewDescriptor::default());
+            *slot = Some((texture, view));
+        }
+        slot.as_ref()
+    }
+
+    /// Hands over the frame just drawn (its index) and turns to the other one.
+    fn advance(&mut self) -> usize {
+        let drawn = self.current;
+        self.current ^= 1;
+        drawn
+    }
+
+    /// Frame `i` if it still has the surface's size.
+    fn texture(&self, i: usize, config: &wgpu::SurfaceConfiguration) -> Option<&wgpu::Texture> {
+        self.textures[i]
+            .as_ref()
+            .map(|(t, _)| t)
+            .filter(|t| (t.width(), t.height()) == (config.width, config.height))
+    }
+}
+
+impl WindowState {
+    /// Opens a window of `size` logical pixels with its GPU and egui.
+    pub fn open(event_loop: &ActiveEventLoop, size: [u32; 2], verbose: bool) -> Result<Self, ExplorerError> {
+        let attrs = Window::default_attributes()
+            .with_title("spreadscope explorer")
+            .with_inner_size(winit::dpi::LogicalSize::new(f64::from(size[0]), f64::from(size[1])));
+        let window = Arc::new(
+            event_loop
+                .create_window(attrs)
+                .map_err(|e| ExplorerError::WindowSystem(format!("cannot create the window ({e})")))?,
+        );
+        let gpu = Gpu::new(Arc::clone(&window), event_loop.owned_display_handle())?;
+        if verbose {
+            let i = &gpu.adapter_info;
+            eprintln!(
+                "explorer: adapter {} ({:?}, {}), surface {:?} {:?}",
+                i.name, i.backend, i.driver_info, gpu.config.format, gpu.config.present_mode
+            );
+        }
+        let egui_ctx = egui::Context::default();
+        egui_ctx.set_visuals(egui::Visuals::light());
+        let max_side = gpu.device.limits().max_texture_dimension_2d as usize;
+        let egui_state = egui_winit::State::new(
+            egui_ctx.clone(),
+            egui::ViewportId::ROOT,
+            event_loop,
+            Some(window.scale_factor() as f32),
+            None,
+            Some(max_side),
+        );
+        let layers = Layers::new(&gpu.device, gpu.config.format);
+        let composite = if gpu.surface_takes_copies() {
+            Composite::Copy(gpu.config.format)
+        } else {
+            Composite::Image
+        };
+        let viewport = Viewport::new(&gpu.device, &gpu.queue, composite);
+        Ok(Self {
+            window,
+            gpu,
+            egui_ctx,
+            egui_state,
+            layers,
+            viewport,
+            stage_s: [0.0; 5],
+            frames: FramePair::default(),
+            ready: None,
+        })
+    }
+
+    /// Draws one frame from egui's `output`, the 3D `frame` (snapshot number `sequence`)
+    /// seen with `opts`, and presents; `refresh_panels` redraws the cached panels (input,
+    /// animation, new numbers). With `capture`, also returns the frame as drawn.
+    /// `Ok(None)`: the surface skipped this frame (try again next one).
+    ///
+    /// With [`Composite::Copy`] frames are drawn into one of two offscreen frames and shown
+    /// one frame later (a copy into the surface): presenting then waits only for the frame
+    /// before, whose rasterization overlapped this frame's UI work.
+    pub fn draw(
+        &mut self,
+        mut output: egui::FullOutput,
+        frame: &RenderFrame,
+        sequence: u64,
+        opts: &ViewOptions,
+        refresh_panels: bool,
+        capture: bool,
+    ) -> Result<Option<Option<Result<image::RgbaImage, String>>>, ExplorerError> {
+        let (device, queue) = (&self.gpu.device, &self.gpu.queue);
+        // egui's texture changes are applied even when the surface skips the frame.
+        self.layers.set_textures(device, queue, &mut output.textures_delta);
+        let layered = matches!(self.viewport.composite(), Composite::Copy(_));
+        let mut surface = None;
+        if layered {
+            if let Some(i) = self.ready.take() {
+                self.show(i);
+            }
+        } else {
+            let t = Instant::now();
+            surface = self.gpu.acquire();
+            self.stage_s[0] += t.elapsed().as_secs_f64();
+            if surface.is_none() {
+                self.layers.free_textures(&mut output.textures_delta);
+                return Ok(None);
+            }
+        }
+        let t = Instant::now();
+        let (device, queue) = (&self.gpu.device, &self.gpu.queue);
+        let mut encoder = device.create_command_encoder(&wgpu::CommandEncoderDescriptor {
+            label: Some("explorer frame"),
+        });
+        self.viewport
+            .render(
+                (device, queue),
+                &mut self.layers.panels,
+                &mut encoder,
+                (frame, sequence),
+                opts,
+            )
+            .map_err(ExplorerError::Gpu)?;
+        self.stage_s[1] += t.elapsed().as_secs_f64();
+        let t = Instant::now();
+        let ppp = output.pixels_per_point;
+        let primitives = self.egui_ctx.tessellate(std::mem::take(&mut output.shapes), ppp);
+        let config = self.gpu.config.clone();
+        let screen = egui_wgpu::ScreenDescriptor {
+            size_in_pixels: [config.width, config.height],
+            pixels_per_point: ppp,
+        };
+        let (panels, overlay) = if layered {
+            split(primitives, self.viewport.rect())
+        } else {
+            (primitives, Vec::new())
+        };
+        let redraw = !layered || refresh_panels || capture || self.layers.cache_stale(&config);
+        let (device, queue) = (&self.gpu.device, &self.gpu.queue);
+        let mut extra = Vec::new();
+        if redraw {
+            extra.extend(
+                self.layers
+                    .panels
+                    .update_buffers(device, queue, &mut encoder, &panels, &screen),
+            );
+        }
+        extra.extend(
+            self.layers
+                .overlay
+                .update_buffers(device, queue, &mut encoder, &overlay, &screen),
+        );
+        let prepared = Prepared {
+            panels: redraw.then_some(panels.as_slice()),
+            overlay: &overlay,
+            screen: &screen,
+            clear: clear_color(self.egui_ctx.global_style().visuals.panel_fill, config.format),
+        };
+        if layered && redraw {
+            self.layers.draw_cache(device, &config, &mut encoder, &prepared);
+        }
+        let target = if layered {
+            let Some((texture, view)) = self.frames.target(device, &config) else {
+                return Err(ExplorerError::Gpu("no offscreen frame".to_owned()));
+            };
+            (texture.clone(), view.clone())
+        } else {
+            let Some(s) = &surface else {
+                return Ok(None);
+            };
+            let view = s.texture.create_view(&wgpu::TextureViewDescriptor::default());
+            (s.texture.clone(), view)
+        };
+        let (device, queue) = (&self.gpu.device, &self.gpu.queue);
+        self.layers
+            .compose(&mut encoder, (&target.0, &target.1), &self.viewport, &prepared);
+        let copy = capture.then(|| {
+            let c = Capture::new(device, &config);
+            if layered {
+                // The offscreen frame is exactly what the window will show.
+                encoder.copy_texture_to_texture(target.0.as_image_copy(), c.texture.as_image_copy(), c.extent());
+            } else {
+                self.layers
+                    .compose(&mut encoder, (&c.texture, &c.view), &self.viewport, &prepared);
+            }
+            c.copy(&mut encoder);
+            c
+        });
+        self.stage_s[2] += t.elapsed().as_secs_f64();
+        let t = Instant::now();
+        queue.submit(extra.into_iter().chain([encoder.finish()]));
+        self.stage_s[3] += t.elapsed().as_secs_f64();
+        if let Some(s) = surface {
+            let t = Instant::now();
+            self.window.pre_present_notify();
+            queue.present(s);
+            self.stage_s[4] += t.elapsed().as_secs_f64();
+        } else {
+            let drawn = self.frames.advance();
+            if self.frames.shown == 0 {
+                // The very first frame is shown at once.
+                self.show(drawn);
+            } else {
+                self.ready = Some(drawn);
+            }
+        }
+        self.layers.free_textures(&mut output.textures_delta);
+        let captured = copy.map(|c| c.read(&self.gpu.device));
+        if let Some(e) = self.gpu.take_error() {
+            return Err(ExplorerError::Gpu(e));
+        }
+        Ok(Some(captured))
+    }
+
+    /// Presents offscreen frame `i`: a copy into the next surface texture (skipped when the
+    /// surface has none to give, or `i` no longer matches its size).
+    fn show(&mut self, i: usize) {
+        let t = Instant::now();
+        let acquired = self.gpu.acquire();
+        self.stage_s[0] += t.elapsed().as_secs_f64();
+        let (Some(surface), Some(texture)) = (acquired, self.frames.texture(i, &self.gpu.config)) else {
+            return;
+        };
+        let t = Instant::now();
+        let mut encoder = self.gpu.device.create_command_encoder(&wgpu::CommandEncoderDescriptor {
+            label: Some("explorer present"),
+        });
+        let size = wgpu::Extent3d {
+            width: texture.width().min(surface.texture.width()),
+            height: texture.height().min(surface.texture.height()),
+            depth_or_array_layers: 1,
+        };
+        encoder.copy_texture_to_texture(texture.as_image_copy(), surface.texture.as_image_copy(), size);
+        self.gpu.queue.submit([encoder.finish()]);
+        self.window.pre_present_notify();
+        self.gpu.queue.present(surface);
+        self.frames.shown += 1;
+        self.stage_s[4] += t.elapsed().as_secs_f64();
+    }
+}

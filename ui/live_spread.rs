@@ -1,0 +1,128 @@
+//! The explorer's simulation: a [`SpreadRun`] behind the explorer's `LiveSim` boundary, and
+//! the opener that turns a preset, a scene file or a saved pile into one.
+
+use crate::explorer::live::{LiveSim, Opener, Pattern, SceneSource, SimCommand, SimStats, Snapshot};
+use spreadscope::scene::{presets, Pattern as ScenePattern, Scene};
+use spreadscope::spread::{PileState, SpreadRun, Stage};
+use std::time::{Duration, Instant};
+
+/// The settled pile of the `default` preset, shipped so the explorer starts spreading at once.
+pub const DEFAULT_PILE: &str = include_str!("assets/default_pile.json");
+
+/// A spreading run driven by the explorer.
+pub struct LiveSpread {
+    run: SpreadRun,
+    shortcuts: Vec<String>,
+}
+
+impl LiveSpread {
+    /// Wraps a run.
+    pub fn new(run: SpreadRun) -> LiveSpread {
+        let shortcuts = shortcuts_of(&run.scene);
+        LiveSpread { run, shortcuts }
+    }
+}
+
+/// What a scene leaves out and what each shortcut costs (SPEC §6).
+pub fn shortcuts_of(s: &Scene) -> Vec<String> {
+    let p = &s.physics;
+    let mut out = vec![format!(
+        "stiffness E/{} (W rule {}): Δt ×{:.1} vs real E; error not yet priced (accuracy report, issue #7)",
+        p.stiffness_scale,
+        p.work_rule,
+        p.stiffness_scale.sqrt()
+    )];
+    if p.modulus_cap_gpa > 0.0 {
+        out.push(format!("CF modulus capped at {} GPa (real 230): Δt ×{:.0} for CF elements; error not yet priced", p.modulus_cap_gpa, (230.0 / p.modulus_cap_gpa).sqrt()));
+    }
+    out.push(format!("fibre elements spaced {} µm (D_f = {} µm): {} the paper's element count", s.powder.fibre_spacing_um, s.powder.fibre_diameter_um, if s.powder.fibre_spacing_um > 5.0 { "about half" } else { "as" }));
+    out.push(format!("Δt = {} Δt_R (paper 0.2)", p.dt_fraction));
+    out.push(format!("domain {} mm bed × {} mm periodic width (paper 100 × 0.5 mm)", s.domain.length_mm, s.domain.width_mm));
+    if s.active_region.enabled {
+        out.push(format!(
+            "active region: resting bodies {} mm behind the roller or out of its reach ahead are frozen (woken when touched)",
+            s.active_region.freeze_distance_mm
+        ));
+    }
+    out.push(format!("substrate: {} ({}× the species' friction)", s.substrate.kind, s.substrate.friction_factor));
+    out
+}
+
+impl LiveSim for LiveSpread {
+    fn advance(&mut self, budget: Duration) -> Result<(), String> {
+        let start = Instant::now();
+        loop {
+            self.run.advance(25).map_err(|e| e.to_string())?;
+            if start.elapsed() >= budget || self.run.stage == Stage::Done {
+                return Ok(());
+            }
+        }
+    }
+
+    fn snapshot(&self) -> Snapshot {
+        let frame = self.run.render_frame(true);
+        let r = self.run.roller();
+        let row = self.run.timeseries.last().copied().unwrap_or_default();
+        let stats = SimStats {
+            time_s: self.run.sim.time_s,
+            steps: self.run.steps,
+            elements: self.run.sim.elements.len(),
+            contacts: frame.contacts.len(),
+            stage: self.run.stage.name().to_string(),
+            roller_x_m: r.centre_x_m,
+            roller_v_m_s: r.velocity_m_s.x,
+            roller_omega_y_rad_s: r.omega_y_rad_s,
+            packing_density: row.packing_density,
+            coordination: row.coordination,
+            mass_flow_mg_s: row.mass_flow_kg_s * 1e6,
+            kinetic_energy_j: row.kinetic_energy_j,
+        };
+        Snapshot { frame, stats }
+    }
+
+    fn apply(&mut self, cmd: &SimCommand) -> Result<(), String> {
+        let r = &self.run.scene.roller;
+        let mut pattern = ScenePattern::parse(&r.pattern).map_err(|e| e.to_string())?;
+        let (mut speed, mut magnitude) = (r.speed_mm_s, r.omega_rad_s);
+        match cmd {
+            SimCommand::SetSpeedMmS(v) => speed = *v,
+            SimCommand::SetOmegaRadS(w) => magnitude = *w,
+            SimCommand::SetPattern(p) => {
+                pattern = match p {
+                    Pattern::Forward => ScenePattern::Forward,
+                    Pattern::Counter => ScenePattern::Counter,
+                    Pattern::None => ScenePattern::None,
+                }
+            }
+        }
+        self.run.set_roller_motion(speed, pattern, magnitude).map_err(|e| e.to_string())
+    }
+
+    fn shortcuts(&self) -> Vec<String> {
+        self.shortcuts.clone()
+    }
+}
+
+/// Opens scenes for the explorer with `threads` simulation threads.
+pub fn opener(threads: usize) -> Opener {
+    Box::new(move |source: &SceneSource| -> Result<Box<dyn LiveSim>, String> {
+        let run = match source {
+            SceneSource::Preset(name) if name == "default" => {
+                let pile: PileState = serde_json::from_str(DEFAULT_PILE).map_err(|e| format!("shipped default pile: {e}"))?;
+                SpreadRun::from_state(presets::default_scene(), pile, threads)
+            }
+            SceneSource::Preset(name) => presets::preset(name).and_then(|s| SpreadRun::generate(s, threads)),
+            SceneSource::File(path) => {
+                let text = std::fs::read_to_string(path).map_err(|e| format!("{}: {e}", path.display()))?;
+                Scene::from_toml(&text).and_then(|s| SpreadRun::generate(s, threads))
+            }
+            SceneSource::State(path) => {
+                let pile = PileState::load(path).map_err(|e| e.to_string())?;
+                let scene = presets::preset(&pile.scene).unwrap_or_else(|_| presets::default_scene());
+                SpreadRun::from_state(scene, pile, threads)
+            }
+        }
+        .map_err(|e| e.to_string())?;
+        Ok(Box::new(LiveSpread::new(run)))
+    })
+}
