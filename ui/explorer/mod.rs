@@ -12,9 +12,9 @@
 //!   screenshots and follow every frame, for tests and scripts.
 //!
 //! Module layout: `live` (boundary), `handover` (snapshot slot), `sim_thread`, `app` (winit
-//! loop), `window` (GPU and egui per frame), `compose` (cached panels, overlay), `gpu`, `viewport` (3D view), `layout`,
-//! `controls`, `tooltips`, `panels` (stats, plots, shortcuts), `legend`, `hooks`, `error`,
-//! `synthetic` + `synthetic_grid` (the stand-in).
+//! loop), `window` (GPU and egui per frame), `compose` (cached panels, overlay), `gpu`,
+//! `viewport` (3D view), `layout`, `controls`, `tooltips`, `panels` (stats, plots,
+//! shortcuts), `legend`, `hooks`, `error`, `synthetic` + `synthetic_grid` (the stand-in).
 
 mod app;
 mod compose;
