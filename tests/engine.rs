@@ -84,11 +84,7 @@ fn contact_through_the_periodic_boundary() {
     let mut c = cfg();
     c.periodic = [true, false, false];
     c.box_len_m = DVec3::new(400e-6, 1.0, 1.0);
-    c.model = ContactModel {
-        cohesion: false,
-        rolling: false,
-        clip_normal: false,
-    };
+    c.model = ContactModel::PLAIN;
     let mut sim = Simulation::new(c, vec![pa12()], &[]).expect("valid");
     let a = sim
         .add_sphere(DVec3::new(5e-6, 0.0, 0.0), DVec3::ZERO, DVec3::ZERO, 10e-6, 0)
@@ -133,11 +129,7 @@ fn history_survives_rebuilds() {
         let mut c = cfg();
         c.skin_m = skin;
         c.dt_s = 2e-8;
-        c.model = ContactModel {
-            cohesion: false,
-            rolling: false,
-            clip_normal: false,
-        };
+        c.model = ContactModel::PLAIN;
         let mut sim = Simulation::new(c, vec![pa12()], &[]).expect("valid");
         sim.add_fixed_sphere(DVec3::ZERO, 20e-6, 0).expect("fixed");
         let t = sim

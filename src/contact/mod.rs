@@ -22,6 +22,16 @@ pub struct ContactModel {
     pub clip_normal: bool,
 }
 
+impl ContactModel {
+    /// Hertz–Mindlin with damping only: no cohesion, no rolling resistance, no clip (the
+    /// two-body verification cases).
+    pub const PLAIN: ContactModel = ContactModel {
+        cohesion: false,
+        rolling: false,
+        clip_normal: false,
+    };
+}
+
 impl Default for ContactModel {
     fn default() -> Self {
         ContactModel {

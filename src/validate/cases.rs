@@ -54,11 +54,7 @@ pub fn tangential_damping() -> Vec<Check> {
     m.friction = 1.0;
     m.restitution = 0.5;
     let r = 25e-6;
-    let model = ContactModel {
-        cohesion: false,
-        rolling: false,
-        clip_normal: false,
-    };
+    let model = ContactModel::PLAIN;
     let (mut sim, tag) = resting_sphere(m, r, 1.0, model, DVec3::new(1e-5, 0.0, 0.0), DVec3::ZERO);
     let mut u = Vec::new();
     for _ in 0..2000 {
@@ -225,11 +221,7 @@ pub fn sliding_checks() -> Vec<Check> {
     let m = pa12();
     let r = 25e-6;
     let v0 = 0.05;
-    let model = ContactModel {
-        cohesion: false,
-        rolling: false,
-        clip_normal: false,
-    };
+    let model = ContactModel::PLAIN;
     let (mut sim, tag) = resting_sphere(m, r, 2.0, model, DVec3::new(v0, 0.0, 0.0), DVec3::ZERO);
     let mu = 2.0 * m.friction;
     let dt = sim.cfg.dt_s;
@@ -287,11 +279,7 @@ fn gas_drift(dt_fraction: f64, bound: f64) -> Vec<Check> {
     let cfg = SimConfig {
         dt_s: dt_fraction * rayleigh_time_step(15e-6, &m),
         gravity_m_s2: DVec3::ZERO,
-        model: ContactModel {
-            cohesion: false,
-            rolling: false,
-            clip_normal: false,
-        },
+        model: ContactModel::PLAIN,
         periodic: [true; 3],
         box_lo_m: DVec3::ZERO,
         box_len_m: DVec3::splat(len),

@@ -80,19 +80,19 @@ pub fn mass_properties() -> Vec<Check> {
     out
 }
 
-fn free_fibre_sim(dt: f64, m: Material) -> Simulation {
-    let cfg = SimConfig {
+/// A configuration without gravity or walls, Hertz–Mindlin only.
+fn free_config(dt: f64, skin: f64) -> SimConfig {
+    SimConfig {
         dt_s: dt,
         gravity_m_s2: DVec3::ZERO,
-        model: ContactModel {
-            cohesion: false,
-            rolling: false,
-            clip_normal: false,
-        },
-        skin_m: 2e-6,
+        model: ContactModel::PLAIN,
+        skin_m: skin,
         ..SimConfig::default()
-    };
-    Simulation::new(cfg, vec![m], &[]).expect("valid")
+    }
+}
+
+fn free_fibre_sim(dt: f64, m: Material) -> Simulation {
+    Simulation::new(free_config(dt, 2e-6), vec![m], &[]).expect("valid")
 }
 
 /// Torque-free tumbling of a 180 µm fibre at ω·Δt = 1e-3 for 1e6 steps.
@@ -281,11 +281,7 @@ fn slope(x: &[f64], y: &[f64]) -> f64 {
 /// v₀ m r²/(I₃ + m r²) (rigid-body theory).
 pub fn sliding() -> Vec<Check> {
     let m = capped_cf();
-    let model = ContactModel {
-        cohesion: false,
-        rolling: false,
-        clip_normal: false,
-    };
+    let model = ContactModel::PLAIN;
     let mu = 2.0 * m.friction;
     let v0 = 0.01;
     let mut sim = on_substrate(m, model);
@@ -332,17 +328,7 @@ pub fn struck() -> Vec<Check> {
     sphere.restitution = 1.0;
     sphere.friction = 0.0;
     let dt = 0.2 * rayleigh_time_step(R, &cf);
-    let cfg = SimConfig {
-        dt_s: dt,
-        gravity_m_s2: DVec3::ZERO,
-        model: ContactModel {
-            cohesion: false,
-            rolling: false,
-            clip_normal: false,
-        },
-        skin_m: 1e-6,
-        ..SimConfig::default()
-    };
+    let cfg = free_config(dt, 1e-6);
     let mut sim = Simulation::new(cfg, vec![cf, sphere], &[]).expect("valid");
     let n = 25;
     let b = sim

@@ -130,11 +130,7 @@ impl Impact {
             w_a: DVec3::ZERO,
             w_b: DVec3::ZERO,
             dt_fraction: 0.2,
-            model: ContactModel {
-                cohesion: false,
-                rolling: false,
-                clip_normal: false,
-            },
+            model: ContactModel::PLAIN,
         }
     }
 
@@ -149,11 +145,7 @@ impl Impact {
             w_a: DVec3::ZERO,
             w_b: DVec3::ZERO,
             dt_fraction: 0.2,
-            model: ContactModel {
-                cohesion: false,
-                rolling: false,
-                clip_normal: false,
-            },
+            model: ContactModel::PLAIN,
         }
     }
 
