@@ -53,6 +53,11 @@ fn bad_flags_exit_2_with_a_message_naming_them() {
             "--cohesion",
         ),
         (vec!["validate", "--bogus"], "--bogus"),
+        (vec!["explore", "--preset", "no-such-preset"], "no-such-preset"),
+        (vec!["explore", "--preset", "quick", "--view", "sideways"], "--view"),
+        (vec!["explore", "--preset", "quick", "--size", "0x540"], "--size"),
+        (vec!["explore", "--preset", "quick", "--exit-after", "-1"], "--exit-after"),
+        (vec!["explore", "--preset", "quick", "--threads", "0"], "--threads"),
     ] {
         let out = bin().args(&args).output().expect("runs");
         let err = String::from_utf8_lossy(&out.stderr);
@@ -75,5 +80,23 @@ fn validate_json_rows_have_the_contract_keys() {
         for k in ["name", "measured", "expected", "rel_error", "tolerance", "pass"] {
             assert!(r.get(k).is_some(), "missing {k}");
         }
+    }
+}
+
+#[test]
+fn explorer_without_a_display_says_what_is_missing_and_exits_1() {
+    // No argument at all is the explorer on the default scene (INTERFACE.md).
+    for args in [vec![], vec!["explore", "--preset", "quick"]] {
+        let out = bin()
+            .args(&args)
+            .env_remove("DISPLAY")
+            .env_remove("WAYLAND_DISPLAY")
+            .output()
+            .expect("runs");
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(1), "{args:?}: {err}");
+        assert!(err.contains("DISPLAY"), "{args:?}: {err}");
+        assert!(err.contains("spreadscope run") && err.contains("spreadscope render"), "{args:?}: {err}");
+        assert!(!err.contains("panicked"), "{args:?}: {err}");
     }
 }

@@ -23,6 +23,35 @@ struct Cli {
 
 #[derive(Subcommand, Debug)]
 enum Command {
+    /// Opens the interactive explorer (the default with no command).
+    Explore {
+        /// Scene file (TOML).
+        scene: Option<PathBuf>,
+        /// A built-in scene instead of a file (default: `default`, from its shipped pile).
+        #[arg(long)]
+        preset: Option<String>,
+        /// A saved pile (`run --save-state`) instead of a scene.
+        #[arg(long)]
+        state: Option<PathBuf>,
+        /// Close after this many seconds of wall time from the first frame.
+        #[arg(long, value_name = "SECONDS", allow_negative_numbers = true)]
+        exit_after: Option<f64>,
+        /// Save the last frame as drawn (egui included) to this PNG when closing.
+        #[arg(long, value_name = "PNG")]
+        screenshot: Option<PathBuf>,
+        /// Starting camera: side, top, gap, iso.
+        #[arg(long, default_value = "gap")]
+        view: String,
+        /// Window size WxH in logical pixels.
+        #[arg(long, default_value = "960x540")]
+        size: String,
+        /// Threads of the simulation pool (default: 1 on up to 2 cores, else all but 2).
+        #[arg(long)]
+        threads: Option<usize>,
+        /// Print the adapter and the frame rate on stderr.
+        #[arg(long)]
+        verbose: bool,
+    },
     /// Runs a spreading case headless and writes summary.json, CSVs and plots.
     Run {
         /// Scene file (TOML).
@@ -261,6 +290,63 @@ fn run_cmd(
     Ok(0)
 }
 
+#[allow(clippy::too_many_arguments)]
+fn explore_cmd(
+    scene: Option<PathBuf>,
+    preset: Option<String>,
+    state: Option<PathBuf>,
+    exit_after: Option<f64>,
+    screenshot: Option<PathBuf>,
+    view: &str,
+    size: &str,
+    threads: Option<usize>,
+    verbose: bool,
+) -> Result<i32> {
+    use crate::explorer::{self, ExplorerOptions, SceneSource};
+    use spreadscope::render::ViewPreset;
+    let source = match (scene, preset, state) {
+        (None, None, None) => SceneSource::default(),
+        (Some(f), None, None) => SceneSource::File(f),
+        (None, Some(p), None) => {
+            presets::preset(&p)?; // an unknown name is bad input, named before any window opens
+            SceneSource::Preset(p)
+        }
+        (None, None, Some(s)) => SceneSource::State(s),
+        _ => {
+            return Err(SimError::invalid("--preset", "give one of a scene file, --preset NAME or --state FILE").into())
+        }
+    };
+    let view = ViewPreset::from_name(view)
+        .ok_or_else(|| SimError::invalid("--view", format!("`{view}` is not one of side, top, gap, iso")))?;
+    let (w, h) = parse_size(size)?;
+    if let Some(t) = exit_after {
+        if !(t.is_finite() && t >= 0.0) {
+            return Err(SimError::invalid("--exit-after", format!("{t} must be a finite number of seconds ≥ 0")).into());
+        }
+    }
+    let sim_threads = match threads {
+        Some(_) => default_threads(threads)?,
+        None => explorer::default_sim_threads(),
+    };
+    let opts = ExplorerOptions {
+        scene: source,
+        exit_after_s: exit_after,
+        screenshot,
+        view,
+        window_size: [w, h],
+        sim_threads,
+        verbose,
+        ..ExplorerOptions::default()
+    };
+    match explorer::run_explorer(opts, crate::live_spread::opener(sim_threads)) {
+        Ok(()) => Ok(0),
+        Err(e) => {
+            eprintln!("error: {e}");
+            Ok(e.exit_code())
+        }
+    }
+}
+
 fn parse_size(s: &str) -> Result<(u32, u32)> {
     let bad = || {
         SimError::invalid(
@@ -411,7 +497,18 @@ fn dispatch(cli: Cli) -> Result<i32> {
             }
             Ok(0)
         }
-        None => validate_cmd(false, None),
+        None => explore_cmd(None, None, None, None, None, "gap", "960x540", None, false),
+        Some(Command::Explore {
+            scene,
+            preset,
+            state,
+            exit_after,
+            screenshot,
+            view,
+            size,
+            threads,
+            verbose,
+        }) => explore_cmd(scene, preset, state, exit_after, screenshot, &view, &size, threads, verbose),
         Some(Command::Validate { json, only }) => validate_cmd(json, only),
         Some(Command::Bench {
             case:

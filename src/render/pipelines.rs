@@ -52,7 +52,7 @@ impl Pipelines {
         let segments_module = create_module(device, "segments.wgsl");
         let mesh_module = create_module(device, "mesh.wgsl");
         let roller_module = create_module(device, "roller.wgsl");
-        let build = |label, module, entry: [&'static str; 2], buffers, depth| {
+        let build = |label, module, entry: [&'static str; 2], buffers, depth, cull| {
             build_pipeline(
                 device,
                 &layout,
@@ -63,6 +63,7 @@ impl Pipelines {
                     entry,
                     buffers,
                     depth,
+                    cull,
                 },
             )
         };
@@ -73,6 +74,7 @@ impl Pipelines {
                 ["vs_sphere", "fs_sphere"],
                 &[Some(SphereInstance::layout())],
                 DepthUse::TestWrite,
+                None,
             ),
             force_overlay: build(
                 "force overlay",
@@ -80,6 +82,7 @@ impl Pipelines {
                 ["vs_force", "fs_segment"],
                 &[Some(SegmentInstance::layout())],
                 DepthUse::TestWrite,
+                None,
             ),
             lines: build(
                 "domain lines",
@@ -87,6 +90,7 @@ impl Pipelines {
                 ["vs_segment", "fs_segment"],
                 &[Some(SegmentInstance::layout())],
                 DepthUse::TestOnly,
+                None,
             ),
             mesh: build(
                 "mesh",
@@ -94,6 +98,7 @@ impl Pipelines {
                 ["vs_mesh", "fs_mesh"],
                 &[Some(MeshVertex::layout())],
                 DepthUse::TestWrite,
+                None,
             ),
             roller: build(
                 "roller",
@@ -101,6 +106,7 @@ impl Pipelines {
                 ["vs_roller", "fs_roller"],
                 &[],
                 DepthUse::TestWrite,
+                Some(wgpu::Face::Front),
             ),
             bind_group_layout,
         }
@@ -113,6 +119,9 @@ struct PipelineSpec<'a> {
     entry: [&'static str; 2],
     buffers: &'a [Option<wgpu::VertexBufferLayout<'a>>],
     depth: DepthUse,
+    /// Faces not drawn (the roller's box impostor draws only its far faces, so each pixel is
+    /// ray-traced once, also with the camera inside the box).
+    cull: Option<wgpu::Face>,
 }
 
 fn build_pipeline(
@@ -136,7 +145,7 @@ fn build_pipeline(
         },
         primitive: wgpu::PrimitiveState {
             topology: wgpu::PrimitiveTopology::TriangleList,
-            cull_mode: None,
+            cull_mode: spec.cull,
             ..Default::default()
         },
         depth_stencil: Some(wgpu::DepthStencilState {

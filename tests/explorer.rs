@@ -10,6 +10,9 @@
 #[allow(dead_code, unused_imports)]
 #[path = "../ui/explorer/mod.rs"]
 mod explorer;
+#[allow(dead_code)]
+#[path = "../ui/live_spread.rs"]
+mod live_spread;
 
 use std::f64::consts::PI;
 use std::path::PathBuf;
@@ -21,8 +24,15 @@ use explorer::{
     hook_pair, Command, ExplorerError, ExplorerOptions, Latest, Pattern, SceneSource, SimCommand, SimThread, UiAction,
 };
 
-/// The scene the window test opens, and how the test opens scenes.
+/// The scene the window test opens: the real `quick` preset through the CLI's opener.
 const WINDOW_SCENE: &str = "quick";
+/// The window test's opener: the engine's spreading run on one simulation thread, as the
+/// CLI opens it on 2 cores.
+fn window_opener() -> explorer::Opener {
+    live_spread::opener(1)
+}
+/// The stand-in simulation, for the tests of the hand-over and the simulation thread (they
+/// test the threading, not the physics, and need steps in microseconds).
 fn opener() -> explorer::Opener {
     explorer::synthetic::opener()
 }
@@ -227,7 +237,7 @@ fn bad_input_is_exit_status_2_before_any_window() {
         scene: SceneSource::Preset("no-such-preset".to_owned()),
         ..ExplorerOptions::default()
     };
-    let scene = explorer::run_explorer(opts, opener());
+    let scene = explorer::run_explorer(opts, window_opener());
     let timing = explorer::run_explorer(
         ExplorerOptions {
             exit_after_s: Some(f64::NAN),
@@ -332,14 +342,13 @@ fn window_takes_roller_commands_keeps_drawing_and_its_3d_view_changes() {
     let (hooks, mut driver) = hook_pair();
     let opts = ExplorerOptions {
         scene: SceneSource::Preset(WINDOW_SCENE.to_owned()),
-        presets: explorer::synthetic::preset_names(),
         // A safety net: the test quits the window itself long before.
         exit_after_s: Some(300.0),
         verbose: true,
         test_hooks: Some(hooks),
         ..ExplorerOptions::default()
     };
-    let window = std::thread::spawn(move || explorer::run_explorer(opts, opener()));
+    let window = std::thread::spawn(move || explorer::run_explorer(opts, window_opener()));
     let secs = Duration::from_secs;
     let first = match driver.wait_for(secs(120), |r| r.frame >= 3) {
         Ok(r) => r,
