@@ -14,12 +14,14 @@ pub enum SimError {
         message: String,
     },
     /// The run went numerically wrong (NaN, runaway energy or overlap).
-    #[error("numerical blow-up at step {step}: {cause} (element {element})")]
+    #[error("numerical blow-up at step {step}: element {element}{}: {cause}", contact_phrase(.contact))]
     Blowup {
         /// Step index at which the watchdog fired.
         step: u64,
         /// Stable element tag.
         element: u32,
+        /// The contact involved: `element T` or a wall (`the substrate`, `the roller`), if any.
+        contact: Option<String>,
         /// What was detected.
         cause: String,
     },
@@ -46,6 +48,13 @@ impl SimError {
     /// True when the error is the user's input (CLI exit status 2) rather than a failed run.
     pub fn is_bad_input(&self) -> bool {
         matches!(self, SimError::InvalidParameter { .. })
+    }
+}
+
+fn contact_phrase(contact: &Option<String>) -> String {
+    match contact {
+        Some(c) => format!(" in contact with {c}"),
+        None => String::new(),
     }
 }
 

@@ -225,7 +225,14 @@ fn run_cmd(
         Ok(())
     };
     while run.stage != Stage::Done {
-        run.advance(2000)?;
+        if let Err(e) = run.advance(2000) {
+            // A stopped run still shows why it may have gone wrong (e.g. a large Δt).
+            bar.finish_and_clear();
+            for w in &run.warnings {
+                eprintln!("warning: {w}");
+            }
+            return Err(e.into());
+        }
         report_save(&run)?;
         let el = start.elapsed().as_secs_f64();
         bar.set_position((run.progress() * 1000.0) as u64);

@@ -103,6 +103,17 @@ pub struct Physics {
     pub skin_um: f64,
     /// Gravity (m/s²).
     pub gravity_m_s2: f64,
+    /// The watchdog's overlap limit, as a fraction of the smaller radius of a contact, in
+    /// (0, 2]: a run whose deepest overlap passes it stops with exit 1 naming the element,
+    /// the step and the contact. Optional in scene files (default 1: the centre reaches
+    /// the partner's surface; a fibre jammed in the gap reaches ~0.77 and stays stable).
+    #[serde(default = "default_max_overlap_fraction")]
+    pub max_overlap_fraction: f64,
+}
+
+/// Default of `physics.max_overlap_fraction`: one radius (see the field).
+pub fn default_max_overlap_fraction() -> f64 {
+    1.0
 }
 
 /// The powder and its pile.
@@ -411,6 +422,15 @@ impl Scene {
         }
         check_range("physics.skin_um", p.skin_um, 0.01, 1000.0, "µm")?;
         check_range("physics.gravity_m_s2", p.gravity_m_s2, 0.0, 1000.0, "m/s²")?;
+        if !(p.max_overlap_fraction > 0.0 && p.max_overlap_fraction <= 2.0) {
+            return Err(SimError::invalid(
+                "physics.max_overlap_fraction",
+                format!(
+                    "{} is outside (0, 2]: the overlap limit is a fraction of the smaller radius",
+                    p.max_overlap_fraction
+                ),
+            ));
+        }
         let w = &self.powder;
         if w.pa12_distribution != "uniform" {
             return Err(SimError::invalid(

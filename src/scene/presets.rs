@@ -28,6 +28,7 @@ pub fn paper() -> Scene {
             dt_fraction: 0.2,
             skin_um: 1.0,
             gravity_m_s2: 9.81,
+            max_overlap_fraction: default_max_overlap_fraction(),
         },
         powder: Powder {
             pa12_distribution: "uniform".into(),

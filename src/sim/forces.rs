@@ -53,18 +53,28 @@ pub(crate) struct PairPass<'a> {
     pub movable: &'a [bool],
 }
 
+/// Force on a wall and the power it delivers to the elements, summed over its contacts.
+#[derive(Clone, Copy, Debug, Default)]
+pub(crate) struct WallLoad {
+    /// Force on the wall (N): minus the sum of the forces on the elements.
+    pub force: DVec3,
+    /// Power the wall delivers to the elements (W): Σ F·v_surface + M_roll·ω_wall, with F
+    /// and M_roll the force and rolling couple on the element.
+    pub power: f64,
+}
+
 /// Computes every contact force: zeroes `wrench`, then runs the slab tasks (pairs of the
-/// slab's rows, then the walls of the slab's elements). Returns the force on each wall,
-/// summed in task order.
+/// slab's rows, then the walls of the slab's elements). Returns the load on each wall,
+/// summed in task order (so independent of the thread count).
 pub(crate) fn contact_forces(
     pass: &PairPass,
     nl: &mut NeighbourList,
     wrench: &mut [Wrench],
     wall_hist: &mut [ContactHistory],
-) -> Vec<DVec3> {
+) -> Vec<WallLoad> {
     wrench.par_chunks_mut(4096).for_each(|c| c.fill(Wrench::default()));
     let nw = pass.walls.len();
-    let mut wall_total = vec![DVec3::ZERO; nw];
+    let mut wall_total = vec![WallLoad::default(); nw];
     let n_slabs = nl.slab_bounds.len().saturating_sub(1);
     if n_slabs == 0 {
         return wall_total;
@@ -139,11 +149,11 @@ pub(crate) fn contact_forces(
             }
             s += 2;
         }
-        let on_walls: Vec<Vec<DVec3>> = tasks
+        let on_walls: Vec<Vec<WallLoad>> = tasks
             .into_par_iter()
             .map(|(s, mut win, hist, wh)| {
                 let first = row_start[bounds[s]] as usize;
-                let mut on_walls = vec![DVec3::ZERO; nw];
+                let mut on_walls = vec![WallLoad::default(); nw];
                 for i in bounds[s]..bounds[s + 1] {
                     let (a, b) = (row_start[i] as usize, row_start[i + 1] as usize);
                     slab_rows(
@@ -164,7 +174,8 @@ pub(crate) fn contact_forces(
             .collect();
         for part in on_walls {
             for (t, p) in wall_total.iter_mut().zip(part) {
-                *t += p;
+                t.force += p.force;
+                t.power += p.power;
             }
         }
     }
@@ -242,7 +253,7 @@ fn slab_rows(
 
 /// Adds element i's wall contacts to its wrench and their reactions to `on_walls`.
 #[inline]
-fn element_walls(pass: &PairPass, i: usize, hist: &mut [ContactHistory], w: &mut Wrench, on_walls: &mut [DVec3]) {
+fn element_walls(pass: &PairPass, i: usize, hist: &mut [ContactHistory], w: &mut Wrench, on_walls: &mut [WallLoad]) {
     let v = &pass.view;
     let (pi, ri) = (v.pos[i], v.radius[i]);
     for (wall_idx, (shape, params)) in pass.walls.iter().enumerate() {
@@ -270,7 +281,9 @@ fn element_walls(pass: &PairPass, i: usize, hist: &mut [ContactHistory], w: &mut
         if let Some(out) = resolve(&input, p, pass.model, pass.dt, h) {
             w.force += out.force;
             w.torque += (c.normal * li).cross(out.tangential) + out.rolling_torque;
-            on_walls[wall_idx] -= out.force;
+            let load = &mut on_walls[wall_idx];
+            load.force -= out.force;
+            load.power += out.force.dot(c.surface_velocity) + out.rolling_torque.dot(c.omega);
         }
     }
 }

@@ -9,6 +9,7 @@
 //! midpoint rule, as positions do); with the predicted slip it was first order.
 
 mod energy;
+mod health;
 pub(crate) mod forces;
 mod manage;
 mod report;
@@ -17,6 +18,7 @@ pub use manage::{BodyKind, BodyView, Removed};
 pub use report::ContactRecord;
 
 pub use energy::Energies;
+pub use health::HealthLimits;
 
 use crate::bodies::{inertia::union_properties, Fibres};
 use crate::contact::ContactModel;
@@ -98,6 +100,16 @@ pub struct Simulation {
     pub steps: u64,
     /// Force on each wall at the last step (N), in the order walls were added.
     pub wall_force_n: Vec<DVec3>,
+    /// Power each wall delivers to the elements at the last step (W).
+    pub wall_power_w: Vec<f64>,
+    /// Work each wall has done on the elements since the simulation was created (J): the
+    /// trapezoidal sum of `wall_power_w` over the steps. A fixed wall does none; a moving
+    /// or turning roller puts energy in (or takes it out), so the energy balance is
+    /// E(t) ≤ E(0) + Σ wall work (equal but for the dissipation in the contacts).
+    pub wall_work_j: Vec<f64>,
+    /// Total energy (kinetic + potential + elastic) when the first step's forces were
+    /// computed (J), the reference of the watchdog's energy limit.
+    pub initial_energy_j: f64,
     /// Where the wall-clock time went, accumulated since the start.
     pub timings: Timings,
     /// Rigid fibres; their elements are in `elements` with `body` = fibre index.
@@ -162,6 +174,9 @@ impl Simulation {
             time_s: 0.0,
             steps: 0,
             wall_force_n: Vec::new(),
+            wall_power_w: Vec::new(),
+            wall_work_j: Vec::new(),
+            initial_energy_j: 0.0,
             timings: Timings::default(),
             fibres: Fibres::default(),
         })
@@ -417,6 +432,8 @@ impl Simulation {
         if self.steps == 0 {
             self.compute_forces();
             self.fibres.gather(&self.elements.wrench, &self.elements.pos);
+            self.wall_work_j = vec![0.0; self.walls.len()];
+            self.initial_energy_j = self.energies().total();
         }
         self.ready = true;
         Ok(())
@@ -568,11 +585,12 @@ impl Simulation {
         let wrench = &mut e.wrench;
         let wall_hist = &mut e.wall_hist;
         let t0 = std::time::Instant::now();
-        let wall_force = self
+        let loads = self
             .pool
             .install(|| forces::contact_forces(&pass, nl, wrench, wall_hist));
         self.timings.forces_s += t0.elapsed().as_secs_f64();
-        self.wall_force_n = wall_force;
+        self.wall_force_n = loads.iter().map(|l| l.force).collect();
+        self.wall_power_w = loads.iter().map(|l| l.power).collect();
     }
 
     /// Advances one time step (all of it inside one hand-over to the simulation's pool).
@@ -616,7 +634,12 @@ impl Simulation {
             self.rebuild();
             self.timings.rebuild_s += t.elapsed().as_secs_f64();
         }
+        let power_before = std::mem::take(&mut self.wall_power_w);
         self.compute_forces();
+        self.wall_work_j.resize(self.walls.len(), 0.0);
+        for ((w, p0), p1) in self.wall_work_j.iter_mut().zip(&power_before).zip(&self.wall_power_w) {
+            *w += 0.5 * (p0 + p1) * dt;
+        }
         let t_kick = std::time::Instant::now();
         let e = &mut self.elements;
         let movable = &self.movable;

@@ -19,7 +19,7 @@ use crate::metrics::{coordination, packing, Bins, BodySample, FlowTracker};
 use crate::particles::NO_BODY;
 use crate::rng::Rng;
 use crate::scene::{Layout, Scene};
-use crate::sim::{BodyKind, Removed, SimConfig, Simulation};
+use crate::sim::{BodyKind, HealthLimits, Removed, SimConfig, Simulation};
 use crate::walls::{Roller, WallShape};
 use glam::DVec3;
 pub use powder::BodySpec;
@@ -427,27 +427,16 @@ impl SpreadRun {
         Ok(())
     }
 
+    /// The watchdog of the spreading run ([`Simulation::check_health`]): 100 m/s (nothing
+    /// in a spreading case moves this fast), the scene's overlap limit, and the total energy
+    /// at most twice E(0) + the roller's work (a blow-up multiplies it; JKR surface energy,
+    /// which the bookkeeping leaves out, is far smaller).
     fn check_health(&self) -> Result<(), SimError> {
-        let e = &self.sim.elements;
-        let limit = 100.0; // m/s: nothing in a spreading case moves this fast
-        for i in 0..e.len() {
-            let v = e.vel[i];
-            if !v.is_finite() || !e.pos[i].is_finite() || v.length() > limit {
-                return Err(SimError::Blowup {
-                    step: self.sim.steps,
-                    element: e.tag[i],
-                    cause: format!("velocity {:.3e} m/s at {:?} (limit {limit} m/s)", v.length(), e.pos[i]),
-                });
-            }
-            if e.pos[i].z < -e.radius[i] {
-                return Err(SimError::Blowup {
-                    step: self.sim.steps,
-                    element: e.tag[i],
-                    cause: format!("tunnelled through the substrate: z = {:.3e} m", e.pos[i].z),
-                });
-            }
-        }
-        Ok(())
+        self.sim.check_health(&HealthLimits {
+            max_speed_m_s: 100.0,
+            max_overlap_fraction: self.scene.physics.max_overlap_fraction,
+            energy_margin_fraction: 1.0,
+        })
     }
 
     fn remove_escaped(&mut self) {
