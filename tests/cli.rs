@@ -77,3 +77,44 @@ fn validate_json_rows_have_the_contract_keys() {
         }
     }
 }
+
+#[test]
+fn a_blow_up_exits_1_naming_element_step_and_contact_after_the_dt_warning() {
+    // Δt = 0.9 Δt_R warns; the watchdog's overlap limit, lowered to 0.001 of the radius,
+    // stops the run at the first firm landing.
+    let dir = std::env::temp_dir().join(format!("spreadscope-cli-blowup-{}", std::process::id()));
+    let out = bin()
+        .args(["run", "--preset", "quick", "--threads", "1", "--out"])
+        .arg(&dir)
+        .args([
+            "--set",
+            "physics.dt_fraction=0.9",
+            "--set",
+            "physics.max_overlap_fraction=0.001",
+        ])
+        .output()
+        .expect("runs");
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(1), "{err}");
+    assert!(err.contains("warning: physics.dt_fraction = 0.9"), "{err}");
+    assert!(err.contains("numerical blow-up at step"), "{err}");
+    assert!(err.contains("in contact with"), "{err}");
+    assert!(err.contains("limit of 0.001"), "{err}");
+    assert!(!err.contains("panicked") && !err.contains("NaN"), "{err}");
+    assert!(!dir.join("summary.json").exists(), "a stopped run wrote outputs");
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn a_bad_overlap_limit_exits_2_naming_the_field() {
+    for v in ["0", "-1", "3", "nan"] {
+        let out = bin()
+            .args(["run", "--preset", "quick", "--out", "/nonexistent-spreadscope", "--set"])
+            .arg(format!("physics.max_overlap_fraction={v}"))
+            .output()
+            .expect("runs");
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{v}: {err}");
+        assert!(err.contains("physics.max_overlap_fraction"), "{v}: {err}");
+    }
+}

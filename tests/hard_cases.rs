@@ -183,7 +183,9 @@ fn trace(
         let w: f64 = sim.wall_work_j.iter().sum();
         let excess = sim.energies().total() - e0 - w - extra(sim);
         t.max_excess_j = t.max_excess_j.max(excess);
-        t.scale_j = t.scale_j.max(e0.abs() + sim.wall_work_j.iter().map(|x| x.abs()).sum::<f64>());
+        t.scale_j = t
+            .scale_j
+            .max(e0.abs() + sim.wall_work_j.iter().map(|x| x.abs()).sum::<f64>());
         t.max_overlap = t.max_overlap.max(sim.max_overlap_fraction());
         t.max_speed = sim.elements.vel.iter().map(|v| v.length()).fold(t.max_speed, f64::max);
         t.work_j = w;
@@ -236,7 +238,11 @@ fn both(
         if t1.hash == t2.hash { "equal" } else { "DIFFERENT" }
     );
     assert_eq!(t1.hash, t2.hash, "{name}: 1- and 2-thread states differ");
-    assert!(t1.max_overlap < overlap_bound, "{name}: max overlap/r {} ≥ {overlap_bound}", t1.max_overlap);
+    assert!(
+        t1.max_overlap < overlap_bound,
+        "{name}: max overlap/r {} ≥ {overlap_bound}",
+        t1.max_overlap
+    );
     assert!(
         t1.excess_rel() <= energy_tol,
         "{name}: energy excess {:.3e} of the scale > {energy_tol:.0e}",
@@ -287,9 +293,13 @@ fn wedged_fibre(omega_y: f64, threads: usize) -> Simulation {
     let top = com + axis * half;
     let x0 = roller_x_for_front(top.x - FIBRE_R - 10e-6, top.z, gap);
     sim.add_wall(WallShape::Substrate, m.substrate()).expect("wall");
-    sim.add_wall(roller(x0, gap, DVec3::new(V_ROLLER, 0.0, 0.0), omega_y), m.roller_wall())
-        .expect("roller");
-    sim.add_fibre(com, axis, DVec3::ZERO, DVec3::ZERO, 18, FIBRE_R, FIBRE_S, 1).expect("fibre");
+    sim.add_wall(
+        roller(x0, gap, DVec3::new(V_ROLLER, 0.0, 0.0), omega_y),
+        m.roller_wall(),
+    )
+    .expect("roller");
+    sim.add_fibre(com, axis, DVec3::ZERO, DVec3::ZERO, 18, FIBRE_R, FIBRE_S, 1)
+        .expect("fibre");
     sim
 }
 
@@ -347,8 +357,17 @@ fn overlapping(threads: usize) -> Simulation {
     }
     // A fibre lying across the top layer, sunk 30 % of its radius into it.
     let z = 0.7 * r + s + r + 0.7 * FIBRE_R;
-    sim.add_fibre(DVec3::new(s, s, z), DVec3::X, DVec3::ZERO, DVec3::ZERO, 10, FIBRE_R, FIBRE_S, 1)
-        .expect("fibre");
+    sim.add_fibre(
+        DVec3::new(s, s, z),
+        DVec3::X,
+        DVec3::ZERO,
+        DVec3::ZERO,
+        10,
+        FIBRE_R,
+        FIBRE_S,
+        1,
+    )
+    .expect("fibre");
     sim
 }
 
@@ -400,12 +419,8 @@ fn thrown_pile(restitution: f64, friction: f64, threads: usize) -> Simulation {
         s.restitution = restitution;
         s.friction = friction;
     }
-    let mut sim = Simulation::new(
-        m.cfg(m.dt(15e-6, true), threads),
-        vec![m.pa, m.cf],
-        &[(0, 1, friction)],
-    )
-    .expect("sim");
+    let mut sim =
+        Simulation::new(m.cfg(m.dt(15e-6, true), threads), vec![m.pa, m.cf], &[(0, 1, friction)]).expect("sim");
     let mut sub = m.substrate();
     sub.friction_factor = 1.0;
     sim.add_wall(WallShape::Substrate, sub).expect("wall");
@@ -438,22 +453,58 @@ fn pile_steps() -> u64 {
 
 #[test]
 fn case03_restitution_0_01() {
-    both("3 e = 0.01", |t| thrown_pile(0.01, 0.3, t), pile_steps(), 400, 0.25, 1e-3, nothing, no_extra);
+    both(
+        "3 e = 0.01",
+        |t| thrown_pile(0.01, 0.3, t),
+        pile_steps(),
+        400,
+        0.25,
+        1e-3,
+        nothing,
+        no_extra,
+    );
 }
 
 #[test]
 fn case03_restitution_0_99() {
-    both("3 e = 0.99", |t| thrown_pile(0.99, 0.3, t), pile_steps(), 400, 0.25, 1e-2, nothing, no_extra);
+    both(
+        "3 e = 0.99",
+        |t| thrown_pile(0.99, 0.3, t),
+        pile_steps(),
+        400,
+        0.25,
+        1e-2,
+        nothing,
+        no_extra,
+    );
 }
 
 #[test]
 fn case03_friction_0() {
-    both("3 mu_s = 0", |t| thrown_pile(0.8, 0.0, t), pile_steps(), 400, 0.25, 1e-2, nothing, no_extra);
+    both(
+        "3 mu_s = 0",
+        |t| thrown_pile(0.8, 0.0, t),
+        pile_steps(),
+        400,
+        0.25,
+        1e-2,
+        nothing,
+        no_extra,
+    );
 }
 
 #[test]
 fn case03_friction_1() {
-    both("3 mu_s = 1", |t| thrown_pile(0.8, 1.0, t), pile_steps(), 400, 0.25, 1e-2, nothing, no_extra);
+    both(
+        "3 mu_s = 1",
+        |t| thrown_pile(0.8, 1.0, t),
+        pile_steps(),
+        400,
+        0.25,
+        1e-2,
+        nothing,
+        no_extra,
+    );
 }
 
 // ---------------------------------------------------------------------------------------
@@ -475,7 +526,9 @@ fn case04_dt_fraction_0_9_warns_and_is_stable_or_stopped() {
     let outcome = |threads: usize| {
         let mut run = SpreadRun::generate(small_quick(&["physics.dt_fraction=0.9"]), threads).expect("generates");
         assert!(
-            run.warnings.iter().any(|w| w.contains("dt_fraction") && w.contains("0.9")),
+            run.warnings
+                .iter()
+                .any(|w| w.contains("dt_fraction") && w.contains("0.9")),
             "no Δt warning: {:?}",
             run.warnings
         );
@@ -499,7 +552,14 @@ fn case04_dt_fraction_0_9_warns_and_is_stable_or_stopped() {
             println!("HARD 4: max overlap/r at the end {worst:.4}");
             assert!(worst < 0.5);
         }
-        (Err(SimError::Blowup { step, element, cause, .. }), Err(SimError::Blowup { step: s2, element: e2, .. })) => {
+        (
+            Err(SimError::Blowup {
+                step, element, cause, ..
+            }),
+            Err(SimError::Blowup {
+                step: s2, element: e2, ..
+            }),
+        ) => {
             assert_eq!((step, element), (s2, e2), "the diagnostic depends on the thread count");
             assert!(*step > 0 && !cause.is_empty());
             assert!(run_a.sim.elements.tag.contains(element), "no element {element}");
@@ -521,14 +581,38 @@ fn scraped(threads: usize) -> Simulation {
     sim.add_wall(roller(x0, gap, DVec3::new(V_ROLLER, 0.0, 0.0), OMEGA), m.roller_wall())
         .expect("roller");
     for (k, r) in [15e-6, 20e-6, 35e-6, 25e-6].iter().enumerate() {
-        sim.add_sphere(DVec3::new(*r + k as f64 * 80e-6, 0.0, *r), DVec3::ZERO, DVec3::ZERO, *r, 0)
-            .expect("sphere");
+        sim.add_sphere(
+            DVec3::new(*r + k as f64 * 80e-6, 0.0, *r),
+            DVec3::ZERO,
+            DVec3::ZERO,
+            *r,
+            0,
+        )
+        .expect("sphere");
     }
     // One fibre across the roller's path (along y), one along it.
-    sim.add_fibre(DVec3::new(60e-6, 100e-6, FIBRE_R), DVec3::Y, DVec3::ZERO, DVec3::ZERO, 10, FIBRE_R, FIBRE_S, 1)
-        .expect("fibre");
-    sim.add_fibre(DVec3::new(200e-6, -100e-6, FIBRE_R), DVec3::X, DVec3::ZERO, DVec3::ZERO, 10, FIBRE_R, FIBRE_S, 1)
-        .expect("fibre");
+    sim.add_fibre(
+        DVec3::new(60e-6, 100e-6, FIBRE_R),
+        DVec3::Y,
+        DVec3::ZERO,
+        DVec3::ZERO,
+        10,
+        FIBRE_R,
+        FIBRE_S,
+        1,
+    )
+    .expect("fibre");
+    sim.add_fibre(
+        DVec3::new(200e-6, -100e-6, FIBRE_R),
+        DVec3::X,
+        DVec3::ZERO,
+        DVec3::ZERO,
+        10,
+        FIBRE_R,
+        FIBRE_S,
+        1,
+    )
+    .expect("fibre");
     sim
 }
 
@@ -569,23 +653,43 @@ fn case05_gap_smaller_than_every_element_scrapes() {
             excess = excess.max(sim.energies().total() - e0 - w);
             scale = scale.max(e0.abs() + sim.wall_work_j.iter().map(|x| x.abs()).sum::<f64>());
         }
-        (sim.state_hash(), stop, worst, excess / scale, sim.wall_work_j.iter().sum::<f64>())
+        (
+            sim.state_hash(),
+            stop,
+            worst,
+            excess / scale,
+            sim.wall_work_j.iter().sum::<f64>(),
+        )
     };
     let (h1, stop1, worst, excess, work) = run(1);
     let (h2, stop2, _, _, _) = run(2);
-    let text = stop1.as_ref().map(|e| e.to_string()).unwrap_or_else(|| "ran to the end".into());
+    let text = stop1
+        .as_ref()
+        .map(|e| e.to_string())
+        .unwrap_or_else(|| "ran to the end".into());
     println!(
         "HARD 5 gap 5 um: {text}; before the stop: max overlap/r = {worst:.4}, energy excess {excess:.2e} of the scale, roller work {work:.3e} J; hash 1t {h1:016x} 2t {h2:016x}"
     );
     assert_eq!(h1, h2);
-    assert_eq!(stop1.as_ref().map(|e| e.to_string()), stop2.as_ref().map(|e| e.to_string()));
+    assert_eq!(
+        stop1.as_ref().map(|e| e.to_string()),
+        stop2.as_ref().map(|e| e.to_string())
+    );
     assert!(worst <= 0.5 && excess <= 2e-2);
     assert!(work > 0.0, "the roller did no work: it never pushed anything");
     if let Some(e) = stop1 {
-        let SimError::Blowup { contact, cause, step, .. } = e else { panic!("not a blow-up: {e}") };
+        let SimError::Blowup {
+            contact, cause, step, ..
+        } = e
+        else {
+            panic!("not a blow-up: {e}")
+        };
         assert!(step > 0 && cause.contains("overlap"), "{text}");
         let c = contact.unwrap_or_default();
-        assert!(c == "the roller" || c == "the substrate" || c.starts_with("element "), "{text}");
+        assert!(
+            c == "the roller" || c == "the substrate" || c.starts_with("element "),
+            "{text}"
+        );
     }
 }
 
@@ -607,7 +711,8 @@ fn agglomerate(threads: usize) -> Simulation {
         for j in 0..3 {
             for i in 0..3 {
                 let p = DVec3::new(i as f64 * s, j as f64 * s, r + 2e-6 + k as f64 * s);
-                sim.add_sphere(p, DVec3::new(0.2, 0.0, -1.0), DVec3::ZERO, r, 0).expect("sphere");
+                sim.add_sphere(p, DVec3::new(0.2, 0.0, -1.0), DVec3::ZERO, r, 0)
+                    .expect("sphere");
             }
         }
     }
@@ -632,7 +737,16 @@ fn jkr_allowance(sim: &Simulation) -> f64 {
 fn case06_cohesive_agglomerate_thrown_at_the_substrate() {
     let m = mats();
     let steps = (1.0e-3 / m.dt(20e-6, false)) as u64;
-    both("6 agglomerate W x100", agglomerate, steps, 50, 0.25, 1e-2, nothing, jkr_allowance);
+    both(
+        "6 agglomerate W x100",
+        agglomerate,
+        steps,
+        50,
+        0.25,
+        1e-2,
+        nothing,
+        jkr_allowance,
+    );
 }
 
 // ---------------------------------------------------------------------------------------
@@ -644,8 +758,17 @@ fn coincident(threads: usize) -> Simulation {
     let mut sim = Simulation::new(m.cfg(m.dt(15e-6, true), threads), vec![m.pa, m.cf], &[]).expect("sim");
     sim.add_wall(WallShape::Substrate, m.substrate()).expect("wall");
     for _ in 0..2 {
-        sim.add_fibre(DVec3::new(0.0, 0.0, 20e-6), DVec3::X, DVec3::ZERO, DVec3::ZERO, 10, FIBRE_R, FIBRE_S, 1)
-            .expect("fibre");
+        sim.add_fibre(
+            DVec3::new(0.0, 0.0, 20e-6),
+            DVec3::X,
+            DVec3::ZERO,
+            DVec3::ZERO,
+            10,
+            FIBRE_R,
+            FIBRE_S,
+            1,
+        )
+        .expect("fibre");
     }
     for _ in 0..2 {
         sim.add_sphere(DVec3::new(300e-6, 0.0, 40e-6), DVec3::ZERO, DVec3::ZERO, 20e-6, 0)
@@ -659,8 +782,21 @@ fn case07_coincident_fibres_and_spheres() {
     // Coincident elements start at overlap 2 (centre distance 0); the bound is that it does
     // not grow past that, and the energy (which counts that overlap's Hertz energy) is not
     // released as an explosion.
-    let t = both("7 coincident", coincident, 3000, 100, 2.0 + 1e-9, 1e-3, nothing, no_extra);
-    assert!(t.max_speed < 1.0, "coincident elements flew apart at {} m/s", t.max_speed);
+    let t = both(
+        "7 coincident",
+        coincident,
+        3000,
+        100,
+        2.0 + 1e-9,
+        1e-3,
+        nothing,
+        no_extra,
+    );
+    assert!(
+        t.max_speed < 1.0,
+        "coincident elements flew apart at {} m/s",
+        t.max_speed
+    );
 }
 
 // 7b. Elements exactly on the periodic boundary (x and y periodic): at the lower edge, at the
@@ -691,11 +827,24 @@ fn on_boundary(threads: usize) -> Simulation {
 #[test]
 fn case07_elements_on_the_periodic_boundary() {
     let m = mats();
-    let t = both("7 periodic boundary", on_boundary, 4000, 100, 0.25, 1e-3, nothing, no_extra);
+    let t = both(
+        "7 periodic boundary",
+        on_boundary,
+        4000,
+        100,
+        0.25,
+        1e-3,
+        nothing,
+        no_extra,
+    );
     let mut sim = on_boundary(1);
     sim.prepare().expect("prepare");
     // The pairs across the boundary were found (they overlap by 1–2 µm).
-    assert!(sim.contact_count() >= 2, "contacts across the boundary: {}", sim.contact_count());
+    assert!(
+        sim.contact_count() >= 2,
+        "contacts across the boundary: {}",
+        sim.contact_count()
+    );
     let _ = (m, t);
 }
 
@@ -726,7 +875,11 @@ fn compressed_bed(threads: usize) -> Simulation {
         let off = if k % 2 == 1 { 0.5 * s } else { 0.0 };
         for j in 0..ny {
             for i in 0..8 {
-                let p = DVec3::new(i as f64 * s + off, j as f64 * s + off, r + k as f64 * layer_dz() + 0.2e-6);
+                let p = DVec3::new(
+                    i as f64 * s + off,
+                    j as f64 * s + off,
+                    r + k as f64 * layer_dz() + 0.2e-6,
+                );
                 sim.add_sphere(p, DVec3::ZERO, DVec3::ZERO, r, 0).expect("sphere");
             }
         }
@@ -762,7 +915,16 @@ fn case08_dense_bed_compressed_by_the_roller() {
     let dt = m.dt(20e-6, false);
     // 12 µm of travel at 20 mm/s, then as long again holding.
     let steps = (2.0 * 12e-6 / 0.02 / dt) as u64;
-    let t = both("8 compressed bed", compressed_bed, steps, 20, 0.25, 2e-2, hold_roller_at_depth, no_extra);
+    let t = both(
+        "8 compressed bed",
+        compressed_bed,
+        steps,
+        20,
+        0.25,
+        2e-2,
+        hold_roller_at_depth,
+        no_extra,
+    );
     assert!(t.work_j > 0.0, "the roller did no work on the bed");
 }
 
@@ -780,13 +942,23 @@ fn spinning(on_substrate: bool, threads: usize) -> Simulation {
     } else {
         (DVec3::new(0.0, 0.0, 1e-3), DVec3::new(0.0, 1e5, 0.0))
     };
-    sim.add_fibre(com, DVec3::X, DVec3::ZERO, w, 18, FIBRE_R, FIBRE_S, 1).expect("fibre");
+    sim.add_fibre(com, DVec3::X, DVec3::ZERO, w, 18, FIBRE_R, FIBRE_S, 1)
+        .expect("fibre");
     sim
 }
 
 #[test]
 fn case09_long_fibre_spinning_free() {
-    let t = both("9 spinning fibre, free", |t| spinning(false, t), 4000, 100, 0.25, 1e-9, nothing, no_extra);
+    let t = both(
+        "9 spinning fibre, free",
+        |t| spinning(false, t),
+        4000,
+        100,
+        0.25,
+        1e-9,
+        nothing,
+        no_extra,
+    );
     let mut sim = spinning(false, 1);
     let l0 = {
         sim.prepare().expect("prepare");
@@ -820,8 +992,11 @@ fn tiny(n: usize, threads: usize) -> Simulation {
     let m = mats();
     let mut sim = Simulation::new(m.cfg(m.dt(15e-6, false), threads), vec![m.pa, m.cf], &[]).expect("sim");
     sim.add_wall(WallShape::Substrate, m.substrate()).expect("wall");
-    sim.add_wall(roller(-1e-3, 100e-6, DVec3::new(V_ROLLER, 0.0, 0.0), OMEGA), m.roller_wall())
-        .expect("roller");
+    sim.add_wall(
+        roller(-1e-3, 100e-6, DVec3::new(V_ROLLER, 0.0, 0.0), OMEGA),
+        m.roller_wall(),
+    )
+    .expect("roller");
     for _ in 0..n {
         sim.add_sphere(DVec3::new(0.0, 0.0, 40e-6), DVec3::ZERO, DVec3::ZERO, 25e-6, 0)
             .expect("sphere");
@@ -831,7 +1006,16 @@ fn tiny(n: usize, threads: usize) -> Simulation {
 
 #[test]
 fn case10_one_element() {
-    both("10 one element", |t| tiny(1, t), 5000, 100, 0.25, 1e-3, nothing, no_extra);
+    both(
+        "10 one element",
+        |t| tiny(1, t),
+        5000,
+        100,
+        0.25,
+        1e-3,
+        nothing,
+        no_extra,
+    );
 }
 
 #[test]
@@ -849,9 +1033,16 @@ fn two_spheres(overlap_fraction: f64, v: DVec3, z: f64) -> Simulation {
     let r = 20e-6;
     let mut sim = Simulation::new(m.cfg(m.dt(r, false), 1), vec![m.pa, m.cf], &[]).expect("sim");
     sim.add_wall(WallShape::Substrate, m.substrate()).expect("wall");
-    sim.add_sphere(DVec3::new(0.0, 0.0, z), DVec3::ZERO, DVec3::ZERO, r, 0).expect("a");
-    sim.add_sphere(DVec3::new(2.0 * r * (1.0 - 0.5 * overlap_fraction), 0.0, z), v, DVec3::ZERO, r, 0)
-        .expect("b");
+    sim.add_sphere(DVec3::new(0.0, 0.0, z), DVec3::ZERO, DVec3::ZERO, r, 0)
+        .expect("a");
+    sim.add_sphere(
+        DVec3::new(2.0 * r * (1.0 - 0.5 * overlap_fraction), 0.0, z),
+        v,
+        DVec3::ZERO,
+        r,
+        0,
+    )
+    .expect("b");
     sim.prepare().expect("prepare");
     sim
 }
@@ -885,8 +1076,13 @@ fn watchdog_names_element_step_and_contact() {
     println!("HARD watchdog overlap: {text}");
     assert_eq!(step, 0);
     assert!(element <= 1 && cause.contains("overlap"), "{text}");
-    assert_eq!(contact.as_deref(), Some(if element == 0 { "element 1" } else { "element 0" }));
-    assert!(text.contains("step 0") && text.contains(&format!("element {element}")) && text.contains("in contact with"));
+    assert_eq!(
+        contact.as_deref(),
+        Some(if element == 0 { "element 1" } else { "element 0" })
+    );
+    assert!(
+        text.contains("step 0") && text.contains(&format!("element {element}")) && text.contains("in contact with")
+    );
     // Speed: 500 m/s.
     let sim = two_spheres(-0.5, DVec3::new(500.0, 0.0, 0.0), 100e-6);
     let (_, element, _, cause, text) = blowup(sim.check_health(&limits));
@@ -917,8 +1113,7 @@ fn watchdog_names_element_step_and_contact() {
 #[test]
 fn watchdog_stops_a_spreading_run_with_exit_diagnostic() {
     // The scene's overlap limit, lowered so far that the first landing trips it.
-    let mut run =
-        SpreadRun::generate(small_quick(&["physics.max_overlap_fraction=0.001"]), 1).expect("generates");
+    let mut run = SpreadRun::generate(small_quick(&["physics.max_overlap_fraction=0.001"]), 1).expect("generates");
     let mut err = None;
     for _ in 0..200 {
         match run.advance(2000) {
