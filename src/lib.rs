@@ -6,6 +6,7 @@
 
 #![recursion_limit = "256"]
 
+pub mod accuracy;
 pub mod bench;
 pub mod bodies;
 pub mod contact;

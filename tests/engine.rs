@@ -159,3 +159,32 @@ fn a_wrong_expectation_fails() {
     let m: Material = pa12();
     assert!(m.validate("m").is_ok());
 }
+
+/// After a removal the neighbour lists are stale until the next step: the read-only reports
+/// (energies, overlaps, contact records, the deepest overlap) must not index them, and they
+/// see the pairs again after that step.
+#[test]
+fn reports_between_a_removal_and_the_next_step_do_not_read_stale_lists() {
+    let mut c = cfg();
+    c.model = ContactModel::PLAIN;
+    let mut sim = Simulation::new(c, vec![pa12()], &[]).expect("valid");
+    // A pressed pair at x ≈ 0 and a loner far out at +x that will be removed.
+    sim.add_sphere(DVec3::ZERO, DVec3::ZERO, DVec3::ZERO, 20e-6, 0).expect("a");
+    sim.add_sphere(DVec3::new(39e-6, 0.0, 0.0), DVec3::ZERO, DVec3::ZERO, 20e-6, 0)
+        .expect("b");
+    sim.add_sphere(DVec3::new(1e-3, 0.0, 0.0), DVec3::ZERO, DVec3::ZERO, 20e-6, 0)
+        .expect("c");
+    sim.run(1).expect("run");
+    assert!(sim.energies().elastic > 0.0);
+    let removed = sim.remove_outside_x(-0.5e-3, 0.5e-3);
+    assert_eq!(removed.spheres, 1);
+    // Stale lists: reported without the pairs, and no panic.
+    let _ = sim.energies();
+    let _ = sim.contact_records();
+    assert_eq!(sim.max_overlap_fraction(), 0.0);
+    assert!(sim.contact_overlaps().iter().all(|&o| o == 0.0));
+    sim.run(1).expect("run");
+    assert!(sim.energies().elastic > 0.0, "pairs are back after the next step");
+    assert!(sim.max_overlap_fraction() > 0.0);
+    assert_eq!(sim.contact_records().len(), 1);
+}

@@ -125,6 +125,21 @@ enum Command {
         #[arg(long)]
         only: Option<String>,
     },
+    /// The speed-against-error report: every shortcut priced in wall time and error.
+    Accuracy {
+        /// The CI subset (two-body cases and the ~950-element pile, a few minutes).
+        #[arg(long)]
+        quick: bool,
+        /// Output directory (accuracy.csv, accuracy.md, pareto.png).
+        #[arg(long)]
+        out: PathBuf,
+        /// Seeds per pile setting (at least 3).
+        #[arg(long, default_value_t = 3)]
+        seeds: usize,
+        /// Pile runs at a time, one thread each (default: all cores).
+        #[arg(long)]
+        workers: Option<usize>,
+    },
     /// Throughput benchmarks.
     Bench {
         #[command(subcommand)]
@@ -292,6 +307,44 @@ fn run_cmd(
         run.steps,
         wall_s,
         run.element_steps / wall_s.max(1e-9),
+        out.display()
+    );
+    Ok(0)
+}
+
+fn accuracy_cmd(quick: bool, out: &Path, seeds: usize, workers: Option<usize>) -> Result<i32> {
+    use spreadscope::accuracy::{output::write_report, run_report, AccuracyOptions};
+    let workers = match workers {
+        Some(w) if w == 0 || w > 256 => {
+            return Err(SimError::invalid("--workers", format!("{w} must be in 1..=256")).into())
+        }
+        Some(w) => w,
+        None => default_threads(None)?,
+    };
+    let opts = AccuracyOptions { quick, seeds, workers };
+    let bar = indicatif::ProgressBar::with_draw_target(Some(1), indicatif::ProgressDrawTarget::stderr());
+    bar.set_style(
+        indicatif::ProgressStyle::with_template("{spinner} [{elapsed_precise}] {bar:30} {pos}/{len} {msg} (ETA {eta})")
+            .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
+    );
+    let report = run_report(&opts, &|done, total, what| {
+        bar.set_length(total as u64);
+        bar.set_position(done as u64);
+        bar.set_message(format!("done: {what}"));
+    })?;
+    bar.finish_and_clear();
+    let command = format!(
+        "spreadscope accuracy{} --seeds {seeds} --workers {workers} --out {}",
+        if quick { " --quick" } else { "" },
+        out.display()
+    );
+    write_report(&report, out, &command)?;
+    let failed = report.rows.iter().filter(|r| r.failure.is_some()).count();
+    println!(
+        "accuracy: {} settings ({} failed), {:.0} s; wrote {}/accuracy.csv, accuracy.md, pareto.png",
+        report.rows.len(),
+        failed,
+        report.wall_s,
         out.display()
     );
     Ok(0)
@@ -517,6 +570,12 @@ fn dispatch(cli: Cli) -> Result<i32> {
             verbose,
         }) => explore_cmd(scene, preset, state, exit_after, screenshot, &view, &size, threads, verbose),
         Some(Command::Validate { json, only }) => validate_cmd(json, only),
+        Some(Command::Accuracy {
+            quick,
+            out,
+            seeds,
+            workers,
+        }) => accuracy_cmd(quick, &out, seeds, workers),
         Some(Command::Bench {
             case:
                 BenchCase::Settle {

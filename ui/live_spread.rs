@@ -23,27 +23,13 @@ impl LiveSpread {
     }
 }
 
-/// What a scene leaves out and what each shortcut costs (SPEC §6).
+/// The committed speed-against-error report (`spreadscope accuracy`; README has the command).
+pub const ACCURACY_CSV: &str = include_str!("assets/accuracy.csv");
+
+/// What a scene leaves out and what each shortcut costs in error, from the committed
+/// accuracy report (SPEC §6), plus the substrate model.
 pub fn shortcuts_of(s: &Scene) -> Vec<String> {
-    let p = &s.physics;
-    let mut out = vec![format!(
-        "stiffness E/{} (W rule {}): Δt ×{:.1} vs real E; error not yet priced (accuracy report, issue #7)",
-        p.stiffness_scale,
-        p.work_rule,
-        p.stiffness_scale.sqrt()
-    )];
-    if p.modulus_cap_gpa > 0.0 {
-        out.push(format!("CF modulus capped at {} GPa (real 230): Δt ×{:.0} for CF elements; error not yet priced", p.modulus_cap_gpa, (230.0 / p.modulus_cap_gpa).sqrt()));
-    }
-    out.push(format!("fibre elements spaced {} µm (D_f = {} µm): {} the paper's element count", s.powder.fibre_spacing_um, s.powder.fibre_diameter_um, if s.powder.fibre_spacing_um > 5.0 { "about half" } else { "as" }));
-    out.push(format!("Δt = {} Δt_R (paper 0.2)", p.dt_fraction));
-    out.push(format!("domain {} mm bed × {} mm periodic width (paper 100 × 0.5 mm)", s.domain.length_mm, s.domain.width_mm));
-    if s.active_region.enabled {
-        out.push(format!(
-            "active region: resting bodies {} mm behind the roller or out of its reach ahead are frozen (woken when touched)",
-            s.active_region.freeze_distance_mm
-        ));
-    }
+    let mut out = spreadscope::accuracy::shortcut_costs(s, ACCURACY_CSV);
     out.push(format!("substrate: {} ({}× the species' friction)", s.substrate.kind, s.substrate.friction_factor));
     out
 }

@@ -49,7 +49,8 @@ impl Simulation {
         }
         let shifts = self.space().shift_table();
         let nl = &self.nl;
-        for i in 0..e.len() {
+        let pairs = if self.lists_current() { e.len() } else { 0 };
+        for i in 0..pairs {
             for k in nl.row_start[i] as usize..nl.row_start[i + 1] as usize {
                 let j = nl.other[k] as usize;
                 let d: DVec3 = e.pos[j] + shifts[nl.shift[k] as usize] - e.pos[i];
@@ -95,6 +96,9 @@ impl Simulation {
         let shifts = self.space().shift_table();
         let nl = &self.nl;
         let mut out = vec![0.0; nl.other.len()];
+        if !self.lists_current() {
+            return out;
+        }
         for i in 0..e.len() {
             for k in nl.row_start[i] as usize..nl.row_start[i + 1] as usize {
                 let j = nl.other[k] as usize;

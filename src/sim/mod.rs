@@ -400,6 +400,14 @@ impl Simulation {
         self.elements.radius.iter().copied().fold(0.0, f64::max)
     }
 
+    /// True when the neighbour lists describe the elements present. Between a removal and the
+    /// next step (or before the first) they do not: the read-only reports (energies,
+    /// overlaps, contacts, the watchdog) then leave the pairs out instead of indexing stale
+    /// lists.
+    pub(crate) fn lists_current(&self) -> bool {
+        self.nl.pending.is_none() && self.nl.row_start.len() == self.elements.len() + 1
+    }
+
     /// Sorts elements, builds neighbour lists and computes the initial forces.
     pub fn prepare(&mut self) -> Result<(), SimError> {
         let range = 2.0 * self.max_radius() + self.cfg.skin_m;

@@ -26,7 +26,7 @@ impl Simulation {
         let shifts = self.space().shift_table();
         let nl = &self.nl;
         let mut out = Vec::new();
-        if nl.row_start.len() != e.len() + 1 {
+        if !self.lists_current() {
             return out;
         }
         for i in 0..e.len() {

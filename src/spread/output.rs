@@ -17,7 +17,7 @@ fn io(path: &Path) -> impl Fn(std::io::Error) -> SimError + '_ {
     }
 }
 
-fn register_fonts() {
+pub(crate) fn register_fonts() {
     static ONCE: std::sync::Once = std::sync::Once::new();
     ONCE.call_once(|| {
         let _ = plotters::style::register_font("sans-serif", FontStyle::Normal, epaint_default_fonts::UBUNTU_LIGHT);
@@ -342,7 +342,7 @@ impl SpreadRun {
     }
 }
 
-fn plot_err(p: &Path) -> impl Fn(String) -> SimError + '_ {
+pub(crate) fn plot_err(p: &Path) -> impl Fn(String) -> SimError + '_ {
     move |m| SimError::Io {
         path: p.display().to_string(),
         source: std::io::Error::other(m),
@@ -401,7 +401,7 @@ pub fn line_plot(path: &Path, title: &str, x_label: &str, y_label: &str, data: &
     save_rgb(path, w, h, buf)
 }
 
-fn save_rgb(path: &Path, w: u32, h: u32, buf: Vec<u8>) -> Result<(), SimError> {
+pub(crate) fn save_rgb(path: &Path, w: u32, h: u32, buf: Vec<u8>) -> Result<(), SimError> {
     let img = image::RgbImage::from_raw(w, h, buf).ok_or_else(|| plot_err(path)("buffer size".into()))?;
     img.save(path).map_err(|e| plot_err(path)(e.to_string()))
 }

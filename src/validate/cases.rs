@@ -268,12 +268,27 @@ pub fn energy_checks() -> Vec<Check> {
     out
 }
 
-fn gas_drift(dt_fraction: f64, bound: f64) -> Vec<Check> {
+/// The elastic gas of [`energy_checks`]: relative energy drift at the end and its worst
+/// value during the run, collisions per sphere, and the element-steps it took.
+#[derive(Clone, Copy, Debug)]
+pub struct GasDrift {
+    /// |E_end − E_0| / E_0.
+    pub end: f64,
+    /// max over the run of |E(t) − E_0| / E_0 (sampled every 50 steps).
+    pub worst: f64,
+    /// Distinct collisions per sphere.
+    pub collisions_per_sphere: f64,
+    /// Spheres × steps.
+    pub element_steps: f64,
+}
+
+/// A frictionless elastic gas of `side³` PA12 spheres (d 30–70 µm, 2 m/s, periodic box at 80
+/// µm spacing, gravity off) run at `dt_fraction` Δt_R until `collisions` per sphere.
+pub fn gas_drift_run(dt_fraction: f64, side: usize, collisions: usize) -> GasDrift {
     let mut m = pa12();
     m.restitution = 1.0;
     m.friction = 0.0;
     m.rolling_friction = 0.0;
-    let side = 10;
     let spacing = 80e-6;
     let len = side as f64 * spacing;
     let cfg = SimConfig {
@@ -303,35 +318,45 @@ fn gas_drift(dt_fraction: f64, bound: f64) -> Vec<Check> {
     let e0 = sim.energies().total();
     let mut worst: f64 = 0.0;
     let mut prev: Vec<u64> = Vec::new();
-    let mut collisions = 0usize;
+    let mut seen = 0usize;
     let n = sim.elements.len();
-    let mut steps = 0;
-    while collisions < 20 * n && steps < 200_000 {
+    let mut steps = 0u64;
+    while seen < collisions * n && steps < 200_000 {
         sim.step().expect("step");
         steps += 1;
         let now = contacting_pairs(&sim);
-        collisions += now.iter().filter(|p| prev.binary_search(p).is_err()).count();
+        seen += now.iter().filter(|p| prev.binary_search(p).is_err()).count();
         prev = now;
         if steps % 50 == 0 {
             worst = worst.max(((sim.energies().total() - e0) / e0).abs());
         }
     }
-    let drift = ((sim.energies().total() - e0) / e0).abs();
+    let end = ((sim.energies().total() - e0) / e0).abs();
+    GasDrift {
+        end,
+        worst: worst.max(end),
+        collisions_per_sphere: seen as f64 / n as f64,
+        element_steps: (n as u64 * steps) as f64,
+    }
+}
+
+fn gas_drift(dt_fraction: f64, bound: f64) -> Vec<Check> {
+    let g = gas_drift_run(dt_fraction, 10, 20);
     vec![
         Check::rel(
             format!("energy gas Δt={dt_fraction}Δt_R: collisions per sphere ≥ 20"),
-            (collisions as f64 / n as f64).min(20.0),
+            g.collisions_per_sphere.min(20.0),
             20.0,
             0.0,
         ),
         Check::bound(
             format!("energy gas Δt={dt_fraction}Δt_R: |E_end − E_0| / E_0"),
-            drift,
+            g.end,
             bound,
         ),
         Check::bound(
             format!("energy gas Δt={dt_fraction}Δt_R: max |E(t) − E_0| / E_0"),
-            worst,
+            g.worst,
             bound,
         ),
     ]

@@ -1,0 +1,156 @@
+//! `spreadscope accuracy --quick` (issue #7): the report's files and what its figures must
+//! show where a closed form exists. Budget: the quick report, ~4 minutes on 2 cores
+//! (about 40 pile runs of ~1.5e9 element-steps in all, plus the two-body cases and gases).
+
+use std::collections::HashMap;
+use std::process::Command;
+
+fn bin() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_spreadscope"))
+}
+
+fn parse_csv(text: &str) -> (Vec<String>, Vec<HashMap<String, String>>) {
+    let mut lines = text.lines();
+    let head: Vec<String> = lines.next().unwrap_or("").split(',').map(str::to_string).collect();
+    let mut rows = Vec::new();
+    for line in lines {
+        // Quoted fields may hold commas.
+        let mut fields = Vec::new();
+        let (mut cur, mut quoted) = (String::new(), false);
+        let mut chars = line.chars().peekable();
+        while let Some(c) = chars.next() {
+            match c {
+                '"' if quoted && chars.peek() == Some(&'"') => {
+                    cur.push('"');
+                    chars.next();
+                }
+                '"' => quoted = !quoted,
+                ',' if !quoted => fields.push(std::mem::take(&mut cur)),
+                c => cur.push(c),
+            }
+        }
+        fields.push(cur);
+        assert_eq!(fields.len(), head.len(), "row width: {line}");
+        rows.push(head.iter().cloned().zip(fields).collect());
+    }
+    (head, rows)
+}
+
+fn val(r: &HashMap<String, String>, k: &str) -> f64 {
+    r.get(k).and_then(|v| v.parse().ok()).unwrap_or(f64::NAN)
+}
+
+fn row<'a>(rows: &'a [HashMap<String, String>], knob: &str, value: &str) -> &'a HashMap<String, String> {
+    rows.iter()
+        .find(|r| r["knob"] == knob && r["value"] == value)
+        .unwrap_or_else(|| panic!("no row {knob} = {value}"))
+}
+
+#[test]
+fn quick_report_writes_its_files_and_its_figures_match_the_closed_forms() {
+    let dir = std::path::PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("accuracy-quick");
+    let _ = std::fs::remove_dir_all(&dir);
+    let out = bin()
+        .args(["accuracy", "--quick", "--workers", "2", "--out"])
+        .arg(&dir)
+        .output()
+        .expect("runs");
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "{stderr}");
+    let csv = std::fs::read_to_string(dir.join("accuracy.csv")).expect("accuracy.csv");
+    let md = std::fs::read_to_string(dir.join("accuracy.md")).expect("accuracy.md");
+    let png = image::open(dir.join("pareto.png")).expect("pareto.png is an image");
+    assert!(png.width() >= 800 && png.height() >= 500);
+    let (head, rows) = parse_csv(&csv);
+    for k in [
+        "knob",
+        "value",
+        "pile_wall_s",
+        "element_steps_per_s",
+        "packing_density_error",
+        "packing_density_spread",
+        "solid_fraction_error",
+        "coordination_error",
+        "mass_flow_error",
+        "roughness_error",
+        "max_overlap_mean",
+        "restitution_error",
+        "contact_duration_error",
+        "energy_drift",
+    ] {
+        assert!(head.iter().any(|h| h == k), "missing column {k}");
+    }
+    for knob in [
+        "dt_fraction",
+        "stiffness_scale (W rule E)",
+        "stiffness_scale (W rule E^2/5)",
+        "modulus_cap_gpa",
+        "skin_um",
+        "active_region",
+        "cohesion",
+        "rolling_resistance",
+        "clip_normal_force",
+    ] {
+        assert!(rows.iter().any(|r| r["knob"] == knob), "no rows for {knob}");
+        assert!(md.contains(&format!("| {knob} |")), "table lacks {knob}");
+    }
+    for r in &rows {
+        assert!(r["failure"].is_empty(), "{} = {} failed: {}", r["knob"], r["value"], r["failure"]);
+    }
+
+    // The baseline is one scene shared by the knobs: the same figures in every knob's row.
+    let base: Vec<_> = rows.iter().filter(|r| r["baseline"] == "true").collect();
+    assert!(base.len() >= 8, "baseline rows: {}", base.len());
+    for r in &base {
+        assert_eq!(r["packing_density_mean"], base[0]["packing_density_mean"], "{}", r["knob"]);
+        assert_eq!(val(r, "seeds"), 3.0);
+    }
+    // A reference has zero error by construction; every pile row has a spread from 3 seeds.
+    let dt_ref = row(&rows, "dt_fraction", "0.25");
+    assert_eq!(val(dt_ref, "packing_density_error"), 0.0);
+    assert!(val(dt_ref, "packing_density_spread") > 0.0);
+
+    // Two-body, Δt: against the Richardson value (from 0.05 and 0.1 Δt_R) the duration error
+    // is second order: ≈ 4× from 0.1 to 0.2 Δt_R (tolerance 35 %, as for the Hertz duration
+    // ratio in `validate`), and it grows on to 0.5.
+    let e10 = val(row(&rows, "dt_fraction", "0.1"), "contact_duration_error").abs();
+    let e20 = val(row(&rows, "dt_fraction", "0.2"), "contact_duration_error").abs();
+    let e50 = val(row(&rows, "dt_fraction", "0.5"), "contact_duration_error").abs();
+    assert!(e50 > e20 && e20 > e10, "duration errors {e10} {e20} {e50}");
+    assert!((e20 / e10 - 4.0).abs() < 0.35 * 4.0, "order: {}", e20 / e10);
+    // Energy drift of the elastic gas falls with the step.
+    let d05 = val(row(&rows, "dt_fraction", "0.05"), "energy_drift");
+    let d50 = val(row(&rows, "dt_fraction", "0.5"), "energy_drift");
+    assert!(d05 < 1e-4 && d05 < d50, "energy drift {d05} vs {d50}");
+
+    // Stiffness: Hertz t_c ∝ E^(-2/5), so E/1000 lasts 1000^(2/5) times the real contact
+    // (error 1000^0.4 − 1 = 14.85 against the real-modulus pair), within 2 %.
+    let t = val(row(&rows, "stiffness_scale (W rule E)", "E/1000"), "contact_duration_error");
+    let want = 1000f64.powf(0.4) - 1.0;
+    assert!((t - want).abs() < 0.02 * want, "E/1000 duration error {t} vs {want}");
+    // The restitution law does not depend on E (within 1 % of the real-modulus pair's).
+    let e = val(row(&rows, "stiffness_scale (W rule E)", "E/10000"), "restitution_error");
+    assert!(e.abs() < 0.01, "restitution changed with E: {e}");
+    // The clip changes the restitution of a 0.8 pair (it drops the net tensile force the
+    // dashpot exerts as the spheres part, so e_out rises above e_in: SPEC §4's figures).
+    let c = val(row(&rows, "clip_normal_force", "on"), "restitution_error");
+    assert!(c > 1e-3, "the clip did not raise the restitution: {c}");
+
+    // Speed: the stiffer scale costs more wall time (Δt ∝ E^(-1/2)).
+    let w_soft = val(row(&rows, "stiffness_scale (W rule E)", "E/10000"), "pile_wall_s");
+    let w_base = val(row(&rows, "stiffness_scale (W rule E)", "E/1000"), "pile_wall_s");
+    assert!(w_soft < w_base, "E/10000 {w_soft} s vs E/1000 {w_base} s");
+}
+
+#[test]
+fn bad_options_exit_2_naming_them() {
+    for (args, needle) in [
+        (vec!["accuracy", "--quick", "--seeds", "2", "--out", "/tmp/x"], "--seeds"),
+        (vec!["accuracy", "--quick", "--workers", "0", "--out", "/tmp/x"], "--workers"),
+    ] {
+        let out = bin().args(&args).output().expect("runs");
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{args:?}: {err}");
+        assert!(err.contains(needle), "{args:?}: {err}");
+    }
+}
