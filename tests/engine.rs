@@ -188,3 +188,27 @@ fn reports_between_a_removal_and_the_next_step_do_not_read_stale_lists() {
     assert!(sim.max_overlap_fraction() > 0.0);
     assert_eq!(sim.contact_records().len(), 1);
 }
+
+/// Contacts between two frozen bodies leave the neighbour list but stay in the force
+/// network and the coordination count, with the force of the laws at their overlap (at
+/// rest, no tangential history); once, not twice, also between freezing and the next build.
+#[test]
+fn frozen_contacts_stay_in_the_force_network() {
+    let mut c = cfg();
+    c.model = ContactModel::PLAIN;
+    let mut sim = Simulation::new(c, vec![pa12()], &[]).expect("valid");
+    sim.add_sphere(DVec3::ZERO, DVec3::ZERO, DVec3::ZERO, 20e-6, 0).expect("a");
+    sim.add_sphere(DVec3::new(39e-6, 0.0, 0.0), DVec3::ZERO, DVec3::ZERO, 20e-6, 0)
+        .expect("b");
+    sim.prepare().expect("prepare");
+    let live = sim.contact_records();
+    assert_eq!(live.len(), 1);
+    sim.set_frozen(&[0, 1], &[], true);
+    assert_eq!(sim.contact_records().len(), 1, "counted twice before the next build");
+    sim.run(3).expect("run");
+    let frozen = sim.contact_records();
+    assert_eq!(frozen.len(), 1, "the frozen pair left the force network");
+    let (f0, f1) = (live[0].force_n, frozen[0].force_n);
+    // At rest the pair's force is the elastic Hertz force at the same overlap.
+    assert!((f1 - f0).abs() <= 1e-9 * f0, "{f0} vs {f1}");
+}
