@@ -9,30 +9,11 @@ fn bin() -> Command {
     Command::new(env!("CARGO_BIN_EXE_spreadscope"))
 }
 
+/// The header and the rows (every line must parse to the header's width).
 fn parse_csv(text: &str) -> (Vec<String>, Vec<HashMap<String, String>>) {
-    let mut lines = text.lines();
-    let head: Vec<String> = lines.next().unwrap_or("").split(',').map(str::to_string).collect();
-    let mut rows = Vec::new();
-    for line in lines {
-        // Quoted fields may hold commas.
-        let mut fields = Vec::new();
-        let (mut cur, mut quoted) = (String::new(), false);
-        let mut chars = line.chars().peekable();
-        while let Some(c) = chars.next() {
-            match c {
-                '"' if quoted && chars.peek() == Some(&'"') => {
-                    cur.push('"');
-                    chars.next();
-                }
-                '"' => quoted = !quoted,
-                ',' if !quoted => fields.push(std::mem::take(&mut cur)),
-                c => cur.push(c),
-            }
-        }
-        fields.push(cur);
-        assert_eq!(fields.len(), head.len(), "row width: {line}");
-        rows.push(head.iter().cloned().zip(fields).collect());
-    }
+    let head: Vec<String> = text.lines().next().unwrap_or("").split(',').map(str::to_string).collect();
+    let rows = spreadscope::accuracy::parse_csv(text);
+    assert_eq!(rows.len(), text.lines().count() - 1, "a row of another width");
     (head, rows)
 }
 
@@ -152,5 +133,22 @@ fn bad_options_exit_2_naming_them() {
         let err = String::from_utf8_lossy(&out.stderr);
         assert_eq!(out.status.code(), Some(2), "{args:?}: {err}");
         assert!(err.contains(needle), "{args:?}: {err}");
+    }
+}
+
+/// The committed full report prices every shortcut the `default` preset (the explorer's
+/// scene) takes: the explorer shows these lines.
+#[test]
+fn the_committed_report_prices_every_shortcut_of_the_default_scene() {
+    let csv = include_str!("../ui/assets/accuracy.csv");
+    let scene = spreadscope::scene::presets::default_scene();
+    let lines = spreadscope::accuracy::shortcut_costs(&scene, csv);
+    for needle in ["stiffness E/1000", "CF modulus capped", "Δt = 0.25", "fibre elements spaced D_f", "periodic width", "active region"] {
+        let line = lines
+            .iter()
+            .find(|l| l.starts_with(needle) || l.contains(needle))
+            .unwrap_or_else(|| panic!("no line for {needle}: {lines:#?}"));
+        assert!(!line.contains("not priced"), "{line}");
+        assert!(line.contains("packing density") || line.contains("restitution"), "{line}");
     }
 }
