@@ -196,17 +196,22 @@ pub struct BenchResult {
 }
 
 /// Runs `steps` steps of the case and times them (the build is not timed).
-pub fn run_settle(case: &SettleCase, steps: u64, mut progress: impl FnMut(u64)) -> Result<BenchResult, SimError> {
+pub fn run_settle(case: &SettleCase, steps: u64, mut progress: impl FnMut(u64) + Send) -> Result<BenchResult, SimError> {
     let mut sim = case.build()?;
     let builds0 = sim.neighbours().builds;
     sim.timings = Default::default();
     let t0 = Instant::now();
-    for s in 0..steps {
-        sim.step()?;
+    // All steps in one hand-over to the pool (as `Simulation::run`), not one per step: a
+    // hand-over wakes a pool thread and costs tens of µs on a busy machine.
+    progress(0);
+    let mut s = 0u64;
+    sim.run_with(steps, |_| {
+        s += 1;
         if s % 64 == 0 {
             progress(s);
         }
-    }
+        true
+    })?;
     let wall_s = t0.elapsed().as_secs_f64();
     let n = sim.elements.len();
     let contacts = sim.contact_count();
