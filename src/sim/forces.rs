@@ -72,11 +72,11 @@ pub(crate) fn contact_forces(
     wrench: &mut [Wrench],
     wall_hist: &mut [ContactHistory],
 ) -> Vec<WallLoad> {
-    wrench.par_chunks_mut(4096).for_each(|c| c.fill(Wrench::default()));
     let nw = pass.walls.len();
     let mut wall_total = vec![WallLoad::default(); nw];
     let n_slabs = nl.slab_bounds.len().saturating_sub(1);
     if n_slabs == 0 {
+        wrench.fill(Wrench::default());
         return wall_total;
     }
     let bounds = nl.slab_bounds.clone();
@@ -153,6 +153,11 @@ pub(crate) fn contact_forces(
             .into_par_iter()
             .map(|(s, mut win, hist, wh)| {
                 let first = row_start[bounds[s]] as usize;
+                if phase == 0 {
+                    // The phase-0 windows (slabs s and s + 1 for even s) cover every element
+                    // once: zero the wrenches here, just before they are summed into.
+                    win.main.fill(Wrench::default());
+                }
                 let mut on_walls = vec![WallLoad::default(); nw];
                 for i in bounds[s]..bounds[s + 1] {
                     let (a, b) = (row_start[i] as usize, row_start[i + 1] as usize);
@@ -191,16 +196,13 @@ fn slab_rows(
     hist: &mut [ContactHistory],
     win: &mut WrenchWindow,
 ) {
+    if others.is_empty() {
+        // Nothing to add: the wrench was zeroed and x + 0 = x for every value it can hold
+        // (a sum started at +0 is never −0), so skipping the add leaves the bits unchanged.
+        return;
+    }
     let v = &pass.view;
-    let (pi, vi, wi, ri, mi, ii, mat_i) = (
-        v.pos[i],
-        v.vel[i],
-        v.omega[i],
-        v.radius[i],
-        v.mass[i],
-        v.inv_inertia[i],
-        v.material[i],
-    );
+    let (pi, ri) = (v.pos[i], v.radius[i]);
     let mut acc = Wrench::default();
     for ((&j, &code), h) in others.iter().zip(shifts).zip(hist.iter_mut()) {
         let j = j as usize;
@@ -217,6 +219,7 @@ fn slab_rows(
         if dist2 == 0.0 {
             continue; // coincident centres: no defined normal this step
         }
+        let (vi, wi, mi, ii, mat_i) = (v.vel[i], v.omega[i], v.mass[i], v.inv_inertia[i], v.material[i]);
         let dist = dist2.sqrt();
         let n = d / dist;
         let overlap = sum_r - dist;
