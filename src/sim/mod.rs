@@ -740,26 +740,34 @@ fn advance(e: &mut Elements, movable: &[bool], g: DVec3, dt: f64) -> f64 {
         .enumerate()
         .map(|(c, ((((pos, vel), omega), vp), wp))| {
             let base = c * CHUNK;
+            let len = pos.len();
+            let r = base..base + len;
+            // Same-length slices, so the loop indexes them without bounds checks.
+            let (body, movable, wrench) = (&e.body[r.clone()], &movable[r.clone()], &e.wrench[r.clone()]);
+            let (inv_mass, inv_inertia, ref_pos) = (&e.inv_mass[r.clone()], &e.inv_inertia[r.clone()], &e.ref_pos[r]);
+            let (vel, omega, vp, wp) = (&mut vel[..len], &mut omega[..len], &mut vp[..len], &mut wp[..len]);
             let mut worst: f64 = 0.0;
-            for k in 0..pos.len() {
-                let i = base + k;
-                if e.body[i] != NO_BODY {
+            for k in 0..len {
+                if body[k] != NO_BODY {
                     continue;
                 }
-                if !movable[i] {
+                if !movable[k] {
                     vp[k] = DVec3::ZERO;
                     wp[k] = DVec3::ZERO;
                     continue;
                 }
-                let wr = &e.wrench[i];
-                let dv = (wr.force * e.inv_mass[i] + g) * half;
-                let dw = wr.torque * (e.inv_inertia[i] * half);
-                vel[k] += dv;
-                omega[k] += dw;
-                pos[k] += vel[k] * dt;
-                vp[k] = vel[k] + dv;
-                wp[k] = omega[k] + dw;
-                worst = worst.max(pos[k].distance_squared(e.ref_pos[i]));
+                let wr = &wrench[k];
+                let dv = (wr.force * inv_mass[k] + g) * half;
+                let dw = wr.torque * (inv_inertia[k] * half);
+                let v = vel[k] + dv;
+                let w = omega[k] + dw;
+                let p = pos[k] + v * dt;
+                vel[k] = v;
+                omega[k] = w;
+                pos[k] = p;
+                vp[k] = v + dv;
+                wp[k] = w + dw;
+                worst = worst.max(p.distance_squared(ref_pos[k]));
             }
             worst
         })
@@ -812,12 +820,15 @@ fn kick(e: &mut Elements, movable: &[bool], g: DVec3, half: f64) {
         .enumerate()
         .for_each(|(c, (vel, omega))| {
             let base = c * CHUNK;
-            for k in 0..vel.len() {
-                let i = base + k;
-                if e.body[i] == NO_BODY && movable[i] {
-                    let wr = &e.wrench[i];
-                    vel[k] += (wr.force * e.inv_mass[i] + g) * half;
-                    omega[k] += wr.torque * (e.inv_inertia[i] * half);
+            let len = vel.len();
+            let r = base..base + len;
+            let (body, movable, wrench) = (&e.body[r.clone()], &movable[r.clone()], &e.wrench[r.clone()]);
+            let (inv_mass, inv_inertia, omega) = (&e.inv_mass[r.clone()], &e.inv_inertia[r], &mut omega[..len]);
+            for k in 0..len {
+                if body[k] == NO_BODY && movable[k] {
+                    let wr = &wrench[k];
+                    vel[k] += (wr.force * inv_mass[k] + g) * half;
+                    omega[k] += wr.torque * (inv_inertia[k] * half);
                 }
             }
         });
