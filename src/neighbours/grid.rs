@@ -241,6 +241,73 @@ impl Level {
         }
     }
 
+    /// Number of occupied cells.
+    #[inline]
+    pub fn cell_count(&self) -> usize {
+        self.keys.len()
+    }
+
+    /// Members of occupied cell `c` (an index below [`Level::cell_count`]).
+    #[inline]
+    pub fn cell_members(&self, c: usize) -> &[u32] {
+        &self.items[self.starts[c] as usize..self.starts[c + 1] as usize]
+    }
+
+    /// Writes to `out` cell `c` itself (first) and the occupied cells among its 26
+    /// neighbours (periodic axes wrapped) that are paired from c's side; returns how many.
+    /// Each pair of distinct neighbouring cells is listed from exactly one of them, so
+    /// every pair of members closer than the cell size is met once: in one cell, or in c
+    /// and a listed cell.
+    pub fn neighbour_cells(&self, c: usize, out: &mut [usize; 27]) -> usize {
+        let key = self.keys[c];
+        let at = [(key >> (2 * BITS)) as i64 & MASK, (key >> BITS) as i64 & MASK, key as i64 & MASK];
+        let mut n = 0;
+        if self.ncell.iter().all(|&m| m == 0 || m >= 3) {
+            // Every offset in {−1, 0, 1}³ reaches a different cell, so each pair of
+            // neighbouring cells is one offset o and −o apart: visit only the offsets after
+            // (0, 0, 0) in lexicographic order (half the lookups), and the cell itself.
+            out[0] = c;
+            n = 1;
+            for &(dx, dy, dz) in &HALF_STENCIL {
+                let mut q = [at[0] + dx, at[1] + dy, at[2] + dz];
+                for (a, v) in q.iter_mut().enumerate() {
+                    if self.ncell[a] > 0 {
+                        *v = v.rem_euclid(self.ncell[a]);
+                    }
+                }
+                if let Some(k) = self.table.get(Self::pack(q)) {
+                    out[n] = k;
+                    n += 1;
+                }
+            }
+            return n;
+        }
+        for dx in -1..=1 {
+            for dy in -1..=1 {
+                for dz in -1..=1 {
+                    let mut q = [at[0] + dx, at[1] + dy, at[2] + dz];
+                    for (a, v) in q.iter_mut().enumerate() {
+                        if self.ncell[a] > 0 {
+                            *v = v.rem_euclid(self.ncell[a]);
+                        }
+                    }
+                    if let Some(k) = self.table.get(Self::pack(q)) {
+                        if !out[..n].contains(&k) {
+                            out[n] = k;
+                            n += 1;
+                        }
+                    }
+                }
+            }
+        }
+        // Keep the neighbours after c only: with the relation symmetric, each pair of
+        // distinct cells is then visited from exactly one of them.
+        out[..n].sort_unstable();
+        let first = out[..n].partition_point(|&k| k < c);
+        out.copy_within(first..n, 0);
+        n - first
+    }
+
     /// Heap bytes held.
     pub fn heap_bytes(&self) -> usize {
         self.keys.capacity() * 8
@@ -250,8 +317,32 @@ impl Level {
     }
 }
 
+/// The 13 cell offsets after (0, 0, 0) in lexicographic order: with their opposites and
+/// (0, 0, 0) they make the 27-cell stencil.
+const HALF_STENCIL: [(i64, i64, i64); 13] = [
+    (0, 0, 1),
+    (0, 1, -1),
+    (0, 1, 0),
+    (0, 1, 1),
+    (1, -1, -1),
+    (1, -1, 0),
+    (1, -1, 1),
+    (1, 0, -1),
+    (1, 0, 0),
+    (1, 0, 1),
+    (1, 1, -1),
+    (1, 1, 0),
+    (1, 1, 1),
+];
+
 /// Splits radii into levels: returns (level of each element, r_max and r_min per level).
 pub fn assign_levels(radius: &[f64]) -> (Vec<u8>, Vec<f64>) {
+    // One level when the largest radius is within LEVEL_RATIO of the smallest (PA12 alone):
+    // what the general rule below gives, without sorting every radius at every build.
+    let (lo, hi) = radius.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), &r| (l.min(r), h.max(r)));
+    if !radius.is_empty() && hi <= LEVEL_RATIO * lo {
+        return (vec![0; radius.len()], vec![hi]);
+    }
     let mut distinct: Vec<f64> = radius.to_vec();
     distinct.sort_by(f64::total_cmp);
     distinct.dedup();

@@ -85,44 +85,72 @@ impl NeighbourList {
             })
             .collect();
 
-        // Find each pair once: from the finer level, or from the lower index in one level.
-        const CHUNK: usize = 2048;
-        let found: Vec<Vec<(u32, u32, u8)>> = (0..n.div_ceil(CHUNK))
-            .into_par_iter()
-            .map(|c| {
+        // Find each pair once and test it as (i, j), d = p_j − p_i. Pairs within one level,
+        // cell by cell: each occupied cell meets itself and half of its neighbours (13 hash
+        // lookups per cell, not 27 per element), with i the lower index.
+        // Pairs across levels, from the element i of the finer level. Rows are sorted
+        // afterwards, so the list does not depend on the order pairs are found in.
+        let test = |i: usize, j: usize, out: &mut Vec<(u32, u32, u8)>| {
+            if !pairable(input, i, j) {
+                return;
+            }
+            let pi = input.pos[i];
+            let d = input.pos[j] - pi;
+            let k = input.space.image(d);
+            let dd = d + DVec3::new(
+                k[0] as f64 * input.space.len.x,
+                k[1] as f64 * input.space.len.y,
+                k[2] as f64 * input.space.len.z,
+            );
+            let cut = input.radius[i] + input.radius[j] + input.skin;
+            if dd.length_squared() < cut * cut {
+                let code = shift_code(k);
+                if owns(input, i, j) {
+                    out.push((i as u32, j as u32, code));
+                } else {
+                    out.push((j as u32, i as u32, reverse_code(code)));
+                }
+            }
+        };
+        const CELLS: usize = 1024;
+        let mut found: Vec<Vec<(u32, u32, u8)>> = Vec::new();
+        for level in &levels {
+            let cells = level.cell_count();
+            found.par_extend((0..cells.div_ceil(CELLS)).into_par_iter().map(|c| {
+                let mut out = Vec::new();
+                let mut near = [0usize; 27];
+                for cell in c * CELLS..((c + 1) * CELLS).min(cells) {
+                    let own = level.cell_members(cell);
+                    let count = level.neighbour_cells(cell, &mut near);
+                    for &other_cell in &near[..count] {
+                        let others = level.cell_members(other_cell);
+                        for (a, &x) in own.iter().enumerate() {
+                            let others = if other_cell == cell { &others[a + 1..] } else { others };
+                            for &y in others {
+                                let (i, j) = if x < y { (x, y) } else { (y, x) };
+                                test(i as usize, j as usize, &mut out);
+                            }
+                        }
+                    }
+                }
+                out
+            }));
+        }
+        if levels.len() > 1 {
+            const CHUNK: usize = 2048;
+            found.par_extend((0..n.div_ceil(CHUNK)).into_par_iter().map(|c| {
                 let mut out = Vec::new();
                 for i in c * CHUNK..((c + 1) * CHUNK).min(n) {
                     let pi = input.pos[i];
                     let li = level_of[i] as usize;
-                    for (lb, level) in levels.iter().enumerate().skip(li) {
+                    for level in levels.iter().skip(li + 1) {
                         let reach = input.radius[i] + level.r_max + input.skin;
-                        level.for_each_near(pi, reach, |j| {
-                            let j = j as usize;
-                            if (lb == li && j <= i) || !pairable(input, i, j) {
-                                return;
-                            }
-                            let d = input.pos[j] - pi;
-                            let k = input.space.image(d);
-                            let dd = d + DVec3::new(
-                                k[0] as f64 * input.space.len.x,
-                                k[1] as f64 * input.space.len.y,
-                                k[2] as f64 * input.space.len.z,
-                            );
-                            let cut = input.radius[i] + input.radius[j] + input.skin;
-                            if dd.length_squared() < cut * cut {
-                                let code = shift_code(k);
-                                if owns(input, i, j) {
-                                    out.push((i as u32, j as u32, code));
-                                } else {
-                                    out.push((j as u32, i as u32, reverse_code(code)));
-                                }
-                            }
-                        });
+                        level.for_each_near(pi, reach, |j| test(i, j as usize, &mut out));
                     }
                 }
                 out
-            })
-            .collect();
+            }));
+        }
 
         // Counting sort into rows, then sort each row by the other element.
         let mut counts = vec![0u32; n + 1];
