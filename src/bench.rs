@@ -196,7 +196,11 @@ pub struct BenchResult {
 }
 
 /// Runs `steps` steps of the case and times them (the build is not timed).
-pub fn run_settle(case: &SettleCase, steps: u64, mut progress: impl FnMut(u64) + Send) -> Result<BenchResult, SimError> {
+pub fn run_settle(
+    case: &SettleCase,
+    steps: u64,
+    mut progress: impl FnMut(u64) + Send,
+) -> Result<BenchResult, SimError> {
     let mut sim = case.build()?;
     let builds0 = sim.neighbours().builds;
     sim.timings = Default::default();

@@ -260,7 +260,11 @@ impl Level {
     /// and a listed cell.
     pub fn neighbour_cells(&self, c: usize, out: &mut [usize; 27]) -> usize {
         let key = self.keys[c];
-        let at = [(key >> (2 * BITS)) as i64 & MASK, (key >> BITS) as i64 & MASK, key as i64 & MASK];
+        let at = [
+            (key >> (2 * BITS)) as i64 & MASK,
+            (key >> BITS) as i64 & MASK,
+            key as i64 & MASK,
+        ];
         let mut n = 0;
         if self.ncell.iter().all(|&m| m == 0 || m >= 3) {
             // Every offset in {−1, 0, 1}³ reaches a different cell, so each pair of
@@ -339,7 +343,9 @@ const HALF_STENCIL: [(i64, i64, i64); 13] = [
 pub fn assign_levels(radius: &[f64]) -> (Vec<u8>, Vec<f64>) {
     // One level when the largest radius is within LEVEL_RATIO of the smallest (PA12 alone):
     // what the general rule below gives, without sorting every radius at every build.
-    let (lo, hi) = radius.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), &r| (l.min(r), h.max(r)));
+    let (lo, hi) = radius
+        .iter()
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), &r| (l.min(r), h.max(r)));
     if !radius.is_empty() && hi <= LEVEL_RATIO * lo {
         return (vec![0; radius.len()], vec![hi]);
     }

@@ -9,8 +9,8 @@
 //! midpoint rule, as positions do); with the predicted slip it was first order.
 
 mod energy;
-mod health;
 pub(crate) mod forces;
+mod health;
 mod manage;
 mod report;
 
