@@ -139,6 +139,9 @@ enum Command {
         /// Pile runs at a time, one thread each (default: all cores).
         #[arg(long)]
         workers: Option<usize>,
+        /// Redraw pareto.png in --out from this accuracy.csv instead of running the report.
+        #[arg(long, value_name = "CSV")]
+        replot: Option<PathBuf>,
     },
     /// Throughput benchmarks.
     Bench {
@@ -309,6 +312,19 @@ fn run_cmd(
         run.element_steps / wall_s.max(1e-9),
         out.display()
     );
+    Ok(0)
+}
+
+fn replot_cmd(csv: &Path, out: &Path) -> Result<i32> {
+    use spreadscope::accuracy::output::{pareto_points_from_csv, pareto_points_png};
+    let text = std::fs::read_to_string(csv).map_err(|e| SimError::invalid("--replot", format!("{}: {e}", csv.display())))?;
+    let pts = pareto_points_from_csv(&text);
+    if pts.is_empty() {
+        return Err(SimError::invalid("--replot", format!("{}: no rows with a pile run (not an accuracy.csv?)", csv.display())).into());
+    }
+    std::fs::create_dir_all(out).map_err(|e| SimError::invalid("--out", format!("{}: {e}", out.display())))?;
+    pareto_points_png(&pts, &out.join("pareto.png"))?;
+    println!("wrote {}/pareto.png ({} settings)", out.display(), pts.len());
     Ok(0)
 }
 
@@ -575,7 +591,11 @@ fn dispatch(cli: Cli) -> Result<i32> {
             out,
             seeds,
             workers,
-        }) => accuracy_cmd(quick, &out, seeds, workers),
+            replot,
+        }) => match replot {
+            Some(csv) => replot_cmd(&csv, &out),
+            None => accuracy_cmd(quick, &out, seeds, workers),
+        },
         Some(Command::Bench {
             case:
                 BenchCase::Settle {

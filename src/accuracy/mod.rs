@@ -845,29 +845,37 @@ pub fn shortcut_costs(scene: &Scene, csv: &str) -> Vec<String> {
             format!("{:+.1} %", 100.0 * e)
         })
     };
+    let reference_of = |knob: &str, column: &str| -> Option<String> {
+        rows.iter()
+            .find(|q| q.get("knob").map(String::as_str) == Some(knob) && q.get(column).map(String::as_str) == Some("true"))
+            .and_then(|q| q.get("value").cloned())
+    };
     let priced = |knob: &str, value: &str, pair: Option<(&str, &str)>| -> String {
-        match find(knob, value) {
-            Some(r) => {
-                let mut parts = Vec::new();
-                if let Some(v) = pct(r, "packing_density") {
-                    parts.push(format!("packing density {v}"));
-                }
-                if let Some(v) = pct(r, "coordination") {
-                    parts.push(format!("coordination {v}"));
-                }
-                if let Some((m, name)) = pair {
-                    if let Some(v) = pct(r, m) {
-                        parts.push(format!("{name} {v}"));
-                    }
-                }
-                let reference = r.get("reference").cloned().unwrap_or_default();
-                if parts.is_empty() {
-                    "not priced in the report".to_string()
-                } else {
-                    format!("{} (against {reference})", parts.join(", "))
-                }
+        let Some(r) = find(knob, value) else {
+            return "not priced in the report".to_string();
+        };
+        let mut pile = Vec::new();
+        if let Some(v) = pct(r, "packing_density") {
+            pile.push(format!("packing density {v}"));
+        }
+        if let Some(v) = pct(r, "coordination") {
+            pile.push(format!("coordination {v}"));
+        }
+        let mut parts = Vec::new();
+        if !pile.is_empty() {
+            let against = reference_of(knob, "pile_reference").unwrap_or_else(|| "the knob's reference".into());
+            parts.push(format!("{} (pile, against {against})", pile.join(", ")));
+        }
+        if let Some((m, name)) = pair {
+            if let Some(v) = pct(r, m) {
+                let against = reference_of(knob, "pair_reference").unwrap_or_else(|| "the Richardson value".into());
+                parts.push(format!("{name} {v} (two-body, against {against})"));
             }
-            None => "not priced in the report".to_string(),
+        }
+        if parts.is_empty() {
+            "not priced in the report".to_string()
+        } else {
+            parts.join("; ")
         }
     };
     let p = &scene.physics;

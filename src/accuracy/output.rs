@@ -174,80 +174,105 @@ pub fn markdown(report: &Report, command: &str) -> String {
 }
 
 /// Error of the packing density against pile wall time, one marker per setting (error bars:
-/// the spread), log–log.
+/// ± the spread; hollow markers: the references, zero by construction), log time axis.
 pub fn pareto_png(report: &Report, path: &Path) -> Result<(), SimError> {
-    register_fonts();
-    let (w, h) = (1000u32, 640u32);
-    let mut buf = vec![255u8; (w * h * 3) as usize];
-    let pts: Vec<(String, f64, f64, f64, bool)> = report
+    let pts: Vec<ParetoPoint> = report
         .rows
         .iter()
         .filter_map(|r| {
             let wall = r.pile_wall_s?;
             let e = r.pile.as_ref()?[0];
-            let err = (100.0 * e.error.abs()).max(1e-2);
-            (wall.is_finite() && e.error.is_finite()).then(|| (r.knob.clone(), wall, err, 100.0 * e.spread, r.is_pile_ref))
+            (wall.is_finite() && wall > 0.0 && e.error.is_finite())
+                .then(|| (r.knob.clone(), wall, 100.0 * e.error.abs(), 100.0 * e.spread, r.is_pile_ref))
         })
         .collect();
-    let knobs: Vec<String> = {
-        let mut v: Vec<String> = pts.iter().map(|p| p.0.clone()).collect();
-        v.dedup();
-        v
-    };
+    pareto_points_png(&pts, path)
+}
+
+/// (knob, wall s, |error| %, spread %, is the reference).
+pub type ParetoPoint = (String, f64, f64, f64, bool);
+
+/// The Pareto points of an `accuracy.csv` (rows with a pile run).
+pub fn pareto_points_from_csv(text: &str) -> Vec<ParetoPoint> {
+    super::parse_csv(text)
+        .iter()
+        .filter_map(|r| {
+            let f = |k: &str| r.get(k).and_then(|v| v.parse::<f64>().ok());
+            let (wall, e, s) = (f("pile_wall_s")?, f("packing_density_error")?, f("packing_density_spread")?);
+            Some((r.get("knob")?.clone(), wall, 100.0 * e.abs(), 100.0 * s, r.get("pile_reference")? == "true"))
+        })
+        .collect()
+}
+
+/// Draws the Pareto plot of these points.
+pub fn pareto_points_png(pts: &[ParetoPoint], path: &Path) -> Result<(), SimError> {
+    register_fonts();
+    let (w, h) = (1100u32, 640u32);
+    let mut buf = vec![255u8; (w * h * 3) as usize];
+    let mut knobs: Vec<String> = Vec::new();
+    for p in pts {
+        if !knobs.contains(&p.0) {
+            knobs.push(p.0.clone());
+        }
+    }
+    let err = |e: String| plot_err(path)(e);
     {
         let root = BitMapBackend::with_buffer(&mut buf, (w, h)).into_drawing_area();
-        root.fill(&WHITE).map_err(|e| plot_err(path)(e.to_string()))?;
-        let x0 = pts.iter().map(|p| p.1).fold(f64::INFINITY, f64::min).min(1e9) * 0.7;
-        let x1 = pts.iter().map(|p| p.1).fold(0.0, f64::max).max(x0 * 2.0) * 1.4;
-        let y1 = pts.iter().map(|p| p.2 + p.3).fold(1.0, f64::max) * 1.5;
-        let (x0, x1) = if x0.is_finite() && x0 > 0.0 { (x0, x1) } else { (1.0, 10.0) };
-        let mut chart = ChartBuilder::on(&root)
-            .caption(
-                "accuracy: packing-density error vs wall time of the pile case",
-                ("sans-serif", 22),
-            )
+        root.fill(&WHITE).map_err(|e| err(e.to_string()))?;
+        let (plot, legend) = root.split_horizontally(820);
+        let x0 = pts.iter().map(|p| p.1).fold(f64::INFINITY, f64::min);
+        let x1 = pts.iter().map(|p| p.1).fold(0.0, f64::max);
+        let (x0, x1) = if x0.is_finite() && x1 > x0 { (x0 * 0.8, x1 * 1.25) } else { (1.0, 100.0) };
+        let y1 = pts.iter().map(|p| p.2 + p.3).fold(1.0, f64::max) * 1.1;
+        let mut chart = ChartBuilder::on(&plot)
+            .caption("packing-density error against wall time (pile case)", ("sans-serif", 22))
             .margin(14)
             .x_label_area_size(48)
-            .y_label_area_size(70)
-            .right_y_label_area_size(10)
-            .build_cartesian_2d((x0..x1).log_scale(), (1e-2..y1).log_scale())
-            .map_err(|e| plot_err(path)(e.to_string()))?;
+            .y_label_area_size(64)
+            .build_cartesian_2d((x0..x1).log_scale(), 0.0..y1)
+            .map_err(|e| err(e.to_string()))?;
         chart
             .configure_mesh()
-            .x_desc("wall time of one pile run (s, median over seeds)")
-            .y_desc("|error| of packing density (%)")
+            .x_desc("wall time of one pile run (s, median over seeds, one thread)")
+            .y_desc("|error| of packing density (%), bars: ± spread")
             .label_style(("sans-serif", 15))
             .draw()
-            .map_err(|e| plot_err(path)(e.to_string()))?;
+            .map_err(|e| err(e.to_string()))?;
         for (i, k) in knobs.iter().enumerate() {
             let colour = Palette99::pick(i).to_rgba();
             let mine: Vec<_> = pts.iter().filter(|p| &p.0 == k).cloned().collect();
             chart
                 .draw_series(mine.iter().map(|p| {
-                    PathElement::new(
-                        vec![(p.1, (p.2 - p.3).max(1e-2)), (p.1, p.2 + p.3)],
-                        colour.stroke_width(1),
-                    )
+                    PathElement::new(vec![(p.1, (p.2 - p.3).max(0.0)), (p.1, p.2 + p.3)], colour.stroke_width(1))
                 }))
-                .map_err(|e| plot_err(path)(e.to_string()))?;
+                .map_err(|e| err(e.to_string()))?;
             chart
                 .draw_series(mine.iter().map(|p| {
                     let style = if p.4 { colour.stroke_width(2) } else { colour.filled() };
                     Circle::new((p.1, p.2), 5, style)
                 }))
-                .map_err(|e| plot_err(path)(e.to_string()))?
-                .label(k.clone())
-                .legend(move |(x, y)| Circle::new((x + 6, y), 5, colour.filled()));
+                .map_err(|e| err(e.to_string()))?;
         }
-        chart
-            .configure_series_labels()
-            .background_style(WHITE.mix(0.85))
-            .border_style(BLACK)
-            .label_font(("sans-serif", 14))
-            .position(SeriesLabelPosition::UpperRight)
-            .draw()
-            .map_err(|e| plot_err(path)(e.to_string()))?;
-        root.present().map_err(|e| plot_err(path)(e.to_string()))?;
+        // Legend in its own panel, so it hides no marker.
+        let font = ("sans-serif", 15).into_font();
+        for (i, k) in knobs.iter().enumerate() {
+            let colour = Palette99::pick(i).to_rgba();
+            let y = 60 + 24 * i as i32;
+            legend
+                .draw(&Circle::new((16, y), 5, colour.filled()))
+                .map_err(|e| err(e.to_string()))?;
+            legend
+                .draw(&Text::new(k.clone(), (28, y - 8), font.clone()))
+                .map_err(|e| err(e.to_string()))?;
+        }
+        let y = 60 + 24 * knobs.len() as i32 + 12;
+        legend
+            .draw(&Circle::new((16, y), 5, BLACK.stroke_width(2)))
+            .map_err(|e| err(e.to_string()))?;
+        legend
+            .draw(&Text::new("hollow: the knob's reference", (28, y - 8), font.clone()))
+            .map_err(|e| err(e.to_string()))?;
+        root.present().map_err(|e| err(e.to_string()))?;
     }
     save_rgb(path, w, h, buf)
 }
