@@ -71,6 +71,7 @@ pub(crate) fn contact_forces(
     nl: &mut NeighbourList,
     wrench: &mut [Wrench],
     wall_hist: &mut [ContactHistory],
+    wall_touch: &mut [bool],
 ) -> Vec<WallLoad> {
     let nw = pass.walls.len();
     let mut wall_total = vec![WallLoad::default(); nw];
@@ -103,6 +104,15 @@ pub(crate) fn contact_forces(
             rest = tail;
         }
     }
+    let mut slab_touch: Vec<Option<&mut [bool]>> = Vec::with_capacity(n_slabs);
+    {
+        let mut rest = wall_touch;
+        for s in 0..n_slabs {
+            let (h, tail) = rest.split_at_mut(bounds[s + 1] - bounds[s]);
+            slab_touch.push(Some(h));
+            rest = tail;
+        }
+    }
     let wraps = nl.wraps;
     for phase in 0..2 {
         type Task<'t> = (
@@ -110,6 +120,7 @@ pub(crate) fn contact_forces(
             WrenchWindow<'t>,
             &'t mut [ContactHistory],
             &'t mut [ContactHistory],
+            &'t mut [bool],
         );
         let mut tasks: Vec<Task> = Vec::new();
         let mut rest: &mut [Wrench] = &mut *wrench;
@@ -135,7 +146,7 @@ pub(crate) fn contact_forces(
             } else {
                 &mut []
             };
-            if let (Some(h), Some(wh)) = (slab_hist[s].take(), slab_walls[s].take()) {
+            if let (Some(h), Some(wh), Some(wt)) = (slab_hist[s].take(), slab_walls[s].take(), slab_touch[s].take()) {
                 tasks.push((
                     s,
                     WrenchWindow {
@@ -145,13 +156,14 @@ pub(crate) fn contact_forces(
                     },
                     h,
                     wh,
+                    wt,
                 ));
             }
             s += 2;
         }
         let on_walls: Vec<Vec<WallLoad>> = tasks
             .into_par_iter()
-            .map(|(s, mut win, hist, wh)| {
+            .map(|(s, mut win, hist, wh, wt)| {
                 let first = row_start[bounds[s]] as usize;
                 if phase == 0 {
                     // The phase-0 windows (slabs s and s + 1 for even s) cover every element
@@ -171,7 +183,7 @@ pub(crate) fn contact_forces(
                     );
                     if nw > 0 && pass.movable[i] {
                         let k = i - bounds[s];
-                        element_walls(pass, i, &mut wh[k * nw..(k + 1) * nw], win.get(i), &mut on_walls);
+                        wt[k] = element_walls(pass, i, &mut wh[k * nw..(k + 1) * nw], wt[k], win.get(i), &mut on_walls);
                     }
                 }
                 on_walls
@@ -255,18 +267,35 @@ fn slab_rows(
 }
 
 /// Adds element i's wall contacts to its wrench and their reactions to `on_walls`.
+///
+/// `touched` false promises that every wall history of i equals the default: the histories
+/// of walls out of reach are then left unread (they need no reset). Returns the flag for
+/// the next pass: true when some wall was within reach (its history may now be non-zero);
+/// false otherwise, since every history out of reach has been reset or was already default.
 #[inline]
-fn element_walls(pass: &PairPass, i: usize, hist: &mut [ContactHistory], w: &mut Wrench, on_walls: &mut [WallLoad]) {
+fn element_walls(
+    pass: &PairPass,
+    i: usize,
+    hist: &mut [ContactHistory],
+    touched: bool,
+    w: &mut Wrench,
+    on_walls: &mut [WallLoad],
+) -> bool {
     let v = &pass.view;
     let (pi, ri) = (v.pos[i], v.radius[i]);
+    let mut near = false;
     for (wall_idx, (shape, params)) in pass.walls.iter().enumerate() {
-        let h = &mut hist[wall_idx];
         let Some(c) = shape.contact(pi, ri, pass.margin) else {
-            if *h != ContactHistory::default() {
-                *h = ContactHistory::default();
+            if touched {
+                let h = &mut hist[wall_idx];
+                if *h != ContactHistory::default() {
+                    *h = ContactHistory::default();
+                }
             }
             continue;
         };
+        near = true;
+        let h = &mut hist[wall_idx];
         let li = ri - 0.5 * c.overlap;
         let v_rel = v.vel[i] + v.omega[i].cross(c.normal * li) - c.surface_velocity;
         let v_rel_half = v.vel_half[i] + v.omega_half[i].cross(c.normal * li) - c.surface_velocity;
@@ -289,4 +318,5 @@ fn element_walls(pass: &PairPass, i: usize, hist: &mut [ContactHistory], w: &mut
             load.power += out.force.dot(c.surface_velocity) + out.rolling_torque.dot(c.omega);
         }
     }
+    near
 }

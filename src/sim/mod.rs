@@ -91,6 +91,10 @@ pub struct Simulation {
     pub(crate) nl: NeighbourList,
     pool: std::sync::Arc<rayon::ThreadPool>,
     movable: Vec<bool>,
+    /// Per element: false only when every wall history of it is the default (so the force
+    /// pass may skip reading it while no wall is within reach). Set at each build, kept by
+    /// the force pass.
+    wall_touch: Vec<bool>,
     pub(crate) tag_index: Vec<u32>,
     pub(crate) next_tag: u32,
     pub(crate) ready: bool,
@@ -168,6 +172,7 @@ impl Simulation {
             nl: NeighbourList::default(),
             pool,
             movable: Vec::new(),
+            wall_touch: Vec::new(),
             tag_index: Vec::new(),
             next_tag: 0,
             ready: false,
@@ -548,6 +553,15 @@ impl Simulation {
         self.movable = (0..n)
             .map(|i| (e.inv_mass[i] > 0.0 || e.body[i] != NO_BODY) && !e.frozen[i])
             .collect();
+        let nw = self.walls.len();
+        self.wall_touch = if nw == 0 {
+            vec![false; n]
+        } else {
+            e.wall_hist
+                .chunks_exact(nw)
+                .map(|h| h.iter().any(|h| *h != crate::contact::ContactHistory::default()))
+                .collect()
+        };
         let fixed: Vec<bool> = self.movable.iter().map(|m| !m).collect();
         let input = BuildInput {
             pos: &e.pos,
@@ -592,10 +606,14 @@ impl Simulation {
         let nl = &mut self.nl;
         let wrench = &mut e.wrench;
         let wall_hist = &mut e.wall_hist;
+        if self.wall_touch.len() != e.pos.len() {
+            self.wall_touch = vec![true; e.pos.len()];
+        }
+        let wall_touch = &mut self.wall_touch;
         let t0 = std::time::Instant::now();
         let loads = self
             .pool
-            .install(|| forces::contact_forces(&pass, nl, wrench, wall_hist));
+            .install(|| forces::contact_forces(&pass, nl, wrench, wall_hist, wall_touch));
         self.timings.forces_s += t0.elapsed().as_secs_f64();
         self.wall_force_n = loads.iter().map(|l| l.force).collect();
         self.wall_power_w = loads.iter().map(|l| l.power).collect();
@@ -703,7 +721,11 @@ impl Simulation {
 
     /// Heap bytes held by the state, lists and history (not the thread pool).
     pub fn heap_bytes(&self) -> usize {
-        self.elements.heap_bytes() + self.nl.heap_bytes() + self.movable.capacity() + self.tag_index.capacity() * 4
+        self.elements.heap_bytes()
+            + self.nl.heap_bytes()
+            + self.movable.capacity()
+            + self.wall_touch.capacity()
+            + self.tag_index.capacity() * 4
     }
 
     /// FNV-1a hash of every element's tag, position, velocity and angular velocity bits,
