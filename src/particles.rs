@@ -33,6 +33,9 @@ pub struct Elements {
     pub omega_pred: Vec<DVec3>,
     /// Force and torque of the current step.
     pub wrench: Vec<Wrench>,
+    /// The wrench of the step before (the force pass's second buffer: during the pass it
+    /// holds a_n, from which a free sphere's predicted velocity is recomputed).
+    pub wrench_prev: Vec<Wrench>,
     /// Radius (m).
     pub radius: Vec<f64>,
     /// Mass used in m* (kg): the element's own for a sphere, the whole fibre's for a fibre
@@ -89,6 +92,7 @@ impl Elements {
         apply(&mut self.vel_pred, order);
         apply(&mut self.omega_pred, order);
         apply(&mut self.wrench, order);
+        apply(&mut self.wrench_prev, order);
         apply(&mut self.radius, order);
         apply(&mut self.mass, order);
         apply(&mut self.inv_mass, order);
@@ -130,6 +134,7 @@ impl Elements {
         self.vel_pred.push(vel);
         self.omega_pred.push(omega);
         self.wrench.push(Wrench::default());
+        self.wrench_prev.push(Wrench::default());
         self.radius.push(radius);
         self.mass.push(mass);
         self.inv_mass.push(inv_mass);
@@ -149,6 +154,7 @@ impl Elements {
         use std::mem::size_of;
         self.pos.capacity() * size_of::<DVec3>() * 6
             + self.wrench.capacity() * size_of::<Wrench>()
+            + self.wrench_prev.capacity() * size_of::<Wrench>()
             + self.radius.capacity() * 8 * 5
             + self.material.capacity() * 2
             + self.tag.capacity() * 4 * 2

@@ -13,12 +13,42 @@ pub(crate) struct ElementView<'a> {
     pub pos: &'a [DVec3],
     pub vel_half: &'a [DVec3],
     pub omega_half: &'a [DVec3],
-    pub vel: &'a [DVec3],
-    pub omega: &'a [DVec3],
+    /// Stored predicted velocities: read for fibre elements, and for every element when
+    /// `stored` (the forces of `prepare`, before any step has predicted them).
+    pub vel_pred: &'a [DVec3],
+    pub omega_pred: &'a [DVec3],
+    pub stored: bool,
+    /// a_n of each element (the wrench `advance` integrated with), for recomputing a free
+    /// sphere's predicted velocity.
+    pub wrench_prev: &'a [Wrench],
+    pub inv_mass: &'a [f64],
+    pub body: &'a [u32],
+    pub movable: &'a [bool],
+    pub g: DVec3,
+    pub half: f64,
     pub radius: &'a [f64],
     pub mass: &'a [f64],
     pub inv_inertia: &'a [f64],
     pub material: &'a [u16],
+}
+
+impl ElementView<'_> {
+    /// Velocity and angular velocity predicted to the end of the step, v_{n+½} + ½Δt a_n:
+    /// for a free sphere recomputed with `advance`'s arithmetic (the same bits it used to
+    /// store), zero for a fixed or frozen one, stored for a fibre element.
+    #[inline]
+    fn pred(&self, i: usize) -> (DVec3, DVec3) {
+        if self.stored || self.body[i] != crate::particles::NO_BODY {
+            (self.vel_pred[i], self.omega_pred[i])
+        } else if !self.movable[i] {
+            (DVec3::ZERO, DVec3::ZERO)
+        } else {
+            let wr = &self.wrench_prev[i];
+            let dv = (wr.force * self.inv_mass[i] + self.g) * self.half;
+            let dw = wr.torque * (self.inv_inertia[i] * self.half);
+            (self.vel_half[i] + dv, self.omega_half[i] + dw)
+        }
+    }
 }
 
 /// Mutable wrench storage of one task: its own range plus, for the wrapping slab, slab 0.
@@ -231,13 +261,15 @@ fn slab_rows(
         if dist2 == 0.0 {
             continue; // coincident centres: no defined normal this step
         }
-        let (vi, wi, mi, ii, mat_i) = (v.vel[i], v.omega[i], v.mass[i], v.inv_inertia[i], v.material[i]);
+        let (vi, wi) = v.pred(i);
+        let (vj, oj) = v.pred(j);
+        let (mi, ii, mat_i) = (v.mass[i], v.inv_inertia[i], v.material[i]);
         let dist = dist2.sqrt();
         let n = d / dist;
         let overlap = sum_r - dist;
         let li = ri - 0.5 * overlap;
         let lj = rj - 0.5 * overlap;
-        let v_rel = (vi + wi.cross(n * li)) - (v.vel[j] - v.omega[j].cross(n * lj));
+        let v_rel = (vi + wi.cross(n * li)) - (vj - oj.cross(n * lj));
         let v_rel_half =
             (v.vel_half[i] + v.omega_half[i].cross(n * li)) - (v.vel_half[j] - v.omega_half[j].cross(n * lj));
         let params: &PairParams = pass.pairs.get(mat_i, v.material[j]);
@@ -248,7 +280,7 @@ fn slab_rows(
             m_eff: effective_mass(mi, v.mass[j]),
             v_rel,
             v_rel_half,
-            omega_rel: wi - v.omega[j],
+            omega_rel: wi - oj,
             inv_inertia_sum: ii + v.inv_inertia[j],
         };
         if let Some(out) = resolve(&input, params, pass.model, pass.dt, h) {
@@ -297,7 +329,8 @@ fn element_walls(
         near = true;
         let h = &mut hist[wall_idx];
         let li = ri - 0.5 * c.overlap;
-        let v_rel = v.vel[i] + v.omega[i].cross(c.normal * li) - c.surface_velocity;
+        let (vi, wi) = v.pred(i);
+        let v_rel = vi + wi.cross(c.normal * li) - c.surface_velocity;
         let v_rel_half = v.vel_half[i] + v.omega_half[i].cross(c.normal * li) - c.surface_velocity;
         let p = &params[v.material[i] as usize];
         let input = ContactInput {
@@ -307,7 +340,7 @@ fn element_walls(
             m_eff: v.mass[i],
             v_rel,
             v_rel_half,
-            omega_rel: v.omega[i] - c.omega,
+            omega_rel: wi - c.omega,
             inv_inertia_sum: v.inv_inertia[i],
         };
         if let Some(out) = resolve(&input, p, pass.model, pass.dt, h) {

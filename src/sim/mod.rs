@@ -443,7 +443,7 @@ impl Simulation {
         // removal) the last step's forces stand, since evaluating the laws again would add
         // a second Δt of slip to every tangential spring.
         if self.steps == 0 {
-            self.compute_forces();
+            self.compute_forces(true);
             self.fibres.gather(&self.elements.wrench, &self.elements.pos);
             self.wall_work_j = vec![0.0; self.walls.len()];
             self.initial_energy_j = self.energies().total();
@@ -579,15 +579,26 @@ impl Simulation {
         e.ref_pos.clone_from(&e.pos);
     }
 
-    fn compute_forces(&mut self) {
+    /// Computes the step's forces into `wrench` (the wrench before moves to `wrench_prev`).
+    /// `stored`: the predicted velocities are the stored ones (before the first step);
+    /// otherwise a free sphere's are recomputed from `wrench_prev` as `advance` did.
+    fn compute_forces(&mut self, stored: bool) {
         let shifts = self.space().shift_table();
         let e = &mut self.elements;
+        std::mem::swap(&mut e.wrench, &mut e.wrench_prev);
         let view = ElementView {
             pos: &e.pos,
             vel_half: &e.vel,
             omega_half: &e.omega,
-            vel: &e.vel_pred,
-            omega: &e.omega_pred,
+            vel_pred: &e.vel_pred,
+            omega_pred: &e.omega_pred,
+            stored,
+            wrench_prev: &e.wrench_prev,
+            inv_mass: &e.inv_mass,
+            body: &e.body,
+            movable: &self.movable,
+            g: self.cfg.gravity_m_s2,
+            half: 0.5 * self.cfg.dt_s,
             radius: &e.radius,
             mass: &e.mass,
             inv_inertia: &e.inv_inertia,
@@ -661,7 +672,7 @@ impl Simulation {
             self.timings.rebuild_s += t.elapsed().as_secs_f64();
         }
         let power_before = std::mem::take(&mut self.wall_power_w);
-        self.compute_forces();
+        self.compute_forces(false);
         self.wall_work_j.resize(self.walls.len(), 0.0);
         for ((w, p0), p1) in self.wall_work_j.iter_mut().zip(&power_before).zip(&self.wall_power_w) {
             *w += 0.5 * (p0 + p1) * dt;
@@ -756,34 +767,28 @@ impl Simulation {
 /// Elements per parallel chunk of the integration passes.
 const CHUNK: usize = 4096;
 
-/// First half kick, drift and prediction of free spheres, fused in one pass:
-/// v ← v + ½Δt a_n; x ← x + Δt v; v_pred = v + ½Δt a_n. Returns the largest squared
-/// displacement since the last neighbour build.
+/// First half kick and drift of free spheres, fused in one pass: v ← v + ½Δt a_n;
+/// x ← x + Δt v. (Their prediction v + ½Δt a_n is recomputed by the force pass from
+/// `wrench_prev`, with this arithmetic.) Returns the largest squared displacement since the
+/// last neighbour build.
 fn advance(e: &mut Elements, movable: &[bool], g: DVec3, dt: f64) -> f64 {
     let half = 0.5 * dt;
     e.pos
         .par_chunks_mut(CHUNK)
         .zip(e.vel.par_chunks_mut(CHUNK))
         .zip(e.omega.par_chunks_mut(CHUNK))
-        .zip(e.vel_pred.par_chunks_mut(CHUNK))
-        .zip(e.omega_pred.par_chunks_mut(CHUNK))
         .enumerate()
-        .map(|(c, ((((pos, vel), omega), vp), wp))| {
+        .map(|(c, ((pos, vel), omega))| {
             let base = c * CHUNK;
             let len = pos.len();
             let r = base..base + len;
             // Same-length slices, so the loop indexes them without bounds checks.
             let (body, movable, wrench) = (&e.body[r.clone()], &movable[r.clone()], &e.wrench[r.clone()]);
             let (inv_mass, inv_inertia, ref_pos) = (&e.inv_mass[r.clone()], &e.inv_inertia[r.clone()], &e.ref_pos[r]);
-            let (vel, omega, vp, wp) = (&mut vel[..len], &mut omega[..len], &mut vp[..len], &mut wp[..len]);
+            let (vel, omega) = (&mut vel[..len], &mut omega[..len]);
             let mut worst: f64 = 0.0;
             for k in 0..len {
-                if body[k] != NO_BODY {
-                    continue;
-                }
-                if !movable[k] {
-                    vp[k] = DVec3::ZERO;
-                    wp[k] = DVec3::ZERO;
+                if body[k] != NO_BODY || !movable[k] {
                     continue;
                 }
                 let wr = &wrench[k];
@@ -795,8 +800,6 @@ fn advance(e: &mut Elements, movable: &[bool], g: DVec3, dt: f64) -> f64 {
                 vel[k] = v;
                 omega[k] = w;
                 pos[k] = p;
-                vp[k] = v + dv;
-                wp[k] = w + dw;
                 worst = worst.max(p.distance_squared(ref_pos[k]));
             }
             worst
