@@ -326,13 +326,19 @@ fn element_walls(
             }
             continue;
         };
-        near = true;
         let h = &mut hist[wall_idx];
+        let p = &params[v.material[i] as usize];
+        if !(pass.model.cohesion && p.work_of_adhesion > 0.0) && c.overlap <= 0.0 {
+            // `resolve`'s own first exit without cohesion, taken before the velocities are
+            // predicted: the history is reset and there is no force.
+            *h = ContactHistory::default();
+            continue;
+        }
+        near = true;
         let li = ri - 0.5 * c.overlap;
         let (vi, wi) = v.pred(i);
         let v_rel = vi + wi.cross(c.normal * li) - c.surface_velocity;
         let v_rel_half = v.vel_half[i] + v.omega_half[i].cross(c.normal * li) - c.surface_velocity;
-        let p = &params[v.material[i] as usize];
         let input = ContactInput {
             normal: c.normal,
             overlap: c.overlap,
