@@ -56,11 +56,14 @@ struct WrenchWindow<'a> {
     base: usize,
     main: &'a mut [Wrench],
     wrap: &'a mut [Wrench],
+    /// Every index handed out (so possibly non-zero after the pass).
+    touched: Vec<u32>,
 }
 
 impl WrenchWindow<'_> {
     #[inline]
     fn get(&mut self, j: usize) -> &mut Wrench {
+        self.touched.push(j as u32);
         if j >= self.base && j - self.base < self.main.len() {
             &mut self.main[j - self.base]
         } else {
@@ -95,21 +98,36 @@ pub(crate) struct WallLoad {
 
 /// Computes every contact force: zeroes `wrench`, then runs the slab tasks (pairs of the
 /// slab's rows, then the walls of the slab's elements). Returns the load on each wall,
-/// summed in task order (so independent of the thread count).
+/// summed in task order (so independent of the thread count), and the indices of the
+/// wrenches written (every other one is +0).
+///
+/// `nonzero`: when known, the only indices at which `wrench` may hold anything but +0
+/// (they alone are zeroed); `None` zeroes it all.
 pub(crate) fn contact_forces(
     pass: &PairPass,
     nl: &mut NeighbourList,
     wrench: &mut [Wrench],
     wall_hist: &mut [ContactHistory],
     wall_touch: &mut [bool],
-) -> Vec<WallLoad> {
+    nonzero: Option<Vec<u32>>,
+) -> (Vec<WallLoad>, Vec<u32>) {
     let nw = pass.walls.len();
     let mut wall_total = vec![WallLoad::default(); nw];
+    let mut written = Vec::new();
     let n_slabs = nl.slab_bounds.len().saturating_sub(1);
     if n_slabs == 0 {
         wrench.fill(Wrench::default());
-        return wall_total;
+        return (wall_total, written);
     }
+    let zero_all = match nonzero {
+        Some(list) => {
+            for k in list {
+                wrench[k as usize] = Wrench::default();
+            }
+            false
+        }
+        None => true,
+    };
     let bounds = nl.slab_bounds.clone();
     let row_start = &nl.row_start;
     let other = &nl.other;
@@ -183,6 +201,7 @@ pub(crate) fn contact_forces(
                         base: start,
                         main,
                         wrap,
+                        touched: Vec::new(),
                     },
                     h,
                     wh,
@@ -191,11 +210,11 @@ pub(crate) fn contact_forces(
             }
             s += 2;
         }
-        let on_walls: Vec<Vec<WallLoad>> = tasks
+        let on_walls: Vec<(Vec<WallLoad>, Vec<u32>)> = tasks
             .into_par_iter()
             .map(|(s, mut win, hist, wh, wt)| {
                 let first = row_start[bounds[s]] as usize;
-                if phase == 0 {
+                if phase == 0 && zero_all {
                     // The phase-0 windows (slabs s and s + 1 for even s) cover every element
                     // once: zero the wrenches here, just before they are summed into.
                     win.main.fill(Wrench::default());
@@ -213,20 +232,21 @@ pub(crate) fn contact_forces(
                     );
                     if nw > 0 && pass.movable[i] {
                         let k = i - bounds[s];
-                        wt[k] = element_walls(pass, i, &mut wh[k * nw..(k + 1) * nw], wt[k], win.get(i), &mut on_walls);
+                        wt[k] = element_walls(pass, i, &mut wh[k * nw..(k + 1) * nw], wt[k], &mut win, &mut on_walls);
                     }
                 }
-                on_walls
+                (on_walls, win.touched)
             })
             .collect();
-        for part in on_walls {
+        for (part, touched) in on_walls {
+            written.extend_from_slice(&touched);
             for (t, p) in wall_total.iter_mut().zip(part) {
                 t.force += p.force;
                 t.power += p.power;
             }
         }
     }
-    wall_total
+    (wall_total, written)
 }
 
 #[inline]
@@ -310,7 +330,7 @@ fn element_walls(
     i: usize,
     hist: &mut [ContactHistory],
     touched: bool,
-    w: &mut Wrench,
+    win: &mut WrenchWindow,
     on_walls: &mut [WallLoad],
 ) -> bool {
     let v = &pass.view;
@@ -350,6 +370,7 @@ fn element_walls(
             inv_inertia_sum: v.inv_inertia[i],
         };
         if let Some(out) = resolve(&input, p, pass.model, pass.dt, h) {
+            let w = win.get(i);
             w.force += out.force;
             w.torque += (c.normal * li).cross(out.tangential) + out.rolling_torque;
             let load = &mut on_walls[wall_idx];

@@ -95,6 +95,11 @@ pub struct Simulation {
     /// pass may skip reading it while no wall is within reach). Set at each build, kept by
     /// the force pass.
     wall_touch: Vec<bool>,
+    /// Indices at which `elements.wrench` (resp. `wrench_prev`) may be non-zero: the ones
+    /// the force pass that wrote it handed out; `None` when unknown (after a build, which
+    /// re-sorts them). Lets the pass zero only those of the buffer it reuses.
+    wrench_nonzero: Option<Vec<u32>>,
+    wrench_prev_nonzero: Option<Vec<u32>>,
     pub(crate) tag_index: Vec<u32>,
     pub(crate) next_tag: u32,
     pub(crate) ready: bool,
@@ -173,6 +178,8 @@ impl Simulation {
             pool,
             movable: Vec::new(),
             wall_touch: Vec::new(),
+            wrench_nonzero: None,
+            wrench_prev_nonzero: None,
             tag_index: Vec::new(),
             next_tag: 0,
             ready: false,
@@ -562,6 +569,8 @@ impl Simulation {
                 .map(|h| h.iter().any(|h| *h != crate::contact::ContactHistory::default()))
                 .collect()
         };
+        self.wrench_nonzero = None;
+        self.wrench_prev_nonzero = None;
         let fixed: Vec<bool> = self.movable.iter().map(|m| !m).collect();
         let input = BuildInput {
             pos: &e.pos,
@@ -586,6 +595,8 @@ impl Simulation {
         let shifts = self.space().shift_table();
         let e = &mut self.elements;
         std::mem::swap(&mut e.wrench, &mut e.wrench_prev);
+        std::mem::swap(&mut self.wrench_nonzero, &mut self.wrench_prev_nonzero);
+        let nonzero = self.wrench_nonzero.take();
         let view = ElementView {
             pos: &e.pos,
             vel_half: &e.vel,
@@ -622,9 +633,10 @@ impl Simulation {
         }
         let wall_touch = &mut self.wall_touch;
         let t0 = std::time::Instant::now();
-        let loads = self
+        let (loads, written) = self
             .pool
-            .install(|| forces::contact_forces(&pass, nl, wrench, wall_hist, wall_touch));
+            .install(|| forces::contact_forces(&pass, nl, wrench, wall_hist, wall_touch, nonzero));
+        self.wrench_nonzero = Some(written);
         self.timings.forces_s += t0.elapsed().as_secs_f64();
         self.wall_force_n = loads.iter().map(|l| l.force).collect();
         self.wall_power_w = loads.iter().map(|l| l.power).collect();
@@ -736,6 +748,10 @@ impl Simulation {
             + self.nl.heap_bytes()
             + self.movable.capacity()
             + self.wall_touch.capacity()
+            + [&self.wrench_nonzero, &self.wrench_prev_nonzero]
+                .iter()
+                .map(|l| l.as_ref().map_or(0, |l| l.capacity() * 4))
+                .sum::<usize>()
             + self.tag_index.capacity() * 4
     }
 
