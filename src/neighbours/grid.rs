@@ -276,7 +276,7 @@ impl Level {
                 let mut q = [at[0] + dx, at[1] + dy, at[2] + dz];
                 for (a, v) in q.iter_mut().enumerate() {
                     if self.ncell[a] > 0 {
-                        *v = v.rem_euclid(self.ncell[a]);
+                        *v = wrap_cell(*v, self.ncell[a]);
                     }
                 }
                 if let Some(k) = self.table.get(Self::pack(q)) {
@@ -369,4 +369,19 @@ pub fn assign_levels(radius: &[f64]) -> (Vec<u8>, Vec<f64>) {
         })
         .collect();
     (level, bounds.iter().map(|b| b.1).collect())
+}
+
+/// `v.rem_euclid(n)` (n > 0) without the division for the values one cell step outside
+/// [0, n), which is all the stencil produces.
+#[inline]
+fn wrap_cell(v: i64, n: i64) -> i64 {
+    if (0..n).contains(&v) {
+        v
+    } else if (-n..0).contains(&v) {
+        v + n
+    } else if (n..2 * n).contains(&v) {
+        v - n
+    } else {
+        v.rem_euclid(n)
+    }
 }
