@@ -100,6 +100,10 @@ pub struct Simulation {
     /// re-sorts them). Lets the pass zero only those of the buffer it reuses.
     wrench_nonzero: Option<Vec<u32>>,
     wrench_prev_nonzero: Option<Vec<u32>>,
+    /// Per element: false only when `elements.wrench` is +0 there (set from
+    /// `wrench_nonzero` after each force pass; all true after a build). The kicks skip
+    /// reading a +0 wrench and use the gravity increment it gives.
+    wrench_mark: Vec<bool>,
     pub(crate) tag_index: Vec<u32>,
     pub(crate) next_tag: u32,
     pub(crate) ready: bool,
@@ -180,6 +184,7 @@ impl Simulation {
             wall_touch: Vec::new(),
             wrench_nonzero: None,
             wrench_prev_nonzero: None,
+            wrench_mark: Vec::new(),
             tag_index: Vec::new(),
             next_tag: 0,
             ready: false,
@@ -571,6 +576,7 @@ impl Simulation {
         };
         self.wrench_nonzero = None;
         self.wrench_prev_nonzero = None;
+        self.wrench_mark = vec![true; n];
         let fixed: Vec<bool> = self.movable.iter().map(|m| !m).collect();
         let input = BuildInput {
             pos: &e.pos,
@@ -636,6 +642,14 @@ impl Simulation {
         let (loads, written) = self
             .pool
             .install(|| forces::contact_forces(&pass, nl, wrench, wall_hist, wall_touch, nonzero));
+        let n = self.elements.len();
+        match &self.wrench_prev_nonzero {
+            Some(old) if self.wrench_mark.len() == n => old.iter().for_each(|&k| self.wrench_mark[k as usize] = false),
+            _ => self.wrench_mark = vec![false; n],
+        }
+        for &k in &written {
+            self.wrench_mark[k as usize] = true;
+        }
         self.wrench_nonzero = Some(written);
         self.timings.forces_s += t0.elapsed().as_secs_f64();
         self.wall_force_n = loads.iter().map(|l| l.force).collect();
@@ -660,9 +674,13 @@ impl Simulation {
         let skin_half2 = 0.25 * self.cfg.skin_m * self.cfg.skin_m;
         let e = &mut self.elements;
         let movable = &self.movable;
+        if self.wrench_mark.len() != e.len() {
+            self.wrench_mark = vec![true; e.len()];
+        }
+        let mark = &self.wrench_mark;
         let fibres = &mut self.fibres;
         let worst = self.pool.install(|| {
-            let spheres = advance(e, movable, g, dt);
+            let spheres = advance(e, movable, mark, g, dt);
             if fibres.is_empty() {
                 return spheres;
             }
@@ -692,9 +710,13 @@ impl Simulation {
         let t_kick = std::time::Instant::now();
         let e = &mut self.elements;
         let movable = &self.movable;
+        if self.wrench_mark.len() != e.len() {
+            self.wrench_mark = vec![true; e.len()];
+        }
+        let mark = &self.wrench_mark;
         let fibres = &mut self.fibres;
         self.pool.install(|| {
-            kick(e, movable, g, half);
+            kick(e, movable, mark, g, half);
             if !fibres.is_empty() {
                 fibres.gather(&e.wrench, &e.pos);
                 fibres.kick(g, half);
@@ -787,8 +809,10 @@ const CHUNK: usize = 4096;
 /// x ← x + Δt v. (Their prediction v + ½Δt a_n is recomputed by the force pass from
 /// `wrench_prev`, with this arithmetic.) Returns the largest squared displacement since the
 /// last neighbour build.
-fn advance(e: &mut Elements, movable: &[bool], g: DVec3, dt: f64) -> f64 {
+fn advance(e: &mut Elements, movable: &[bool], mark: &[bool], g: DVec3, dt: f64) -> f64 {
     let half = 0.5 * dt;
+    // What a +0 wrench gives: (+0·(1/m) + g)·½Δt, and +0 for the angular increment.
+    let dv0 = (DVec3::ZERO + g) * half;
     e.pos
         .par_chunks_mut(CHUNK)
         .zip(e.vel.par_chunks_mut(CHUNK))
@@ -800,6 +824,7 @@ fn advance(e: &mut Elements, movable: &[bool], g: DVec3, dt: f64) -> f64 {
             let r = base..base + len;
             // Same-length slices, so the loop indexes them without bounds checks.
             let (body, movable, wrench) = (&e.body[r.clone()], &movable[r.clone()], &e.wrench[r.clone()]);
+            let mark = &mark[r.clone()];
             let (inv_mass, inv_inertia, ref_pos) = (&e.inv_mass[r.clone()], &e.inv_inertia[r.clone()], &e.ref_pos[r]);
             let (vel, omega) = (&mut vel[..len], &mut omega[..len]);
             let mut worst: f64 = 0.0;
@@ -807,9 +832,12 @@ fn advance(e: &mut Elements, movable: &[bool], g: DVec3, dt: f64) -> f64 {
                 if body[k] != NO_BODY || !movable[k] {
                     continue;
                 }
-                let wr = &wrench[k];
-                let dv = (wr.force * inv_mass[k] + g) * half;
-                let dw = wr.torque * (inv_inertia[k] * half);
+                let (dv, dw) = if mark[k] {
+                    let wr = &wrench[k];
+                    ((wr.force * inv_mass[k] + g) * half, wr.torque * (inv_inertia[k] * half))
+                } else {
+                    (dv0, DVec3::ZERO)
+                };
                 let v = vel[k] + dv;
                 let w = omega[k] + dw;
                 let p = pos[k] + v * dt;
@@ -862,7 +890,10 @@ fn sync_fibre_elements(e: &mut Elements, f: &Fibres, with_pred: bool) -> f64 {
 }
 
 /// Second half kick of free spheres: v ← v + ½Δt a_{n+1}.
-fn kick(e: &mut Elements, movable: &[bool], g: DVec3, half: f64) {
+fn kick(e: &mut Elements, movable: &[bool], mark: &[bool], g: DVec3, half: f64) {
+    // What a +0 wrench gives (see `advance`); the +0 angular increment is still added, so
+    // that −0 becomes +0 as before.
+    let dv0 = (DVec3::ZERO + g) * half;
     e.vel
         .par_chunks_mut(CHUNK)
         .zip(e.omega.par_chunks_mut(CHUNK))
@@ -872,12 +903,18 @@ fn kick(e: &mut Elements, movable: &[bool], g: DVec3, half: f64) {
             let len = vel.len();
             let r = base..base + len;
             let (body, movable, wrench) = (&e.body[r.clone()], &movable[r.clone()], &e.wrench[r.clone()]);
+            let mark = &mark[r.clone()];
             let (inv_mass, inv_inertia, omega) = (&e.inv_mass[r.clone()], &e.inv_inertia[r], &mut omega[..len]);
             for k in 0..len {
                 if body[k] == NO_BODY && movable[k] {
-                    let wr = &wrench[k];
-                    vel[k] += (wr.force * inv_mass[k] + g) * half;
-                    omega[k] += wr.torque * (inv_inertia[k] * half);
+                    if mark[k] {
+                        let wr = &wrench[k];
+                        vel[k] += (wr.force * inv_mass[k] + g) * half;
+                        omega[k] += wr.torque * (inv_inertia[k] * half);
+                    } else {
+                        vel[k] += dv0;
+                        omega[k] += DVec3::ZERO;
+                    }
                 }
             }
         });
