@@ -770,6 +770,7 @@ impl Simulation {
             + self.nl.heap_bytes()
             + self.movable.capacity()
             + self.wall_touch.capacity()
+            + self.wrench_mark.capacity()
             + [&self.wrench_nonzero, &self.wrench_prev_nonzero]
                 .iter()
                 .map(|l| l.as_ref().map_or(0, |l| l.capacity() * 4))
