@@ -13,12 +13,42 @@ pub(crate) struct ElementView<'a> {
     pub pos: &'a [DVec3],
     pub vel_half: &'a [DVec3],
     pub omega_half: &'a [DVec3],
-    pub vel: &'a [DVec3],
-    pub omega: &'a [DVec3],
+    /// Stored predicted velocities: read for fibre elements, and for every element when
+    /// `stored` (the forces of `prepare`, before any step has predicted them).
+    pub vel_pred: &'a [DVec3],
+    pub omega_pred: &'a [DVec3],
+    pub stored: bool,
+    /// a_n of each element (the wrench `advance` integrated with), for recomputing a free
+    /// sphere's predicted velocity.
+    pub wrench_prev: &'a [Wrench],
+    pub inv_mass: &'a [f64],
+    pub body: &'a [u32],
+    pub movable: &'a [bool],
+    pub g: DVec3,
+    pub half: f64,
     pub radius: &'a [f64],
     pub mass: &'a [f64],
     pub inv_inertia: &'a [f64],
     pub material: &'a [u16],
+}
+
+impl ElementView<'_> {
+    /// Velocity and angular velocity predicted to the end of the step, v_{n+½} + ½Δt a_n:
+    /// for a free sphere recomputed with `advance`'s arithmetic (the same bits it used to
+    /// store), zero for a fixed or frozen one, stored for a fibre element.
+    #[inline]
+    fn pred(&self, i: usize) -> (DVec3, DVec3) {
+        if self.stored || self.body[i] != crate::particles::NO_BODY {
+            (self.vel_pred[i], self.omega_pred[i])
+        } else if !self.movable[i] {
+            (DVec3::ZERO, DVec3::ZERO)
+        } else {
+            let wr = &self.wrench_prev[i];
+            let dv = (wr.force * self.inv_mass[i] + self.g) * self.half;
+            let dw = wr.torque * (self.inv_inertia[i] * self.half);
+            (self.vel_half[i] + dv, self.omega_half[i] + dw)
+        }
+    }
 }
 
 /// Mutable wrench storage of one task: its own range plus, for the wrapping slab, slab 0.
@@ -26,11 +56,14 @@ struct WrenchWindow<'a> {
     base: usize,
     main: &'a mut [Wrench],
     wrap: &'a mut [Wrench],
+    /// Every index handed out (so possibly non-zero after the pass).
+    touched: Vec<u32>,
 }
 
 impl WrenchWindow<'_> {
     #[inline]
     fn get(&mut self, j: usize) -> &mut Wrench {
+        self.touched.push(j as u32);
         if j >= self.base && j - self.base < self.main.len() {
             &mut self.main[j - self.base]
         } else {
@@ -65,20 +98,36 @@ pub(crate) struct WallLoad {
 
 /// Computes every contact force: zeroes `wrench`, then runs the slab tasks (pairs of the
 /// slab's rows, then the walls of the slab's elements). Returns the load on each wall,
-/// summed in task order (so independent of the thread count).
+/// summed in task order (so independent of the thread count), and the indices of the
+/// wrenches written (every other one is +0).
+///
+/// `nonzero`: when known, the only indices at which `wrench` may hold anything but +0
+/// (they alone are zeroed); `None` zeroes it all.
 pub(crate) fn contact_forces(
     pass: &PairPass,
     nl: &mut NeighbourList,
     wrench: &mut [Wrench],
     wall_hist: &mut [ContactHistory],
-) -> Vec<WallLoad> {
+    wall_touch: &mut [bool],
+    nonzero: Option<Vec<u32>>,
+) -> (Vec<WallLoad>, Vec<u32>) {
     let nw = pass.walls.len();
     let mut wall_total = vec![WallLoad::default(); nw];
+    let mut written = Vec::new();
     let n_slabs = nl.slab_bounds.len().saturating_sub(1);
     if n_slabs == 0 {
         wrench.fill(Wrench::default());
-        return wall_total;
+        return (wall_total, written);
     }
+    let zero_all = match nonzero {
+        Some(list) => {
+            for k in list {
+                wrench[k as usize] = Wrench::default();
+            }
+            false
+        }
+        None => true,
+    };
     let bounds = nl.slab_bounds.clone();
     let row_start = &nl.row_start;
     let other = &nl.other;
@@ -103,6 +152,15 @@ pub(crate) fn contact_forces(
             rest = tail;
         }
     }
+    let mut slab_touch: Vec<Option<&mut [bool]>> = Vec::with_capacity(n_slabs);
+    {
+        let mut rest = wall_touch;
+        for s in 0..n_slabs {
+            let (h, tail) = rest.split_at_mut(bounds[s + 1] - bounds[s]);
+            slab_touch.push(Some(h));
+            rest = tail;
+        }
+    }
     let wraps = nl.wraps;
     for phase in 0..2 {
         type Task<'t> = (
@@ -110,6 +168,7 @@ pub(crate) fn contact_forces(
             WrenchWindow<'t>,
             &'t mut [ContactHistory],
             &'t mut [ContactHistory],
+            &'t mut [bool],
         );
         let mut tasks: Vec<Task> = Vec::new();
         let mut rest: &mut [Wrench] = &mut *wrench;
@@ -135,25 +194,27 @@ pub(crate) fn contact_forces(
             } else {
                 &mut []
             };
-            if let (Some(h), Some(wh)) = (slab_hist[s].take(), slab_walls[s].take()) {
+            if let (Some(h), Some(wh), Some(wt)) = (slab_hist[s].take(), slab_walls[s].take(), slab_touch[s].take()) {
                 tasks.push((
                     s,
                     WrenchWindow {
                         base: start,
                         main,
                         wrap,
+                        touched: Vec::new(),
                     },
                     h,
                     wh,
+                    wt,
                 ));
             }
             s += 2;
         }
-        let on_walls: Vec<Vec<WallLoad>> = tasks
+        let on_walls: Vec<(Vec<WallLoad>, Vec<u32>)> = tasks
             .into_par_iter()
-            .map(|(s, mut win, hist, wh)| {
+            .map(|(s, mut win, hist, wh, wt)| {
                 let first = row_start[bounds[s]] as usize;
-                if phase == 0 {
+                if phase == 0 && zero_all {
                     // The phase-0 windows (slabs s and s + 1 for even s) cover every element
                     // once: zero the wrenches here, just before they are summed into.
                     win.main.fill(Wrench::default());
@@ -171,20 +232,21 @@ pub(crate) fn contact_forces(
                     );
                     if nw > 0 && pass.movable[i] {
                         let k = i - bounds[s];
-                        element_walls(pass, i, &mut wh[k * nw..(k + 1) * nw], win.get(i), &mut on_walls);
+                        wt[k] = element_walls(pass, i, &mut wh[k * nw..(k + 1) * nw], wt[k], &mut win, &mut on_walls);
                     }
                 }
-                on_walls
+                (on_walls, win.touched)
             })
             .collect();
-        for part in on_walls {
+        for (part, touched) in on_walls {
+            written.extend_from_slice(&touched);
             for (t, p) in wall_total.iter_mut().zip(part) {
                 t.force += p.force;
                 t.power += p.power;
             }
         }
     }
-    wall_total
+    (wall_total, written)
 }
 
 #[inline]
@@ -219,13 +281,15 @@ fn slab_rows(
         if dist2 == 0.0 {
             continue; // coincident centres: no defined normal this step
         }
-        let (vi, wi, mi, ii, mat_i) = (v.vel[i], v.omega[i], v.mass[i], v.inv_inertia[i], v.material[i]);
+        let (vi, wi) = v.pred(i);
+        let (vj, oj) = v.pred(j);
+        let (mi, ii, mat_i) = (v.mass[i], v.inv_inertia[i], v.material[i]);
         let dist = dist2.sqrt();
         let n = d / dist;
         let overlap = sum_r - dist;
         let li = ri - 0.5 * overlap;
         let lj = rj - 0.5 * overlap;
-        let v_rel = (vi + wi.cross(n * li)) - (v.vel[j] - v.omega[j].cross(n * lj));
+        let v_rel = (vi + wi.cross(n * li)) - (vj - oj.cross(n * lj));
         let v_rel_half =
             (v.vel_half[i] + v.omega_half[i].cross(n * li)) - (v.vel_half[j] - v.omega_half[j].cross(n * lj));
         let params: &PairParams = pass.pairs.get(mat_i, v.material[j]);
@@ -236,7 +300,7 @@ fn slab_rows(
             m_eff: effective_mass(mi, v.mass[j]),
             v_rel,
             v_rel_half,
-            omega_rel: wi - v.omega[j],
+            omega_rel: wi - oj,
             inv_inertia_sum: ii + v.inv_inertia[j],
         };
         if let Some(out) = resolve(&input, params, pass.model, pass.dt, h) {
@@ -255,22 +319,46 @@ fn slab_rows(
 }
 
 /// Adds element i's wall contacts to its wrench and their reactions to `on_walls`.
+///
+/// `touched` false promises that every wall history of i equals the default: the histories
+/// of walls out of reach are then left unread (they need no reset). Returns the flag for
+/// the next pass: true when some wall was within reach (its history may now be non-zero);
+/// false otherwise, since every history out of reach has been reset or was already default.
 #[inline]
-fn element_walls(pass: &PairPass, i: usize, hist: &mut [ContactHistory], w: &mut Wrench, on_walls: &mut [WallLoad]) {
+fn element_walls(
+    pass: &PairPass,
+    i: usize,
+    hist: &mut [ContactHistory],
+    touched: bool,
+    win: &mut WrenchWindow,
+    on_walls: &mut [WallLoad],
+) -> bool {
     let v = &pass.view;
     let (pi, ri) = (v.pos[i], v.radius[i]);
+    let mut near = false;
     for (wall_idx, (shape, params)) in pass.walls.iter().enumerate() {
-        let h = &mut hist[wall_idx];
         let Some(c) = shape.contact(pi, ri, pass.margin) else {
-            if *h != ContactHistory::default() {
-                *h = ContactHistory::default();
+            if touched {
+                let h = &mut hist[wall_idx];
+                if *h != ContactHistory::default() {
+                    *h = ContactHistory::default();
+                }
             }
             continue;
         };
-        let li = ri - 0.5 * c.overlap;
-        let v_rel = v.vel[i] + v.omega[i].cross(c.normal * li) - c.surface_velocity;
-        let v_rel_half = v.vel_half[i] + v.omega_half[i].cross(c.normal * li) - c.surface_velocity;
+        let h = &mut hist[wall_idx];
         let p = &params[v.material[i] as usize];
+        if !(pass.model.cohesion && p.work_of_adhesion > 0.0) && c.overlap <= 0.0 {
+            // `resolve`'s own first exit without cohesion, taken before the velocities are
+            // predicted: the history is reset and there is no force.
+            *h = ContactHistory::default();
+            continue;
+        }
+        near = true;
+        let li = ri - 0.5 * c.overlap;
+        let (vi, wi) = v.pred(i);
+        let v_rel = vi + wi.cross(c.normal * li) - c.surface_velocity;
+        let v_rel_half = v.vel_half[i] + v.omega_half[i].cross(c.normal * li) - c.surface_velocity;
         let input = ContactInput {
             normal: c.normal,
             overlap: c.overlap,
@@ -278,10 +366,11 @@ fn element_walls(pass: &PairPass, i: usize, hist: &mut [ContactHistory], w: &mut
             m_eff: v.mass[i],
             v_rel,
             v_rel_half,
-            omega_rel: v.omega[i] - c.omega,
+            omega_rel: wi - c.omega,
             inv_inertia_sum: v.inv_inertia[i],
         };
         if let Some(out) = resolve(&input, p, pass.model, pass.dt, h) {
+            let w = win.get(i);
             w.force += out.force;
             w.torque += (c.normal * li).cross(out.tangential) + out.rolling_torque;
             let load = &mut on_walls[wall_idx];
@@ -289,4 +378,5 @@ fn element_walls(pass: &PairPass, i: usize, hist: &mut [ContactHistory], w: &mut
             load.power += out.force.dot(c.surface_velocity) + out.rolling_torque.dot(c.omega);
         }
     }
+    near
 }

@@ -91,6 +91,19 @@ pub struct Simulation {
     pub(crate) nl: NeighbourList,
     pool: std::sync::Arc<rayon::ThreadPool>,
     movable: Vec<bool>,
+    /// Per element: false only when every wall history of it is the default (so the force
+    /// pass may skip reading it while no wall is within reach). Set at each build, kept by
+    /// the force pass.
+    wall_touch: Vec<bool>,
+    /// Indices at which `elements.wrench` (resp. `wrench_prev`) may be non-zero: the ones
+    /// the force pass that wrote it handed out; `None` when unknown (after a build, which
+    /// re-sorts them). Lets the pass zero only those of the buffer it reuses.
+    wrench_nonzero: Option<Vec<u32>>,
+    wrench_prev_nonzero: Option<Vec<u32>>,
+    /// Per element: false only when `elements.wrench` is +0 there (set from
+    /// `wrench_nonzero` after each force pass; all true after a build). The kicks skip
+    /// reading a +0 wrench and use the gravity increment it gives.
+    wrench_mark: Vec<bool>,
     pub(crate) tag_index: Vec<u32>,
     pub(crate) next_tag: u32,
     pub(crate) ready: bool,
@@ -168,6 +181,10 @@ impl Simulation {
             nl: NeighbourList::default(),
             pool,
             movable: Vec::new(),
+            wall_touch: Vec::new(),
+            wrench_nonzero: None,
+            wrench_prev_nonzero: None,
+            wrench_mark: Vec::new(),
             tag_index: Vec::new(),
             next_tag: 0,
             ready: false,
@@ -438,7 +455,7 @@ impl Simulation {
         // removal) the last step's forces stand, since evaluating the laws again would add
         // a second Δt of slip to every tangential spring.
         if self.steps == 0 {
-            self.compute_forces();
+            self.compute_forces(true);
             self.fibres.gather(&self.elements.wrench, &self.elements.pos);
             self.wall_work_j = vec![0.0; self.walls.len()];
             self.initial_energy_j = self.energies().total();
@@ -548,6 +565,18 @@ impl Simulation {
         self.movable = (0..n)
             .map(|i| (e.inv_mass[i] > 0.0 || e.body[i] != NO_BODY) && !e.frozen[i])
             .collect();
+        let nw = self.walls.len();
+        self.wall_touch = if nw == 0 {
+            vec![false; n]
+        } else {
+            e.wall_hist
+                .chunks_exact(nw)
+                .map(|h| h.iter().any(|h| *h != crate::contact::ContactHistory::default()))
+                .collect()
+        };
+        self.wrench_nonzero = None;
+        self.wrench_prev_nonzero = None;
+        self.wrench_mark = vec![true; n];
         let fixed: Vec<bool> = self.movable.iter().map(|m| !m).collect();
         let input = BuildInput {
             pos: &e.pos,
@@ -565,15 +594,28 @@ impl Simulation {
         e.ref_pos.clone_from(&e.pos);
     }
 
-    fn compute_forces(&mut self) {
+    /// Computes the step's forces into `wrench` (the wrench before moves to `wrench_prev`).
+    /// `stored`: the predicted velocities are the stored ones (before the first step);
+    /// otherwise a free sphere's are recomputed from `wrench_prev` as `advance` did.
+    fn compute_forces(&mut self, stored: bool) {
         let shifts = self.space().shift_table();
         let e = &mut self.elements;
+        std::mem::swap(&mut e.wrench, &mut e.wrench_prev);
+        std::mem::swap(&mut self.wrench_nonzero, &mut self.wrench_prev_nonzero);
+        let nonzero = self.wrench_nonzero.take();
         let view = ElementView {
             pos: &e.pos,
             vel_half: &e.vel,
             omega_half: &e.omega,
-            vel: &e.vel_pred,
-            omega: &e.omega_pred,
+            vel_pred: &e.vel_pred,
+            omega_pred: &e.omega_pred,
+            stored,
+            wrench_prev: &e.wrench_prev,
+            inv_mass: &e.inv_mass,
+            body: &e.body,
+            movable: &self.movable,
+            g: self.cfg.gravity_m_s2,
+            half: 0.5 * self.cfg.dt_s,
             radius: &e.radius,
             mass: &e.mass,
             inv_inertia: &e.inv_inertia,
@@ -592,10 +634,23 @@ impl Simulation {
         let nl = &mut self.nl;
         let wrench = &mut e.wrench;
         let wall_hist = &mut e.wall_hist;
+        if self.wall_touch.len() != e.pos.len() {
+            self.wall_touch = vec![true; e.pos.len()];
+        }
+        let wall_touch = &mut self.wall_touch;
         let t0 = std::time::Instant::now();
-        let loads = self
+        let (loads, written) = self
             .pool
-            .install(|| forces::contact_forces(&pass, nl, wrench, wall_hist));
+            .install(|| forces::contact_forces(&pass, nl, wrench, wall_hist, wall_touch, nonzero));
+        let n = self.elements.len();
+        match &self.wrench_prev_nonzero {
+            Some(old) if self.wrench_mark.len() == n => old.iter().for_each(|&k| self.wrench_mark[k as usize] = false),
+            _ => self.wrench_mark = vec![false; n],
+        }
+        for &k in &written {
+            self.wrench_mark[k as usize] = true;
+        }
+        self.wrench_nonzero = Some(written);
         self.timings.forces_s += t0.elapsed().as_secs_f64();
         self.wall_force_n = loads.iter().map(|l| l.force).collect();
         self.wall_power_w = loads.iter().map(|l| l.power).collect();
@@ -619,9 +674,13 @@ impl Simulation {
         let skin_half2 = 0.25 * self.cfg.skin_m * self.cfg.skin_m;
         let e = &mut self.elements;
         let movable = &self.movable;
+        if self.wrench_mark.len() != e.len() {
+            self.wrench_mark = vec![true; e.len()];
+        }
+        let mark = &self.wrench_mark;
         let fibres = &mut self.fibres;
         let worst = self.pool.install(|| {
-            let spheres = advance(e, movable, g, dt);
+            let spheres = advance(e, movable, mark, g, dt);
             if fibres.is_empty() {
                 return spheres;
             }
@@ -643,7 +702,7 @@ impl Simulation {
             self.timings.rebuild_s += t.elapsed().as_secs_f64();
         }
         let power_before = std::mem::take(&mut self.wall_power_w);
-        self.compute_forces();
+        self.compute_forces(false);
         self.wall_work_j.resize(self.walls.len(), 0.0);
         for ((w, p0), p1) in self.wall_work_j.iter_mut().zip(&power_before).zip(&self.wall_power_w) {
             *w += 0.5 * (p0 + p1) * dt;
@@ -651,9 +710,13 @@ impl Simulation {
         let t_kick = std::time::Instant::now();
         let e = &mut self.elements;
         let movable = &self.movable;
+        if self.wrench_mark.len() != e.len() {
+            self.wrench_mark = vec![true; e.len()];
+        }
+        let mark = &self.wrench_mark;
         let fibres = &mut self.fibres;
         self.pool.install(|| {
-            kick(e, movable, g, half);
+            kick(e, movable, mark, g, half);
             if !fibres.is_empty() {
                 fibres.gather(&e.wrench, &e.pos);
                 fibres.kick(g, half);
@@ -703,7 +766,16 @@ impl Simulation {
 
     /// Heap bytes held by the state, lists and history (not the thread pool).
     pub fn heap_bytes(&self) -> usize {
-        self.elements.heap_bytes() + self.nl.heap_bytes() + self.movable.capacity() + self.tag_index.capacity() * 4
+        self.elements.heap_bytes()
+            + self.nl.heap_bytes()
+            + self.movable.capacity()
+            + self.wall_touch.capacity()
+            + self.wrench_mark.capacity()
+            + [&self.wrench_nonzero, &self.wrench_prev_nonzero]
+                .iter()
+                .map(|l| l.as_ref().map_or(0, |l| l.capacity() * 4))
+                .sum::<usize>()
+            + self.tag_index.capacity() * 4
     }
 
     /// FNV-1a hash of every element's tag, position, velocity and angular velocity bits,
@@ -734,47 +806,45 @@ impl Simulation {
 /// Elements per parallel chunk of the integration passes.
 const CHUNK: usize = 4096;
 
-/// First half kick, drift and prediction of free spheres, fused in one pass:
-/// v ← v + ½Δt a_n; x ← x + Δt v; v_pred = v + ½Δt a_n. Returns the largest squared
-/// displacement since the last neighbour build.
-fn advance(e: &mut Elements, movable: &[bool], g: DVec3, dt: f64) -> f64 {
+/// First half kick and drift of free spheres, fused in one pass: v ← v + ½Δt a_n;
+/// x ← x + Δt v. (Their prediction v + ½Δt a_n is recomputed by the force pass from
+/// `wrench_prev`, with this arithmetic.) Returns the largest squared displacement since the
+/// last neighbour build.
+fn advance(e: &mut Elements, movable: &[bool], mark: &[bool], g: DVec3, dt: f64) -> f64 {
     let half = 0.5 * dt;
+    // What a +0 wrench gives: (+0·(1/m) + g)·½Δt, and +0 for the angular increment.
+    let dv0 = (DVec3::ZERO + g) * half;
     e.pos
         .par_chunks_mut(CHUNK)
         .zip(e.vel.par_chunks_mut(CHUNK))
         .zip(e.omega.par_chunks_mut(CHUNK))
-        .zip(e.vel_pred.par_chunks_mut(CHUNK))
-        .zip(e.omega_pred.par_chunks_mut(CHUNK))
         .enumerate()
-        .map(|(c, ((((pos, vel), omega), vp), wp))| {
+        .map(|(c, ((pos, vel), omega))| {
             let base = c * CHUNK;
             let len = pos.len();
             let r = base..base + len;
             // Same-length slices, so the loop indexes them without bounds checks.
             let (body, movable, wrench) = (&e.body[r.clone()], &movable[r.clone()], &e.wrench[r.clone()]);
+            let mark = &mark[r.clone()];
             let (inv_mass, inv_inertia, ref_pos) = (&e.inv_mass[r.clone()], &e.inv_inertia[r.clone()], &e.ref_pos[r]);
-            let (vel, omega, vp, wp) = (&mut vel[..len], &mut omega[..len], &mut vp[..len], &mut wp[..len]);
+            let (vel, omega) = (&mut vel[..len], &mut omega[..len]);
             let mut worst: f64 = 0.0;
             for k in 0..len {
-                if body[k] != NO_BODY {
+                if body[k] != NO_BODY || !movable[k] {
                     continue;
                 }
-                if !movable[k] {
-                    vp[k] = DVec3::ZERO;
-                    wp[k] = DVec3::ZERO;
-                    continue;
-                }
-                let wr = &wrench[k];
-                let dv = (wr.force * inv_mass[k] + g) * half;
-                let dw = wr.torque * (inv_inertia[k] * half);
+                let (dv, dw) = if mark[k] {
+                    let wr = &wrench[k];
+                    ((wr.force * inv_mass[k] + g) * half, wr.torque * (inv_inertia[k] * half))
+                } else {
+                    (dv0, DVec3::ZERO)
+                };
                 let v = vel[k] + dv;
                 let w = omega[k] + dw;
                 let p = pos[k] + v * dt;
                 vel[k] = v;
                 omega[k] = w;
                 pos[k] = p;
-                vp[k] = v + dv;
-                wp[k] = w + dw;
                 worst = worst.max(p.distance_squared(ref_pos[k]));
             }
             worst
@@ -821,7 +891,10 @@ fn sync_fibre_elements(e: &mut Elements, f: &Fibres, with_pred: bool) -> f64 {
 }
 
 /// Second half kick of free spheres: v ← v + ½Δt a_{n+1}.
-fn kick(e: &mut Elements, movable: &[bool], g: DVec3, half: f64) {
+fn kick(e: &mut Elements, movable: &[bool], mark: &[bool], g: DVec3, half: f64) {
+    // What a +0 wrench gives (see `advance`); the +0 angular increment is still added, so
+    // that −0 becomes +0 as before.
+    let dv0 = (DVec3::ZERO + g) * half;
     e.vel
         .par_chunks_mut(CHUNK)
         .zip(e.omega.par_chunks_mut(CHUNK))
@@ -831,12 +904,18 @@ fn kick(e: &mut Elements, movable: &[bool], g: DVec3, half: f64) {
             let len = vel.len();
             let r = base..base + len;
             let (body, movable, wrench) = (&e.body[r.clone()], &movable[r.clone()], &e.wrench[r.clone()]);
+            let mark = &mark[r.clone()];
             let (inv_mass, inv_inertia, omega) = (&e.inv_mass[r.clone()], &e.inv_inertia[r], &mut omega[..len]);
             for k in 0..len {
                 if body[k] == NO_BODY && movable[k] {
-                    let wr = &wrench[k];
-                    vel[k] += (wr.force * inv_mass[k] + g) * half;
-                    omega[k] += wr.torque * (inv_inertia[k] * half);
+                    if mark[k] {
+                        let wr = &wrench[k];
+                        vel[k] += (wr.force * inv_mass[k] + g) * half;
+                        omega[k] += wr.torque * (inv_inertia[k] * half);
+                    } else {
+                        vel[k] += dv0;
+                        omega[k] += DVec3::ZERO;
+                    }
                 }
             }
         });
