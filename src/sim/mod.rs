@@ -803,8 +803,11 @@ impl Simulation {
     }
 }
 
-/// Elements per parallel chunk of the integration passes.
-const CHUNK: usize = 4096;
+/// Elements per parallel task of the integration passes: small enough that 2 threads split
+/// 20 000 elements evenly (20 tasks; at 4096 the split was 3:2 and 2 threads ran the passes
+/// slower than 1). Partitioning only: every element is integrated alone, so results do not
+/// depend on it.
+const CHUNK: usize = 1024;
 
 /// First half kick and drift of free spheres, fused in one pass: v ← v + ½Δt a_n;
 /// x ← x + Δt v. (Their prediction v + ½Δt a_n is recomputed by the force pass from
