@@ -11,7 +11,13 @@ fn bin() -> Command {
 
 /// The header and the rows (every line must parse to the header's width).
 fn parse_csv(text: &str) -> (Vec<String>, Vec<HashMap<String, String>>) {
-    let head: Vec<String> = text.lines().next().unwrap_or("").split(',').map(str::to_string).collect();
+    let head: Vec<String> = text
+        .lines()
+        .next()
+        .unwrap_or("")
+        .split(',')
+        .map(str::to_string)
+        .collect();
     let rows = spreadscope::accuracy::parse_csv(text);
     assert_eq!(rows.len(), text.lines().count() - 1, "a row of another width");
     (head, rows)
@@ -76,14 +82,24 @@ fn quick_report_writes_its_files_and_its_figures_match_the_closed_forms() {
         assert!(md.contains(&format!("| {knob} |")), "table lacks {knob}");
     }
     for r in &rows {
-        assert!(r["failure"].is_empty(), "{} = {} failed: {}", r["knob"], r["value"], r["failure"]);
+        assert!(
+            r["failure"].is_empty(),
+            "{} = {} failed: {}",
+            r["knob"],
+            r["value"],
+            r["failure"]
+        );
     }
 
     // The baseline is one scene shared by the knobs: the same figures in every knob's row.
     let base: Vec<_> = rows.iter().filter(|r| r["baseline"] == "true").collect();
     assert!(base.len() >= 8, "baseline rows: {}", base.len());
     for r in &base {
-        assert_eq!(r["packing_density_mean"], base[0]["packing_density_mean"], "{}", r["knob"]);
+        assert_eq!(
+            r["packing_density_mean"], base[0]["packing_density_mean"],
+            "{}",
+            r["knob"]
+        );
         assert_eq!(val(r, "seeds"), 3.0);
     }
     // A reference has zero error by construction; every pile row has a spread from 3 seeds.
@@ -106,7 +122,10 @@ fn quick_report_writes_its_files_and_its_figures_match_the_closed_forms() {
 
     // Stiffness: Hertz t_c ∝ E^(-2/5), so E/1000 lasts 1000^(2/5) times the real contact
     // (error 1000^0.4 − 1 = 14.85 against the real-modulus pair), within 2 %.
-    let t = val(row(&rows, "stiffness_scale (W rule E)", "E/1000"), "contact_duration_error");
+    let t = val(
+        row(&rows, "stiffness_scale (W rule E)", "E/1000"),
+        "contact_duration_error",
+    );
     let want = 1000f64.powf(0.4) - 1.0;
     assert!((t - want).abs() < 0.02 * want, "E/1000 duration error {t} vs {want}");
     // The restitution law does not depend on E (within 1 % of the real-modulus pair's).
@@ -126,8 +145,14 @@ fn quick_report_writes_its_files_and_its_figures_match_the_closed_forms() {
 #[test]
 fn bad_options_exit_2_naming_them() {
     for (args, needle) in [
-        (vec!["accuracy", "--quick", "--seeds", "2", "--out", "/tmp/x"], "--seeds"),
-        (vec!["accuracy", "--quick", "--workers", "0", "--out", "/tmp/x"], "--workers"),
+        (
+            vec!["accuracy", "--quick", "--seeds", "2", "--out", "/tmp/x"],
+            "--seeds",
+        ),
+        (
+            vec!["accuracy", "--quick", "--workers", "0", "--out", "/tmp/x"],
+            "--workers",
+        ),
     ] {
         let out = bin().args(&args).output().expect("runs");
         let err = String::from_utf8_lossy(&out.stderr);
@@ -143,12 +168,22 @@ fn the_committed_report_prices_every_shortcut_of_the_default_scene() {
     let csv = include_str!("../ui/assets/accuracy.csv");
     let scene = spreadscope::scene::presets::default_scene();
     let lines = spreadscope::accuracy::shortcut_costs(&scene, csv);
-    for needle in ["stiffness E/1000", "CF modulus capped", "Δt = 0.25", "fibre elements spaced D_f", "periodic width", "active region"] {
+    for needle in [
+        "stiffness E/1000",
+        "CF modulus capped",
+        "Δt = 0.25",
+        "fibre elements spaced D_f",
+        "periodic width",
+        "active region",
+    ] {
         let line = lines
             .iter()
             .find(|l| l.starts_with(needle) || l.contains(needle))
             .unwrap_or_else(|| panic!("no line for {needle}: {lines:#?}"));
         assert!(!line.contains("not priced"), "{line}");
-        assert!(line.contains("packing density") || line.contains("restitution"), "{line}");
+        assert!(
+            line.contains("packing density") || line.contains("restitution"),
+            "{line}"
+        );
     }
 }

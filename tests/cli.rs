@@ -56,7 +56,10 @@ fn bad_flags_exit_2_with_a_message_naming_them() {
         (vec!["explore", "--preset", "no-such-preset"], "no-such-preset"),
         (vec!["explore", "--preset", "quick", "--view", "sideways"], "--view"),
         (vec!["explore", "--preset", "quick", "--size", "0x540"], "--size"),
-        (vec!["explore", "--preset", "quick", "--exit-after", "-1"], "--exit-after"),
+        (
+            vec!["explore", "--preset", "quick", "--exit-after", "-1"],
+            "--exit-after",
+        ),
         (vec!["explore", "--preset", "quick", "--threads", "0"], "--threads"),
     ] {
         let out = bin().args(&args).output().expect("runs");
@@ -96,7 +99,10 @@ fn explorer_without_a_display_says_what_is_missing_and_exits_1() {
         let err = String::from_utf8_lossy(&out.stderr);
         assert_eq!(out.status.code(), Some(1), "{args:?}: {err}");
         assert!(err.contains("DISPLAY"), "{args:?}: {err}");
-        assert!(err.contains("spreadscope run") && err.contains("spreadscope render"), "{args:?}: {err}");
+        assert!(
+            err.contains("spreadscope run") && err.contains("spreadscope render"),
+            "{args:?}: {err}"
+        );
         assert!(!err.contains("panicked"), "{args:?}: {err}");
     }
 }

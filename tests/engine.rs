@@ -169,7 +169,8 @@ fn reports_between_a_removal_and_the_next_step_do_not_read_stale_lists() {
     c.model = ContactModel::PLAIN;
     let mut sim = Simulation::new(c, vec![pa12()], &[]).expect("valid");
     // A pressed pair at x ≈ 0 and a loner far out at +x that will be removed.
-    sim.add_sphere(DVec3::ZERO, DVec3::ZERO, DVec3::ZERO, 20e-6, 0).expect("a");
+    sim.add_sphere(DVec3::ZERO, DVec3::ZERO, DVec3::ZERO, 20e-6, 0)
+        .expect("a");
     sim.add_sphere(DVec3::new(39e-6, 0.0, 0.0), DVec3::ZERO, DVec3::ZERO, 20e-6, 0)
         .expect("b");
     sim.add_sphere(DVec3::new(1e-3, 0.0, 0.0), DVec3::ZERO, DVec3::ZERO, 20e-6, 0)
@@ -197,7 +198,8 @@ fn frozen_contacts_stay_in_the_force_network() {
     let mut c = cfg();
     c.model = ContactModel::PLAIN;
     let mut sim = Simulation::new(c, vec![pa12()], &[]).expect("valid");
-    sim.add_sphere(DVec3::ZERO, DVec3::ZERO, DVec3::ZERO, 20e-6, 0).expect("a");
+    sim.add_sphere(DVec3::ZERO, DVec3::ZERO, DVec3::ZERO, 20e-6, 0)
+        .expect("a");
     sim.add_sphere(DVec3::new(39e-6, 0.0, 0.0), DVec3::ZERO, DVec3::ZERO, 20e-6, 0)
         .expect("b");
     sim.prepare().expect("prepare");

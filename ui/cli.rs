@@ -317,10 +317,15 @@ fn run_cmd(
 
 fn replot_cmd(csv: &Path, out: &Path) -> Result<i32> {
     use spreadscope::accuracy::output::{pareto_points_from_csv, pareto_points_png};
-    let text = std::fs::read_to_string(csv).map_err(|e| SimError::invalid("--replot", format!("{}: {e}", csv.display())))?;
+    let text =
+        std::fs::read_to_string(csv).map_err(|e| SimError::invalid("--replot", format!("{}: {e}", csv.display())))?;
     let pts = pareto_points_from_csv(&text);
     if pts.is_empty() {
-        return Err(SimError::invalid("--replot", format!("{}: no rows with a pile run (not an accuracy.csv?)", csv.display())).into());
+        return Err(SimError::invalid(
+            "--replot",
+            format!("{}: no rows with a pile run (not an accuracy.csv?)", csv.display()),
+        )
+        .into());
     }
     std::fs::create_dir_all(out).map_err(|e| SimError::invalid("--out", format!("{}: {e}", out.display())))?;
     pareto_points_png(&pts, &out.join("pareto.png"))?;
@@ -397,7 +402,9 @@ fn explore_cmd(
     let (w, h) = parse_size(size)?;
     if let Some(t) = exit_after {
         if !(t.is_finite() && t >= 0.0) {
-            return Err(SimError::invalid("--exit-after", format!("{t} must be a finite number of seconds ≥ 0")).into());
+            return Err(
+                SimError::invalid("--exit-after", format!("{t} must be a finite number of seconds ≥ 0")).into(),
+            );
         }
     }
     let sim_threads = match threads {
@@ -584,7 +591,9 @@ fn dispatch(cli: Cli) -> Result<i32> {
             size,
             threads,
             verbose,
-        }) => explore_cmd(scene, preset, state, exit_after, screenshot, &view, &size, threads, verbose),
+        }) => explore_cmd(
+            scene, preset, state, exit_after, screenshot, &view, &size, threads, verbose,
+        ),
         Some(Command::Validate { json, only }) => validate_cmd(json, only),
         Some(Command::Accuracy {
             quick,

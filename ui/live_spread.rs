@@ -30,7 +30,10 @@ pub const ACCURACY_CSV: &str = include_str!("assets/accuracy.csv");
 /// accuracy report (SPEC §6), plus the substrate model.
 pub fn shortcuts_of(s: &Scene) -> Vec<String> {
     let mut out = spreadscope::accuracy::shortcut_costs(s, ACCURACY_CSV);
-    out.push(format!("substrate: {} ({}× the species' friction)", s.substrate.kind, s.substrate.friction_factor));
+    out.push(format!(
+        "substrate: {} ({}× the species' friction)",
+        s.substrate.kind, s.substrate.friction_factor
+    ));
     out
 }
 
@@ -81,7 +84,9 @@ impl LiveSim for LiveSpread {
                 }
             }
         }
-        self.run.set_roller_motion(speed, pattern, magnitude).map_err(|e| e.to_string())
+        self.run
+            .set_roller_motion(speed, pattern, magnitude)
+            .map_err(|e| e.to_string())
     }
 
     fn shortcuts(&self) -> Vec<String> {
@@ -94,7 +99,8 @@ pub fn opener(threads: usize) -> Opener {
     Box::new(move |source: &SceneSource| -> Result<Box<dyn LiveSim>, String> {
         let run = match source {
             SceneSource::Preset(name) if name == "default" => {
-                let pile: PileState = serde_json::from_str(DEFAULT_PILE).map_err(|e| format!("shipped default pile: {e}"))?;
+                let pile: PileState =
+                    serde_json::from_str(DEFAULT_PILE).map_err(|e| format!("shipped default pile: {e}"))?;
                 SpreadRun::from_state(presets::default_scene(), pile, threads)
             }
             SceneSource::Preset(name) => presets::preset(name).and_then(|s| SpreadRun::generate(s, threads)),

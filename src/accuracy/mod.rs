@@ -41,7 +41,8 @@ pub struct AccuracyOptions {
 pub fn pile_case() -> Scene {
     let mut s = presets::quick();
     s.name = "accuracy-pile".into();
-    s.description = "the accuracy report's pile: quick's shortcuts on a 0.25 mm bed, 0.15 mm pile, 4 ms settling cap".into();
+    s.description =
+        "the accuracy report's pile: quick's shortcuts on a 0.25 mm bed, 0.15 mm pile, 4 ms settling cap".into();
     s.domain.length_mm = 0.25;
     s.domain.bed_margin_mm = 0.04;
     s.powder.pile_length_mm = 0.15;
@@ -97,9 +98,23 @@ pub fn knobs(quick: bool) -> Vec<Knob> {
 
     // Time step.
     let dts: &[(f64, bool)] = if quick {
-        &[(0.05, false), (0.1, false), (0.2, false), (0.25, true), (0.4, false), (0.5, true)]
+        &[
+            (0.05, false),
+            (0.1, false),
+            (0.2, false),
+            (0.25, true),
+            (0.4, false),
+            (0.5, true),
+        ]
     } else {
-        &[(0.05, false), (0.1, true), (0.2, true), (0.25, true), (0.4, true), (0.5, true)]
+        &[
+            (0.05, false),
+            (0.1, true),
+            (0.2, true),
+            (0.25, true),
+            (0.4, true),
+            (0.5, true),
+        ]
     };
     let finest_pile = dts.iter().filter(|d| d.1).map(|d| d.0).fold(f64::INFINITY, f64::min);
     out.push(Knob {
@@ -120,11 +135,24 @@ pub fn knobs(quick: bool) -> Vec<Knob> {
     // Stiffness under each W rule.
     for rule in ["E", "E^2/5"] {
         let scales: &[(f64, bool)] = if quick && rule == "E" {
-            &[(1.0, false), (10.0, false), (100.0, false), (1000.0, true), (10000.0, true)]
+            &[
+                (1.0, false),
+                (10.0, false),
+                (100.0, false),
+                (1000.0, true),
+                (10000.0, true),
+            ]
         } else if quick {
             &[(1.0, false), (100.0, false), (1000.0, true)]
         } else {
-            &[(1.0, false), (10.0, false), (100.0, true), (300.0, true), (1000.0, true), (10000.0, true)]
+            &[
+                (1.0, false),
+                (10.0, false),
+                (100.0, true),
+                (300.0, true),
+                (1000.0, true),
+                (10000.0, true),
+            ]
         };
         let finest = scales.iter().filter(|s| s.1).map(|s| s.0).fold(f64::INFINITY, f64::min);
         out.push(Knob {
@@ -149,9 +177,19 @@ pub fn knobs(quick: bool) -> Vec<Knob> {
 
     // Modulus cap.
     let caps: &[(&str, f64, bool)] = if quick {
-        &[("230 (none)", 0.0, false), ("23", 23.0, false), ("7.3", 7.3, true), ("2.3", 2.3, true)]
+        &[
+            ("230 (none)", 0.0, false),
+            ("23", 23.0, false),
+            ("7.3", 7.3, true),
+            ("2.3", 2.3, true),
+        ]
     } else {
-        &[("230 (none)", 0.0, false), ("23", 23.0, true), ("7.3", 7.3, true), ("2.3", 2.3, true)]
+        &[
+            ("230 (none)", 0.0, false),
+            ("23", 23.0, true),
+            ("7.3", 7.3, true),
+            ("2.3", 2.3, true),
+        ]
     };
     let cap_ref = if quick { "7.3" } else { "23" };
     out.push(Knob {
@@ -171,47 +209,47 @@ pub fn knobs(quick: bool) -> Vec<Knob> {
     let spacings: &[(&str, f64, bool)] = &[("D_f/4", 2.5, true), ("D_f/2", 5.0, true), ("D_f", 10.0, true)];
     let geometry = !quick;
     if geometry {
-    out.push(Knob {
-        name: "fibre_spacing".into(),
-        what: "distance between a fibre's element centres".into(),
-        settings: spacings
-            .iter()
-            .map(|&(l, v, pile)| setting(l, &set("powder.fibre_spacing_um", &fmt(v)), pile, false))
-            .collect(),
-        pile_ref: spacings[0].0.into(),
-        pair_ref: None,
-        reference_note: format!("the finest spacing run ({})", spacings[0].0),
-    });
+        out.push(Knob {
+            name: "fibre_spacing".into(),
+            what: "distance between a fibre's element centres".into(),
+            settings: spacings
+                .iter()
+                .map(|&(l, v, pile)| setting(l, &set("powder.fibre_spacing_um", &fmt(v)), pile, false))
+                .collect(),
+            pile_ref: spacings[0].0.into(),
+            pair_ref: None,
+            reference_note: format!("the finest spacing run ({})", spacings[0].0),
+        });
 
-    // Domain length and width.
-    let lengths: &[f64] = &[0.25, 0.35, 0.5];
-    out.push(Knob {
-        name: "domain_length_mm".into(),
-        what: "bed length (mm), powder mass in proportion".into(),
-        settings: lengths
-            .iter()
-            .map(|&v| {
-                let mut s = set("domain.length_mm", &fmt(v));
-                s.push(format!("powder.pile_length_mm={}", fmt(0.6 * v)));
-                setting(&fmt(v), &s, true, false)
-            })
-            .collect(),
-        pile_ref: fmt(*lengths.last().unwrap_or(&0.25)),
-        pair_ref: None,
-        reference_note: "the longest bed run (the paper's 100 mm is out of reach: trend)".into(),
-    });
-    let widths: &[f64] = &[0.21, 0.3, 0.42];
-    out.push(Knob {
-        name: "width_mm".into(),
-        what: "periodic width (mm)".into(),
-        settings: widths
-            .iter()
-            .map(|&v| setting(&fmt(v), &set("domain.width_mm", &fmt(v)), true, false))
-            .collect(),
-        pile_ref: fmt(*widths.last().unwrap_or(&0.21)),
-        pair_ref: None,
-        reference_note: "the widest run (the paper's 0.5 mm is out of reach: trend)".into(),
-    });
+        // Domain length and width.
+        let lengths: &[f64] = &[0.25, 0.35, 0.5];
+        out.push(Knob {
+            name: "domain_length_mm".into(),
+            what: "bed length (mm), powder mass in proportion".into(),
+            settings: lengths
+                .iter()
+                .map(|&v| {
+                    let mut s = set("domain.length_mm", &fmt(v));
+                    s.push(format!("powder.pile_length_mm={}", fmt(0.6 * v)));
+                    setting(&fmt(v), &s, true, false)
+                })
+                .collect(),
+            pile_ref: fmt(*lengths.last().unwrap_or(&0.25)),
+            pair_ref: None,
+            reference_note: "the longest bed run (the paper's 100 mm is out of reach: trend)".into(),
+        });
+        let widths: &[f64] = &[0.21, 0.3, 0.42];
+        out.push(Knob {
+            name: "width_mm".into(),
+            what: "periodic width (mm)".into(),
+            settings: widths
+                .iter()
+                .map(|&v| setting(&fmt(v), &set("domain.width_mm", &fmt(v)), true, false))
+                .collect(),
+            pile_ref: fmt(*widths.last().unwrap_or(&0.21)),
+            pair_ref: None,
+            reference_note: "the widest run (the paper's 0.5 mm is out of reach: trend)".into(),
+        });
     }
 
     // Skin.
@@ -252,9 +290,19 @@ pub fn knobs(quick: bool) -> Vec<Knob> {
     });
 
     // Cohesion, rolling, clip.
-    let mut cohesion = vec![setting("table W", &set("physics.work_of_adhesion", "table"), true, false)];
+    let mut cohesion = vec![setting(
+        "table W",
+        &set("physics.work_of_adhesion", "table"),
+        true,
+        false,
+    )];
     if !quick {
-        cohesion.push(setting("W = 2γ", &set("physics.work_of_adhesion", "2gamma"), true, false));
+        cohesion.push(setting(
+            "W = 2γ",
+            &set("physics.work_of_adhesion", "2gamma"),
+            true,
+            false,
+        ));
     }
     cohesion.push(setting("off", &set("physics.cohesion", "false"), true, false));
     out.push(Knob {
@@ -557,10 +605,16 @@ enum Outcome {
 /// Runs the report, calling `progress(done, total, what)` after each job.
 pub fn run_report(opts: &AccuracyOptions, progress: &(dyn Fn(usize, usize, &str) + Sync)) -> Result<Report, SimError> {
     if opts.seeds < 3 {
-        return Err(SimError::invalid("--seeds", format!("{}: at least 3 seeds (the spread needs them)", opts.seeds)));
+        return Err(SimError::invalid(
+            "--seeds",
+            format!("{}: at least 3 seeds (the spread needs them)", opts.seeds),
+        ));
     }
     if opts.workers == 0 || opts.workers > 256 {
-        return Err(SimError::invalid("--workers", format!("{}: must be 1 to 256", opts.workers)));
+        return Err(SimError::invalid(
+            "--workers",
+            format!("{}: must be 1 to 256", opts.workers),
+        ));
     }
     let start = Instant::now();
     let knobs = knobs(opts.quick);
@@ -706,7 +760,9 @@ pub fn run_report(opts: &AccuracyOptions, progress: &(dyn Fn(usize, usize, &str)
                     _ => None,
                 }
             }
-            Some(l) => find(l).and_then(|i| pairs[ki][i]).map(|p| [p.metric(0), p.metric(1), p.metric(2)]),
+            Some(l) => find(l)
+                .and_then(|i| pairs[ki][i])
+                .map(|p| [p.metric(0), p.metric(1), p.metric(2)]),
             None => None,
         };
         for (si, s) in k.settings.iter().enumerate() {
@@ -729,7 +785,12 @@ pub fn run_report(opts: &AccuracyOptions, progress: &(dyn Fn(usize, usize, &str)
                             }
                             None => (f64::NAN, f64::NAN),
                         };
-                        MetricError { mean, sd, error, spread }
+                        MetricError {
+                            mean,
+                            sd,
+                            error,
+                            spread,
+                        }
                     })
                     .collect::<Vec<_>>()
             });
@@ -834,11 +895,22 @@ pub fn parse_csv(text: &str) -> Vec<std::collections::HashMap<String, String>> {
 /// contact-duration or restitution error. A shortcut the report has no row for says so.
 pub fn shortcut_costs(scene: &Scene, csv: &str) -> Vec<String> {
     let rows = parse_csv(csv);
-    let find = |knob: &str, value: &str| rows.iter().find(|r| r.get("knob").map(String::as_str) == Some(knob) && r.get("value").map(String::as_str) == Some(value));
+    let find = |knob: &str, value: &str| {
+        rows.iter().find(|r| {
+            r.get("knob").map(String::as_str) == Some(knob) && r.get("value").map(String::as_str) == Some(value)
+        })
+    };
     let pct = |r: &std::collections::HashMap<String, String>, m: &str| -> Option<String> {
         let e: f64 = r.get(&format!("{m}_error"))?.parse().ok()?;
-        let s: f64 = r.get(&format!("{m}_spread")).and_then(|v| v.parse().ok()).unwrap_or(0.0);
-        let tag = if e.abs() <= s && s > 0.0 { " (within the seed spread)" } else { "" };
+        let s: f64 = r
+            .get(&format!("{m}_spread"))
+            .and_then(|v| v.parse().ok())
+            .unwrap_or(0.0);
+        let tag = if e.abs() <= s && s > 0.0 {
+            " (within the seed spread)"
+        } else {
+            ""
+        };
         Some(if s > 0.0 {
             format!("{:+.1} ± {:.1} %{tag}", 100.0 * e, 100.0 * s)
         } else {
@@ -847,7 +919,9 @@ pub fn shortcut_costs(scene: &Scene, csv: &str) -> Vec<String> {
     };
     let reference_of = |knob: &str, column: &str| -> Option<String> {
         rows.iter()
-            .find(|q| q.get("knob").map(String::as_str) == Some(knob) && q.get(column).map(String::as_str) == Some("true"))
+            .find(|q| {
+                q.get("knob").map(String::as_str) == Some(knob) && q.get(column).map(String::as_str) == Some("true")
+            })
             .and_then(|q| q.get("value").cloned())
     };
     let priced = |knob: &str, value: &str, pair: Option<(&str, &str)>| -> String {
@@ -897,7 +971,11 @@ pub fn shortcut_costs(scene: &Scene, csv: &str) -> Vec<String> {
             "CF modulus capped at {} GPa (real {}): {}",
             fmt(p.modulus_cap_gpa),
             fmt(scene.materials.cf.youngs_modulus_gpa),
-            priced("modulus_cap_gpa", &fmt(p.modulus_cap_gpa), Some(("cf_contact_duration", "CF contact duration")))
+            priced(
+                "modulus_cap_gpa",
+                &fmt(p.modulus_cap_gpa),
+                Some(("cf_contact_duration", "CF contact duration"))
+            )
         ));
     }
     out.push(format!(
@@ -917,7 +995,10 @@ pub fn shortcut_costs(scene: &Scene, csv: &str) -> Vec<String> {
         } else {
             format!("{} µm", fmt(s))
         };
-        out.push(format!("fibre elements spaced {label}: {}", priced("fibre_spacing", &label, None)));
+        out.push(format!(
+            "fibre elements spaced {label}: {}",
+            priced("fibre_spacing", &label, None)
+        ));
     }
     out.push(format!(
         "periodic width {} mm (paper 0.5): {}",
@@ -933,7 +1014,11 @@ pub fn shortcut_costs(scene: &Scene, csv: &str) -> Vec<String> {
         out.push(format!(
             "active region, resting bodies frozen {} mm behind the roller: {}",
             fmt(scene.active_region.freeze_distance_mm),
-            priced("active_region", &format!("{} mm", fmt(scene.active_region.freeze_distance_mm)), None)
+            priced(
+                "active_region",
+                &format!("{} mm", fmt(scene.active_region.freeze_distance_mm)),
+                None
+            )
         ));
     }
     out

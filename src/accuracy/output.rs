@@ -70,7 +70,13 @@ pub fn csv(report: &Report) -> String {
         for m in 0..PILE_METRICS.len() {
             match r.pile.as_ref().map(|p| p[m]) {
                 Some(e) => {
-                    f.extend([num(e.mean), num(e.sd), num(e.error), num(e.spread), e.below_spread().to_string()]);
+                    f.extend([
+                        num(e.mean),
+                        num(e.sd),
+                        num(e.error),
+                        num(e.spread),
+                        e.below_spread().to_string(),
+                    ]);
                 }
                 None => f.extend(std::iter::repeat_n(String::new(), 5)),
             }
@@ -141,7 +147,9 @@ pub fn markdown(report: &Report, command: &str) -> String {
             r.knob.clone(),
             row_label(r),
             r.pile_wall_s.map(|w| format!("{w:.1}")).unwrap_or_else(|| "–".into()),
-            r.element_steps_per_s.map(|w| format!("{w:.2e}")).unwrap_or_else(|| "–".into()),
+            r.element_steps_per_s
+                .map(|w| format!("{w:.2e}"))
+                .unwrap_or_else(|| "–".into()),
         ];
         match &r.pile {
             Some(p) => {
@@ -182,8 +190,15 @@ pub fn pareto_png(report: &Report, path: &Path) -> Result<(), SimError> {
         .filter_map(|r| {
             let wall = r.pile_wall_s?;
             let e = r.pile.as_ref()?[0];
-            (wall.is_finite() && wall > 0.0 && e.error.is_finite())
-                .then(|| (r.knob.clone(), wall, 100.0 * e.error.abs(), 100.0 * e.spread, r.is_pile_ref))
+            (wall.is_finite() && wall > 0.0 && e.error.is_finite()).then(|| {
+                (
+                    r.knob.clone(),
+                    wall,
+                    100.0 * e.error.abs(),
+                    100.0 * e.spread,
+                    r.is_pile_ref,
+                )
+            })
         })
         .collect();
     pareto_points_png(&pts, path)
@@ -198,8 +213,18 @@ pub fn pareto_points_from_csv(text: &str) -> Vec<ParetoPoint> {
         .iter()
         .filter_map(|r| {
             let f = |k: &str| r.get(k).and_then(|v| v.parse::<f64>().ok());
-            let (wall, e, s) = (f("pile_wall_s")?, f("packing_density_error")?, f("packing_density_spread")?);
-            Some((r.get("knob")?.clone(), wall, 100.0 * e.abs(), 100.0 * s, r.get("pile_reference")? == "true"))
+            let (wall, e, s) = (
+                f("pile_wall_s")?,
+                f("packing_density_error")?,
+                f("packing_density_spread")?,
+            );
+            Some((
+                r.get("knob")?.clone(),
+                wall,
+                100.0 * e.abs(),
+                100.0 * s,
+                r.get("pile_reference")? == "true",
+            ))
         })
         .collect()
 }
@@ -222,10 +247,17 @@ pub fn pareto_points_png(pts: &[ParetoPoint], path: &Path) -> Result<(), SimErro
         let (plot, legend) = root.split_horizontally(820);
         let x0 = pts.iter().map(|p| p.1).fold(f64::INFINITY, f64::min);
         let x1 = pts.iter().map(|p| p.1).fold(0.0, f64::max);
-        let (x0, x1) = if x0.is_finite() && x1 > x0 { (x0 * 0.8, x1 * 1.25) } else { (1.0, 100.0) };
+        let (x0, x1) = if x0.is_finite() && x1 > x0 {
+            (x0 * 0.8, x1 * 1.25)
+        } else {
+            (1.0, 100.0)
+        };
         let y1 = pts.iter().map(|p| p.2 + p.3).fold(1.0, f64::max) * 1.1;
         let mut chart = ChartBuilder::on(&plot)
-            .caption("packing-density error against wall time (pile case)", ("sans-serif", 22))
+            .caption(
+                "packing-density error against wall time (pile case)",
+                ("sans-serif", 22),
+            )
             .margin(14)
             .x_label_area_size(48)
             .y_label_area_size(64)
@@ -243,7 +275,10 @@ pub fn pareto_points_png(pts: &[ParetoPoint], path: &Path) -> Result<(), SimErro
             let mine: Vec<_> = pts.iter().filter(|p| &p.0 == k).cloned().collect();
             chart
                 .draw_series(mine.iter().map(|p| {
-                    PathElement::new(vec![(p.1, (p.2 - p.3).max(0.0)), (p.1, p.2 + p.3)], colour.stroke_width(1))
+                    PathElement::new(
+                        vec![(p.1, (p.2 - p.3).max(0.0)), (p.1, p.2 + p.3)],
+                        colour.stroke_width(1),
+                    )
                 }))
                 .map_err(|e| err(e.to_string()))?;
             chart
@@ -281,7 +316,10 @@ pub fn pareto_points_png(pts: &[ParetoPoint], path: &Path) -> Result<(), SimErro
 pub fn write_report(report: &Report, dir: &Path, command: &str) -> Result<(), SimError> {
     let io = |p: &Path| {
         let p = p.display().to_string();
-        move |source| SimError::Io { path: p.clone(), source }
+        move |source| SimError::Io {
+            path: p.clone(),
+            source,
+        }
     };
     std::fs::create_dir_all(dir).map_err(io(dir))?;
     let c = dir.join("accuracy.csv");

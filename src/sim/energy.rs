@@ -47,23 +47,13 @@ impl Simulation {
             out.rotational += 0.5 * f.ang_mom[b].dot(f.omega[b]);
             out.potential -= f.mass[b] * g.dot(f.com[b]);
         }
-        let shifts = self.space().shift_table();
-        let nl = &self.nl;
-        let pairs = if self.lists_current() { e.len() } else { 0 };
-        for i in 0..pairs {
-            for k in nl.row_start[i] as usize..nl.row_start[i + 1] as usize {
-                let j = nl.other[k] as usize;
-                let d: DVec3 = e.pos[j] + shifts[nl.shift[k] as usize] - e.pos[i];
-                let overlap = e.radius[i] + e.radius[j] - d.length();
-                if overlap > 0.0 {
-                    let p = self.pairs.get(e.material[i], e.material[j]);
-                    let r_eff = e.radius[i] * e.radius[j] / (e.radius[i] + e.radius[j]);
-                    out.elastic += hertz_energy(p.e_star, r_eff, overlap);
-                    let s_t = 8.0 * p.g_star * (r_eff * overlap).sqrt();
-                    out.elastic += 0.5 * s_t * nl.hist[k].xi.length_squared();
-                }
-            }
-        }
+        self.for_each_listed_overlap(|i, j, k, overlap| {
+            let p = self.pairs.get(e.material[i], e.material[j]);
+            let r_eff = e.radius[i] * e.radius[j] / (e.radius[i] + e.radius[j]);
+            out.elastic += hertz_energy(p.e_star, r_eff, overlap);
+            let s_t = 8.0 * p.g_star * (r_eff * overlap).sqrt();
+            out.elastic += 0.5 * s_t * self.nl.hist[k].xi.length_squared();
+        });
         let nw = self.walls.len();
         for i in 0..e.len() {
             for (w, (shape, params)) in self.walls.iter().enumerate() {
@@ -78,6 +68,28 @@ impl Simulation {
             }
         }
         out
+    }
+
+    /// Calls `f(i, j, k, overlap)` for every neighbour-list entry k = (i, j) whose elements
+    /// overlap (overlap > 0, m), in list order; nothing while the lists are stale
+    /// ([`Simulation::lists_current`]).
+    pub(crate) fn for_each_listed_overlap(&self, mut f: impl FnMut(usize, usize, usize, f64)) {
+        if !self.lists_current() {
+            return;
+        }
+        let e = &self.elements;
+        let shifts = self.space().shift_table();
+        let nl = &self.nl;
+        for i in 0..e.len() {
+            for k in nl.row_start[i] as usize..nl.row_start[i + 1] as usize {
+                let j = nl.other[k] as usize;
+                let d: DVec3 = e.pos[j] + shifts[nl.shift[k] as usize] - e.pos[i];
+                let overlap = e.radius[i] + e.radius[j] - d.length();
+                if overlap > 0.0 {
+                    f(i, j, k, overlap);
+                }
+            }
+        }
     }
 
     /// Number of element pairs in contact (overlap > 0 or a JKR contact in tension).

@@ -6,7 +6,6 @@
 use super::Simulation;
 use crate::error::SimError;
 use crate::walls::WallShape;
-use glam::DVec3;
 
 /// Limits of [`Simulation::check_health`].
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -71,21 +70,11 @@ impl Simulation {
                 });
             }
         };
-        let shifts = self.space().shift_table();
-        let nl = &self.nl;
-        let pairs = if self.lists_current() { e.len() } else { 0 };
-        for i in 0..pairs {
-            for k in nl.row_start[i] as usize..nl.row_start[i + 1] as usize {
-                let j = nl.other[k] as usize;
-                let d: DVec3 = e.pos[j] + shifts[nl.shift[k] as usize] - e.pos[i];
-                let overlap = e.radius[i] + e.radius[j] - d.length();
-                if overlap > 0.0 {
-                    let f = overlap / e.radius[i].min(e.radius[j]);
-                    offer(i, f, &|| format!("element {}", e.tag[j]));
-                    offer(j, f, &|| format!("element {}", e.tag[i]));
-                }
-            }
-        }
+        self.for_each_listed_overlap(|i, j, _, overlap| {
+            let f = overlap / e.radius[i].min(e.radius[j]);
+            offer(i, f, &|| format!("element {}", e.tag[j]));
+            offer(j, f, &|| format!("element {}", e.tag[i]));
+        });
         for i in 0..e.len() {
             if e.frozen[i] || (e.inv_mass[i] == 0.0 && e.body[i] == crate::particles::NO_BODY) {
                 continue; // fixed and frozen elements meet no wall

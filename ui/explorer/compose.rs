@@ -94,22 +94,12 @@ impl Layers {
             return;
         };
         if self.cache_stale(config) {
-            let texture = device.create_texture(&wgpu::TextureDescriptor {
-                label: Some("explorer panels"),
-                size: wgpu::Extent3d {
-                    width: config.width,
-                    height: config.height,
-                    depth_or_array_layers: 1,
-                },
-                mip_level_count: 1,
-                sample_count: 1,
-                dimension: wgpu::TextureDimension::D2,
-                format: config.format,
-                usage: wgpu::TextureUsages::RENDER_ATTACHMENT | wgpu::TextureUsages::COPY_SRC,
-                view_formats: &[],
-            });
-            let view = texture.create_view(&wgpu::TextureViewDescriptor::default());
-            self.cache = Some((texture, view));
+            self.cache = Some(super::gpu::surface_texture(
+                device,
+                config,
+                "explorer panels",
+                wgpu::TextureUsages::RENDER_ATTACHMENT | wgpu::TextureUsages::COPY_SRC,
+            ));
         }
         if let Some((_, view)) = &self.cache {
             let mut pass = begin(encoder, view, wgpu::LoadOp::Clear(frame.clear));

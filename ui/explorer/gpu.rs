@@ -145,6 +145,31 @@ impl Gpu {
 
 /// An offscreen copy of the window: the final (egui) pass is drawn into it as well, then
 /// copied into a padded read-back buffer.
+/// A 2D texture (and its view) of the surface's size and format, for drawing into.
+pub fn surface_texture(
+    device: &wgpu::Device,
+    config: &wgpu::SurfaceConfiguration,
+    label: &str,
+    usage: wgpu::TextureUsages,
+) -> (wgpu::Texture, wgpu::TextureView) {
+    let texture = device.create_texture(&wgpu::TextureDescriptor {
+        label: Some(label),
+        size: wgpu::Extent3d {
+            width: config.width,
+            height: config.height,
+            depth_or_array_layers: 1,
+        },
+        mip_level_count: 1,
+        sample_count: 1,
+        dimension: wgpu::TextureDimension::D2,
+        format: config.format,
+        usage,
+        view_formats: &[],
+    });
+    let view = texture.create_view(&wgpu::TextureViewDescriptor::default());
+    (texture, view)
+}
+
 pub struct Capture {
     /// The texture the frame is drawn into.
     pub texture: wgpu::Texture,
@@ -160,23 +185,12 @@ impl Capture {
     /// A capture target of the surface's size and format.
     pub fn new(device: &wgpu::Device, config: &wgpu::SurfaceConfiguration) -> Self {
         let size = (config.width, config.height);
-        let texture = device.create_texture(&wgpu::TextureDescriptor {
-            label: Some("explorer screenshot"),
-            size: wgpu::Extent3d {
-                width: size.0,
-                height: size.1,
-                depth_or_array_layers: 1,
-            },
-            mip_level_count: 1,
-            sample_count: 1,
-            dimension: wgpu::TextureDimension::D2,
-            format: config.format,
-            usage: wgpu::TextureUsages::RENDER_ATTACHMENT
-                | wgpu::TextureUsages::COPY_SRC
-                | wgpu::TextureUsages::COPY_DST,
-            view_formats: &[],
-        });
-        let view = texture.create_view(&wgpu::TextureViewDescriptor::default());
+        let (texture, view) = surface_texture(
+            device,
+            config,
+            "explorer screenshot",
+            wgpu::TextureUsages::RENDER_ATTACHMENT | wgpu::TextureUsages::COPY_SRC | wgpu::TextureUsages::COPY_DST,
+        );
         let padded_row = spreadscope::render::padded_row_bytes(size.0);
         let buffer = device.create_buffer(&wgpu::BufferDescriptor {
             label: Some("explorer screenshot read-back"),

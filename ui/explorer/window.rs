@@ -58,24 +58,12 @@ impl FramePair {
             .as_ref()
             .is_some_and(|(t, _)| (t.width(), t.height()) == (config.width, config.height));
         if !fits {
-            let texture = device.create_texture(&wgpu::TextureDescriptor {
-                label: Some("explorer frame"),
-                size: wgpu::Extent3d {
-                    width: config.width,
-                    height: config.height,
-                    depth_or_array_layers: 1,
-                },
-                mip_level_count: 1,
-                sample_count: 1,
-                dimension: wgpu::TextureDimension::D2,
-                format: config.format,
-                usage: wgpu::TextureUsages::RENDER_ATTACHMENT
-                    | wgpu::TextureUsages::COPY_SRC
-                    | wgpu::TextureUsages::COPY_DST,
-                view_formats: &[],
-            });
-            let view = texture.create_view(&wgpu::TextureViewDescriptor::default());
-            *slot = Some((texture, view));
+            *slot = Some(super::gpu::surface_texture(
+                device,
+                config,
+                "explorer frame",
+                wgpu::TextureUsages::RENDER_ATTACHMENT | wgpu::TextureUsages::COPY_SRC | wgpu::TextureUsages::COPY_DST,
+            ));
         }
         slot.as_ref()
     }
