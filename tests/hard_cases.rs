@@ -257,22 +257,6 @@ fn no_extra(_: &Simulation) -> f64 {
 }
 
 /// Asserts no element is behind the roller's axis below its axis height (passed under it).
-fn nothing_under_roller(sim: &mut Simulation) {
-    let Some(WallShape::Roller(r)) = sim.wall_shape(1).copied() else {
-        return;
-    };
-    let e = &sim.elements;
-    for i in 0..e.len() {
-        assert!(
-            e.pos[i].x > r.centre_x_m || e.pos[i].z > r.centre_z_m,
-            "element {} at {:?} went under the roller (axis x = {})",
-            e.tag[i],
-            e.pos[i],
-            r.centre_x_m
-        );
-    }
-}
-
 // ---------------------------------------------------------------------------------------
 // 1. A 180 µm fibre wedged across the 100 µm gap under the roller at 150 mm/s, 4.8π rad/s.
 // The rigid fibre jams between roller and substrate before it turns flat and passes under:
@@ -569,8 +553,18 @@ fn case04_dt_fraction_0_9_warns_and_is_stable_or_stopped() {
 }
 
 // ---------------------------------------------------------------------------------------
-// 5. A 5 µm gap, smaller than every element: the roller scrapes, nothing passes under it or
-// through the substrate. Budget: 4 spheres + 2 × 10-element fibres × ~2.4e4 steps × 2 ≈ 1.2e6.
+// 5. A 5 µm gap, smaller than every element: the roller scrapes, nothing tunnels through the
+// substrate or the roller. Budget: 24 elements × 7.05e4 steps × 3 runs ≈ 5e6 element-steps.
+//
+// With rigid walls and friction the roller cannot only scrape: an element wedged in the nip
+// is held by the substrate's friction (μ = 0.6 ≫ tan α, α = 3–9° the nip angle for
+// D = 10–70 µm), so the roller pushes it ahead while it squeezes it, and in the end passes
+// over it with both contacts overlapping by at least (2r − g)/2 — 0.93 r for the 35 µm
+// sphere, 0.5 r for a fibre element. (With friction × 0.01 the same scene only scrapes:
+// max overlap 0.04 r.) So the bound is 0.95 r: every centre stays outside both walls.
+// Under that squeeze a fibre's contact damping reached γΔt ≈ 1.3 and the explicit velocity
+// prediction blew up (5e7 m/s at step 16 750); the fibres' prediction now takes the damping
+// implicitly where γΔt > ½ (`bodies::Fibres::advance`, `fibre_pressed_by_the_roller_...`).
 
 fn scraped(threads: usize) -> Simulation {
     let m = mats();
@@ -616,81 +610,116 @@ fn scraped(threads: usize) -> Simulation {
     sim
 }
 
-#[test]
-fn case05_gap_smaller_than_every_element_scrapes() {
-    // With the quick preset's friction (roller μ = 0.3 × 0.5 = 0.15) the small elements are
-    // drawn into the 5 µm nip (roll bite: μ > tan α, α = 3–6° for D = 10–30 µm) and
-    // squeezed: their overlap passes half the radius before any passes under the roller.
-    // At Δt = 0.25 Δt_R such a contact is not stable (at 0.9 r a fibre blew up to 5e7 m/s
-    // at step 16750 before the watchdog checked overlaps). What must hold: until the
-    // watchdog stops the run (limits 100 m/s and a lowered overlap limit of 0.5 r; the
-    // default of 1 r would let the speed check catch the explosion, without the contact), nothing has passed
-    // under the roller or into the substrate, nothing is non-finite, energy stays within
-    // E(0) + roller work, and the stop names the element, the step and the contact; the
-    // same with 1 and 2 threads.
-    let m = mats();
-    let steps = (0.6e-3 / V_ROLLER / m.dt(15e-6, true)) as u64;
-    let run = |threads: usize| {
-        let mut sim = scraped(threads);
-        sim.prepare().expect("prepare");
-        let e0 = sim.initial_energy_j;
-        let (mut worst, mut excess, mut scale): (f64, f64, f64) = (0.0, f64::NEG_INFINITY, e0.abs());
-        let mut stop = None;
-        let mut done = 0;
-        while done < steps {
-            sim.run(50).expect("run");
-            done += 50;
-            if let Err(e) = sim.check_health(&HealthLimits {
-                max_overlap_fraction: 0.5,
-                ..HealthLimits::default()
-            }) {
-                stop = Some(e);
-                break;
-            }
-            nothing_under_roller(&mut sim);
-            worst = worst.max(sim.max_overlap_fraction());
-            let w: f64 = sim.wall_work_j.iter().sum();
-            excess = excess.max(sim.energies().total() - e0 - w);
-            scale = scale.max(e0.abs() + sim.wall_work_j.iter().map(|x| x.abs()).sum::<f64>());
-        }
-        (
-            sim.state_hash(),
-            stop,
-            worst,
-            excess / scale,
-            sim.wall_work_j.iter().sum::<f64>(),
-        )
+/// Asserts that no element's centre lies below the substrate or inside the roller.
+fn nothing_tunnels(sim: &mut Simulation) {
+    let Some(WallShape::Roller(r)) = sim.wall_shape(1).copied() else {
+        return;
     };
-    let (h1, stop1, worst, excess, work) = run(1);
-    let (h2, stop2, _, _, _) = run(2);
-    let text = stop1
-        .as_ref()
-        .map(|e| e.to_string())
-        .unwrap_or_else(|| "ran to the end".into());
-    println!(
-        "HARD 5 gap 5 um: {text}; before the stop: max overlap/r = {worst:.4}, energy excess {excess:.2e} of the scale, roller work {work:.3e} J; hash 1t {h1:016x} 2t {h2:016x}"
-    );
-    assert_eq!(h1, h2);
-    assert_eq!(
-        stop1.as_ref().map(|e| e.to_string()),
-        stop2.as_ref().map(|e| e.to_string())
-    );
-    assert!(worst <= 0.5 && excess <= 2e-2);
-    assert!(work > 0.0, "the roller did no work: it never pushed anything");
-    if let Some(e) = stop1 {
-        let SimError::Blowup {
-            contact, cause, step, ..
-        } = e
-        else {
-            panic!("not a blow-up: {e}")
-        };
-        assert!(step > 0 && cause.contains("overlap"), "{text}");
-        let c = contact.unwrap_or_default();
+    let e = &sim.elements;
+    for i in 0..e.len() {
+        let p = e.pos[i];
+        let to_axis = DVec3::new(p.x - r.centre_x_m, 0.0, p.z - r.centre_z_m).length();
         assert!(
-            c == "the roller" || c == "the substrate" || c.starts_with("element "),
-            "{text}"
+            p.z > 0.0 && to_axis > r.radius_m,
+            "element {} at {p:?} tunnelled (roller axis x = {}, z = {})",
+            e.tag[i],
+            r.centre_x_m,
+            r.centre_z_m
         );
     }
+}
+
+#[test]
+fn case05_gap_smaller_than_every_element_scrapes() {
+    let m = mats();
+    // 2 mm of travel: the roller reaches every element and has passed the last one.
+    let steps = (2.0e-3 / V_ROLLER / m.dt(15e-6, true)) as u64;
+    both("5 gap 5 um", scraped, steps, 50, 0.95, 2e-2, nothing_tunnels, no_extra);
+    // Scraping: each sphere is pushed ahead before the roller passes over it.
+    let mut sim = scraped(1);
+    sim.prepare().expect("prepare");
+    let start: Vec<DVec3> = sim.elements.pos.clone();
+    let mut pushed = vec![0.0f64; start.len()];
+    let mut passed = vec![false; start.len()];
+    let mut done = 0;
+    while done < steps {
+        sim.run(50).expect("run");
+        done += 50;
+        let Some(WallShape::Roller(r)) = sim.wall_shape(1).copied() else {
+            unreachable!()
+        };
+        let e = &sim.elements;
+        for i in 0..e.len() {
+            let k = e.tag[i] as usize;
+            if e.pos[i].x < r.centre_x_m {
+                passed[k] = true;
+            } else {
+                pushed[k] = pushed[k].max(e.pos[i].x - start[k].x);
+            }
+        }
+    }
+    let spheres: Vec<String> = (0..4).map(|k| format!("{:.0} µm", pushed[k] * 1e6)).collect();
+    println!(
+        "HARD 5 gap 5 um: pushed ahead before being passed: spheres {spheres:?}; elements passed under: {} of {}",
+        passed.iter().filter(|p| **p).count(),
+        passed.len()
+    );
+    for k in 0..4 {
+        assert!(pushed[k] > 10e-6, "sphere {k} was not pushed ahead: {:.2e} m", pushed[k]);
+    }
+}
+
+/// A 10-element CF fibre lying on the substrate across the roller's path, pressed by the
+/// roller lowered onto it (at 20 mm/s to a 5 µm gap, then held there, spinning): the loaded
+/// contacts damp the fibre's spin at γΔt > 1, beyond the explicit prediction's limit (≈ 1).
+/// Asserts that this damping rate was reached (so the implicit branch ran), stability, the
+/// energy bound, the overlap bound 0.55 r (the squeeze is (2r − g)/2 = 0.5 r per side) and
+/// thread independence. Budget: 10 elements × 2e4 steps × 2 ≈ 4e5 element-steps.
+#[test]
+fn fibre_pressed_by_the_roller_stays_stable() {
+    let m = mats();
+    let dt = m.dt(15e-6, true);
+    let build = |threads: usize| {
+        let mut sim = Simulation::new(m.cfg(dt, threads), vec![m.pa, m.cf], &[]).expect("sim");
+        sim.add_wall(WallShape::Substrate, m.substrate()).expect("wall");
+        let mut r = roller(0.0, 12e-6, DVec3::new(0.0, 0.0, -0.02), OMEGA);
+        if let WallShape::Roller(r) = &mut r {
+            r.centre_x_m = -2e-6;
+        }
+        sim.add_wall(r, m.roller_wall()).expect("roller");
+        sim.add_fibre(
+            DVec3::new(0.0, 0.0, FIBRE_R),
+            DVec3::Y,
+            DVec3::ZERO,
+            DVec3::ZERO,
+            10,
+            FIBRE_R,
+            FIBRE_S,
+            1,
+        )
+        .expect("fibre");
+        sim
+    };
+    let stop_at = 7e-6 / 0.02;
+    let hold = |sim: &mut Simulation| {
+        if sim.time_s >= stop_at {
+            if let Some(WallShape::Roller(r)) = sim.wall_shape_mut(1) {
+                r.velocity_m_s = DVec3::ZERO;
+            }
+        }
+    };
+    let steps = 20_000;
+    both("5b fibre pressed", build, steps, 20, 0.55, 2e-2, hold, no_extra);
+    let mut sim = build(1);
+    sim.prepare().expect("prepare");
+    let mut worst: f64 = 0.0;
+    for _ in 0..steps / 20 {
+        sim.run(20).expect("run");
+        hold(&mut sim);
+        worst = sim.fibres.damping_rate[0].iter().fold(worst, |w, g| w.max(g * dt));
+    }
+    println!("HARD 5b fibre pressed: largest damping rate γΔt = {worst:.2}");
+    assert!(worst > 1.0, "the test no longer reaches γΔt > 1 ({worst:.2})");
 }
 
 // ---------------------------------------------------------------------------------------

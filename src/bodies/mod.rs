@@ -45,6 +45,13 @@ pub struct Fibres {
     pub vel_pred: Vec<DVec3>,
     /// Angular velocity predicted to the end of the step.
     pub omega_pred: Vec<DVec3>,
+    /// Angular momentum predicted to the end of the step (kg·m²/s): the p of the kick's
+    /// damping correction.
+    pub ang_mom_pred: Vec<DVec3>,
+    /// Bounds on the contact damping rates of the last force pass (1/s): translation
+    /// Σc/m, spin about the axis Σc R²/I₃, turning about a transverse axis
+    /// Σc (|s| + R)²/I₁ (c = max(c_n, c_t) of each contact of an element at axial offset s).
+    pub damping_rate: Vec<[f64; 3]>,
     /// Half the distance between the end element centres (m).
     pub half_extent_m: Vec<f64>,
     /// Frozen by the active region (not integrated, velocities zero).
@@ -88,7 +95,8 @@ impl Fibres {
         self.com.is_empty()
     }
 
-    /// First half kick, drift, exact free rotation and prediction (see `sim`).
+    /// First half kick, drift, exact free rotation and prediction (see `sim`); the wrench
+    /// is the one [`Fibres::kick`] left, with its damping correction.
     pub fn advance(&mut self, g: DVec3, dt: f64) {
         let half = 0.5 * dt;
         let n = self.len();
@@ -105,13 +113,19 @@ impl Fibres {
             .zip(self.ang_mom.par_iter_mut())
             .zip(self.quat.par_iter_mut())
             .zip(self.omega.par_iter_mut())
-            .zip(self.vel_pred.par_iter_mut().zip(self.omega_pred.par_iter_mut()))
+            .zip(
+                self.vel_pred
+                    .par_iter_mut()
+                    .zip(self.omega_pred.par_iter_mut())
+                    .zip(self.ang_mom_pred.par_iter_mut()),
+            )
             .enumerate()
             .with_min_len(256)
-            .for_each(|(b, (((((com, v), l), q), w), (vp, wp)))| {
+            .for_each(|(b, (((((com, v), l), q), w), ((vp, wp), lp)))| {
                 if frozen[b] {
                     *vp = DVec3::ZERO;
                     *wp = DVec3::ZERO;
+                    *lp = DVec3::ZERO;
                     return;
                 }
                 let (i1, i3) = (i1s[b], i3s[b]);
@@ -123,54 +137,118 @@ impl Fibres {
                 *q = rotate_free(*q, *l, i1, i3, dt);
                 *w = omega_of(*l, *q, i1, i3);
                 *vp = *v + dv;
-                *wp = omega_of(*l + dl, *q, i1, i3);
+                *lp = *l + dl;
+                *wp = omega_of(*lp, *q, i1, i3);
             });
         debug_assert_eq!(n, self.len());
     }
 
-    /// Second half kick from the step's wrench.
+    /// Second half kick from the step's wrench, with the contact damping taken implicitly
+    /// where it has to be.
+    ///
+    /// The dashpots saw the velocity p predicted to the end of the step (v_{n+½} + ½Δt a_n,
+    /// see `sim`), so the damping is explicit, and that is unstable once a body's damping
+    /// rate γ passes about 1/Δt. A fibre's contacts all damp the same rigid body and each
+    /// carries the whole fibre's mass in its m* (SPEC §4), so γ grows with the number of
+    /// loaded elements: a fibre pressed into the substrate under the roller reached γΔt ≈ 1.3
+    /// at 0.25 Δt_R and blew up (tests/hard_cases.rs, case 5). With the fibre's damping rates
+    /// γ from this pass, the kick solves v_{n+1} = v_{n+½} + ½Δt (a(p) − γ' (v_{n+1} − p))
+    /// — the damping linearised about p and evaluated at the end-of-step velocity:
+    /// v_{n+1} = (v_{n+½} + ½Δt (a(p) + γ' p)) / (1 + ½Δt γ'), translation with γ_v, spin
+    /// and transverse turning (in angular momentum) with their own rates — and leaves the
+    /// corrected wrench F − mγ'(v_{n+1} − p) for the next first half kick. For pure damping
+    /// this is the trapezoidal rule, stable for every γΔt. γ' = θ γ with
+    /// θ = clamp(2γΔt − 1, 0, 1): below γΔt = ½ the kick is the explicit one, bit for bit,
+    /// and keeps its accuracy (a 10-element fibre dropped flat rebounds with 0.0444 of its
+    /// speed at 0.25 Δt_R either way, converged 0.0537; at 0.4 Δt_R 0.0423 against 0.0424).
     pub fn kick(&mut self, g: DVec3, half: f64) {
-        let (i1s, i3s, mass, wrench, quat, frozen) = (
+        let dt = 2.0 * half;
+        let (i1s, i3s, mass, quat, frozen, rates, vps, lps) = (
             &self.inertia_transverse,
             &self.inertia_axial,
             &self.mass,
-            &self.wrench,
             &self.quat,
             &self.frozen,
+            &self.damping_rate,
+            &self.vel_pred,
+            &self.ang_mom_pred,
         );
         self.vel
             .par_iter_mut()
             .zip(self.ang_mom.par_iter_mut())
             .zip(self.omega.par_iter_mut())
+            .zip(self.wrench.par_iter_mut())
             .enumerate()
             .with_min_len(256)
-            .for_each(|(b, ((v, l), w))| {
+            .for_each(|(b, (((v, l), w), wr))| {
                 if frozen[b] {
                     return;
                 }
-                *v += (wrench[b].force / mass[b] + g) * half;
-                *l += wrench[b].torque * half;
+                let [gv, ga, gt] = rates[b].map(|g| implicit_share(g * dt) * g);
+                if gv > 0.0 {
+                    let vp = vps[b];
+                    let nv = (*v + (wr.force / mass[b] + g) * half + vp * (half * gv)) / (1.0 + half * gv);
+                    wr.force -= (nv - vp) * (mass[b] * gv);
+                    *v = nv;
+                } else {
+                    *v += (wr.force / mass[b] + g) * half;
+                }
+                if ga > 0.0 || gt > 0.0 {
+                    let a = axis(quat[b]);
+                    let lp = lps[b];
+                    let explicit = *l + wr.torque * half;
+                    let (e_ax, p_ax) = (explicit.dot(a), lp.dot(a));
+                    let ax = (e_ax + p_ax * (half * ga)) / (1.0 + half * ga);
+                    let tr = ((explicit - a * e_ax) + (lp - a * p_ax) * (half * gt)) / (1.0 + half * gt);
+                    let nl = a * ax + tr;
+                    let d = nl - lp;
+                    let d_ax = a * d.dot(a);
+                    wr.torque -= d_ax * ga + (d - d_ax) * gt;
+                    *l = nl;
+                } else {
+                    *l += wr.torque * half;
+                }
                 *w = omega_of(*l, quat[b], i1s[b], i3s[b]);
             });
     }
 
     /// Sums the element wrenches of each fibre (in element order) into the fibre's force and
-    /// its torque about the centre of mass.
-    pub fn gather(&mut self, element_wrench: &[Wrench], element_pos: &[DVec3]) {
+    /// its torque about the centre of mass, and turns the elements' summed dashpot
+    /// coefficients (`element_damping`, N·s/m) into the fibre's damping rates.
+    pub fn gather(
+        &mut self,
+        element_wrench: &[Wrench],
+        element_pos: &[DVec3],
+        element_damping: &[f64],
+        element_offset: &[f64],
+        element_radius: &[f64],
+    ) {
         let (first, count, com) = (&self.first, &self.count, &self.com);
+        let (mass, i1s, i3s) = (&self.mass, &self.inertia_transverse, &self.inertia_axial);
         self.wrench
             .par_iter_mut()
+            .zip(self.damping_rate.par_iter_mut())
             .enumerate()
             .with_min_len(256)
-            .for_each(|(b, w)| {
+            .for_each(|(b, (w, rate))| {
                 let mut acc = Wrench::default();
+                let (mut c, mut d_ax, mut d_tr) = (0.0, 0.0, 0.0);
                 let f0 = first[b] as usize;
                 for i in f0..f0 + count[b] as usize {
                     let ew = element_wrench[i];
                     acc.force += ew.force;
                     acc.torque += (element_pos[i] - com[b]).cross(ew.force) + ew.torque;
+                    let d = element_damping[i];
+                    if d > 0.0 {
+                        let r = element_radius[i];
+                        let arm = element_offset[i].abs() + r;
+                        c += d;
+                        d_ax += d * r * r;
+                        d_tr += d * arm * arm;
+                    }
                 }
                 *w = acc;
+                *rate = [c / mass[b], d_ax / i3s[b], d_tr / i1s[b]];
             });
     }
 
@@ -194,6 +272,8 @@ impl Fibres {
         apply(&mut self.wrench, keep);
         apply(&mut self.vel_pred, keep);
         apply(&mut self.omega_pred, keep);
+        apply(&mut self.ang_mom_pred, keep);
+        apply(&mut self.damping_rate, keep);
         apply(&mut self.half_extent_m, keep);
         apply(&mut self.frozen, keep);
         let mut next = 0u32;
@@ -211,6 +291,15 @@ impl Fibres {
 
     /// Heap bytes held.
     pub fn heap_bytes(&self) -> usize {
-        self.com.capacity() * (24 * 7 + 32 + 8 * 4 + 8 + 48)
+        self.com.capacity() * (24 * 8 + 32 + 8 * 4 + 8 + 48 + 24)
     }
 }
+
+
+/// θ(γΔt) = clamp(2γΔt − 1, 0, 1): the share of a fibre's contact damping that the second
+/// half kick takes implicitly (see [`Fibres::kick`]).
+#[inline]
+pub fn implicit_share(gamma_dt: f64) -> f64 {
+    (2.0 * gamma_dt - 1.0).clamp(0.0, 1.0)
+}
+

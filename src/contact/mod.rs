@@ -87,6 +87,10 @@ pub struct ContactOutput {
     pub elastic_normal: f64,
     /// Net normal force magnitude along −n (N): repulsive positive.
     pub normal: f64,
+    /// The larger of the two dashpot coefficients, max(c_n, c_t) (N·s/m): a bound on the
+    /// damping the contact applies along any direction, for the fibres' velocity
+    /// prediction (see `bodies::Fibres::advance`).
+    pub damping: f64,
 }
 
 /// Applies every law to one contact. Returns `None` (and clears `hist`) when the pair is
@@ -160,5 +164,6 @@ pub fn resolve(
         rolling_torque,
         elastic_normal: el.elastic_force_n,
         normal: f_n,
+        damping: c_n.max(c_t),
     })
 }

@@ -56,11 +56,25 @@ struct WrenchWindow<'a> {
     base: usize,
     main: &'a mut [Wrench],
     wrap: &'a mut [Wrench],
+    /// The same ranges of the fibre elements' summed dashpot coefficients (empty without
+    /// fibres).
+    damp_main: &'a mut [f64],
+    damp_wrap: &'a mut [f64],
     /// Every index handed out (so possibly non-zero after the pass).
     touched: Vec<u32>,
 }
 
 impl WrenchWindow<'_> {
+    /// Adds a contact's dashpot coefficient to element j's sum (j a fibre element).
+    #[inline]
+    fn add_damping(&mut self, j: usize, c: f64) {
+        if j >= self.base && j - self.base < self.damp_main.len() {
+            self.damp_main[j - self.base] += c;
+        } else {
+            self.damp_wrap[j] += c;
+        }
+    }
+
     #[inline]
     fn get(&mut self, j: usize) -> &mut Wrench {
         self.touched.push(j as u32);
@@ -107,6 +121,7 @@ pub(crate) fn contact_forces(
     pass: &PairPass,
     nl: &mut NeighbourList,
     wrench: &mut [Wrench],
+    damping: &mut [f64],
     wall_hist: &mut [ContactHistory],
     wall_touch: &mut [bool],
     nonzero: Option<Vec<u32>>,
@@ -172,28 +187,41 @@ pub(crate) fn contact_forces(
         );
         let mut tasks: Vec<Task> = Vec::new();
         let mut rest: &mut [Wrench] = &mut *wrench;
+        let with_damping = !damping.is_empty();
+        let mut rest_d: &mut [f64] = &mut *damping;
         let mut offset = 0usize;
         let mut wrap_part: &mut [Wrench] = &mut [];
+        let mut wrap_part_d: &mut [f64] = &mut [];
         if phase == 1 && wraps {
             let (w0, tail) = rest.split_at_mut(bounds[1]);
             wrap_part = w0;
             rest = tail;
+            if with_damping {
+                let (d0, tail) = rest_d.split_at_mut(bounds[1]);
+                wrap_part_d = d0;
+                rest_d = tail;
+            }
             offset = bounds[1];
         }
         let mut s = phase;
         while s < n_slabs {
             let start = bounds[s];
             let end = bounds[(s + 2).min(n_slabs)];
-            let (skip, tail) = std::mem::take(&mut rest).split_at_mut(start - offset);
-            let _ = skip;
+            let (_skip, tail) = std::mem::take(&mut rest).split_at_mut(start - offset);
             let (main, tail) = tail.split_at_mut(end - start);
             rest = tail;
-            offset = end;
-            let wrap: &mut [Wrench] = if wraps && s == n_slabs - 1 {
-                std::mem::take(&mut wrap_part)
+            let damp_main: &mut [f64] = if with_damping {
+                let (_skip, tail) = std::mem::take(&mut rest_d).split_at_mut(start - offset);
+                let (m, tail) = tail.split_at_mut(end - start);
+                rest_d = tail;
+                m
             } else {
                 &mut []
             };
+            offset = end;
+            let last = wraps && s == n_slabs - 1;
+            let wrap: &mut [Wrench] = if last { std::mem::take(&mut wrap_part) } else { &mut [] };
+            let damp_wrap: &mut [f64] = if last { std::mem::take(&mut wrap_part_d) } else { &mut [] };
             if let (Some(h), Some(wh), Some(wt)) = (slab_hist[s].take(), slab_walls[s].take(), slab_touch[s].take()) {
                 tasks.push((
                     s,
@@ -201,6 +229,8 @@ pub(crate) fn contact_forces(
                         base: start,
                         main,
                         wrap,
+                        damp_main,
+                        damp_wrap,
                         touched: Vec::new(),
                     },
                     h,
@@ -266,6 +296,9 @@ fn slab_rows(
     let v = &pass.view;
     let (pi, ri) = (v.pos[i], v.radius[i]);
     let mut acc = Wrench::default();
+    let with_damping = !win.damp_main.is_empty();
+    let fibre_i = v.body[i] != crate::particles::NO_BODY;
+    let mut acc_damping = 0.0;
     for ((&j, &code), h) in others.iter().zip(shifts).zip(hist.iter_mut()) {
         let j = j as usize;
         let d = v.pos[j] + pass.shifts[code as usize] - pi;
@@ -311,11 +344,20 @@ fn slab_rows(
             let wj = win.get(j);
             wj.force -= out.force;
             wj.torque += t_j;
+            if with_damping {
+                acc_damping += out.damping;
+                if v.body[j] != crate::particles::NO_BODY {
+                    win.add_damping(j, out.damping);
+                }
+            }
         }
     }
     let wi_ = win.get(i);
     wi_.force += acc.force;
     wi_.torque += acc.torque;
+    if fibre_i && with_damping {
+        win.add_damping(i, acc_damping);
+    }
 }
 
 /// Adds element i's wall contacts to its wrench and their reactions to `on_walls`.
@@ -373,6 +415,9 @@ fn element_walls(
             let w = win.get(i);
             w.force += out.force;
             w.torque += (c.normal * li).cross(out.tangential) + out.rolling_torque;
+            if v.body[i] != crate::particles::NO_BODY && !win.damp_main.is_empty() {
+                win.add_damping(i, out.damping);
+            }
             let load = &mut on_walls[wall_idx];
             load.force -= out.force;
             load.power += out.force.dot(c.surface_velocity) + out.rolling_torque.dot(c.omega);

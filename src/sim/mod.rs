@@ -95,6 +95,10 @@ pub struct Simulation {
     /// pass may skip reading it while no wall is within reach). Set at each build, kept by
     /// the force pass.
     wall_touch: Vec<bool>,
+    /// Per element: the summed dashpot coefficients of its contacts in the last force pass
+    /// (N·s/m), written for fibre elements only and read by `Fibres::gather`; empty
+    /// without fibres.
+    fibre_damping: Vec<f64>,
     /// Indices at which `elements.wrench` (resp. `wrench_prev`) may be non-zero: the ones
     /// the force pass that wrote it handed out; `None` when unknown (after a build, which
     /// re-sorts them). Lets the pass zero only those of the buffer it reuses.
@@ -182,6 +186,7 @@ impl Simulation {
             pool,
             movable: Vec::new(),
             wall_touch: Vec::new(),
+            fibre_damping: Vec::new(),
             wrench_nonzero: None,
             wrench_prev_nonzero: None,
             wrench_mark: Vec::new(),
@@ -324,6 +329,8 @@ impl Simulation {
         f.wrench.push(Default::default());
         f.vel_pred.push(vel);
         f.omega_pred.push(omega);
+        f.ang_mom_pred.push(l);
+        f.damping_rate.push([0.0; 3]);
         f.half_extent_m.push(0.5 * (n as f64 - 1.0) * spacing);
         f.frozen.push(false);
         for k in 0..n {
@@ -456,7 +463,9 @@ impl Simulation {
         // a second Δt of slip to every tangential spring.
         if self.steps == 0 {
             self.compute_forces(true);
-            self.fibres.gather(&self.elements.wrench, &self.elements.pos);
+            let e = &self.elements;
+            self.fibres
+                .gather(&e.wrench, &e.pos, &self.fibre_damping, &e.axial_offset_m, &e.radius);
             self.wall_work_j = vec![0.0; self.walls.len()];
             self.initial_energy_j = self.energies().total();
         }
@@ -638,10 +647,18 @@ impl Simulation {
             self.wall_touch = vec![true; e.pos.len()];
         }
         let wall_touch = &mut self.wall_touch;
+        let damping = &mut self.fibre_damping;
+        if self.fibres.is_empty() {
+            damping.clear();
+        } else if damping.len() != e.pos.len() {
+            *damping = vec![0.0; e.pos.len()];
+        } else {
+            damping.fill(0.0);
+        }
         let t0 = std::time::Instant::now();
-        let (loads, written) = self
-            .pool
-            .install(|| forces::contact_forces(&pass, nl, wrench, wall_hist, wall_touch, nonzero));
+        let (loads, written) = self.pool.install(|| {
+            forces::contact_forces(&pass, nl, wrench, damping, wall_hist, wall_touch, nonzero)
+        });
         let n = self.elements.len();
         match &self.wrench_prev_nonzero {
             Some(old) if self.wrench_mark.len() == n => old.iter().for_each(|&k| self.wrench_mark[k as usize] = false),
@@ -715,10 +732,11 @@ impl Simulation {
         }
         let mark = &self.wrench_mark;
         let fibres = &mut self.fibres;
+        let damping = &self.fibre_damping;
         self.pool.install(|| {
             kick(e, movable, mark, g, half);
             if !fibres.is_empty() {
-                fibres.gather(&e.wrench, &e.pos);
+                fibres.gather(&e.wrench, &e.pos, damping, &e.axial_offset_m, &e.radius);
                 fibres.kick(g, half);
                 sync_fibre_elements(e, fibres, false);
             }
@@ -770,6 +788,7 @@ impl Simulation {
             + self.nl.heap_bytes()
             + self.movable.capacity()
             + self.wall_touch.capacity()
+            + self.fibre_damping.capacity() * 8
             + self.wrench_mark.capacity()
             + [&self.wrench_nonzero, &self.wrench_prev_nonzero]
                 .iter()
