@@ -214,3 +214,40 @@ fn frozen_contacts_stay_in_the_force_network() {
     // At rest the pair's force is the elastic Hertz force at the same overlap.
     assert!((f1 - f0).abs() <= 1e-9 * f0, "{f0} vs {f1}");
 }
+
+/// `run_with` keeps the pool's other threads awake while it steps; a panic inside it must
+/// still reach the caller (the helpers are released) and the pool must stay usable.
+#[test]
+fn a_panic_inside_a_multi_thread_run_reaches_the_caller() {
+    let mut sim = Simulation::new(
+        SimConfig {
+            threads: 2,
+            ..cfg()
+        },
+        vec![pa12()],
+        &[],
+    )
+    .expect("sim");
+    for k in 0..200 {
+        let p = DVec3::new((k % 10) as f64 * 50e-6, (k / 10) as f64 * 50e-6, 30e-6);
+        sim.add_sphere(p, DVec3::new(0.0, 0.0, -0.1), DVec3::ZERO, 20e-6, 0)
+            .expect("sphere");
+    }
+    assert_eq!(sim.threads(), 2);
+    let mut calls = 0;
+    let caught = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+        sim.run_with(100, |_| {
+            calls += 1;
+            if calls == 10 {
+                panic!("stop here");
+            }
+            true
+        })
+    }));
+    assert!(caught.is_err(), "the panic was swallowed");
+    assert_eq!(calls, 10);
+    // The pool still runs steps afterwards.
+    let before = sim.steps;
+    sim.run(5).expect("run after the panic");
+    assert_eq!(sim.steps, before + 5);
+}

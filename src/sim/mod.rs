@@ -762,13 +762,15 @@ impl Simulation {
         }
         let pool = self.pool.clone();
         Ok(pool.install(|| {
-            for k in 0..max_steps {
-                self.step_in_pool();
-                if !observe(self) {
-                    return k + 1;
+            keep_team_awake(pool.current_num_threads(), || {
+                for k in 0..max_steps {
+                    self.step_in_pool();
+                    if !observe(self) {
+                        return k + 1;
+                    }
                 }
-            }
-            max_steps
+                max_steps
+            })
         }))
     }
 
@@ -827,6 +829,59 @@ impl Simulation {
 /// slower than 1). Partitioning only: every element is integrated alone, so results do not
 /// depend on it.
 const CHUNK: usize = 1024;
+
+/// Runs `f` on the calling pool thread while the pool's other threads stay awake.
+///
+/// A step is a handful of short parallel regions (50–150 µs each at 20 000 elements). Between
+/// them rayon's idle workers go to sleep, and waking one costs about as much as a region
+/// (futex wake-ups are slow in a virtual machine): with 2 threads every phase ran at the
+/// 1-thread speed or below. Here each other thread runs a job that keeps taking pool work
+/// (`rayon::yield_now`) and spins briefly when there is none, yielding its core to the OS
+/// scheduler between spins so an oversubscribed machine is not starved. Only the schedule
+/// changes: the work split and every sum are the same, so results stay bit-identical.
+fn keep_team_awake<R: Send>(threads: usize, f: impl FnOnce() -> R + Send) -> R {
+    use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
+    if threads < 2 {
+        return f();
+    }
+    let done = AtomicBool::new(false);
+    let started = AtomicUsize::new(0);
+    rayon::scope(|s| {
+        for _ in 1..threads {
+            s.spawn(|_| {
+                started.fetch_add(1, Ordering::AcqRel);
+                let mut idle = 0u32;
+                while !done.load(Ordering::Acquire) {
+                    match rayon::yield_now() {
+                        Some(rayon::Yield::Executed) => idle = 0,
+                        _ => {
+                            idle += 1;
+                            if idle % 64 == 0 {
+                                std::thread::yield_now();
+                            } else {
+                                std::hint::spin_loop();
+                            }
+                        }
+                    }
+                }
+            });
+        }
+        // The helpers must be running elsewhere before `f` forks: a helper popped by this
+        // thread while it waits inside a join would never return.
+        while started.load(Ordering::Acquire) < threads - 1 {
+            std::thread::yield_now();
+        }
+        // Release the helpers also when `f` panics, so the panic reaches the caller.
+        struct Release<'a>(&'a AtomicBool);
+        impl Drop for Release<'_> {
+            fn drop(&mut self) {
+                self.0.store(true, Ordering::Release);
+            }
+        }
+        let _release = Release(&done);
+        f()
+    })
+}
 
 /// First half kick and drift of free spheres, fused in one pass: v ← v + ½Δt a_n;
 /// x ← x + Δt v. (Their prediction v + ½Δt a_n is recomputed by the force pass from
