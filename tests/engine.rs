@@ -219,15 +219,7 @@ fn frozen_contacts_stay_in_the_force_network() {
 /// still reach the caller (the helpers are released) and the pool must stay usable.
 #[test]
 fn a_panic_inside_a_multi_thread_run_reaches_the_caller() {
-    let mut sim = Simulation::new(
-        SimConfig {
-            threads: 2,
-            ..cfg()
-        },
-        vec![pa12()],
-        &[],
-    )
-    .expect("sim");
+    let mut sim = Simulation::new(SimConfig { threads: 2, ..cfg() }, vec![pa12()], &[]).expect("sim");
     for k in 0..200 {
         let p = DVec3::new((k % 10) as f64 * 50e-6, (k / 10) as f64 * 50e-6, 30e-6);
         sim.add_sphere(p, DVec3::new(0.0, 0.0, -0.1), DVec3::ZERO, 20e-6, 0)

@@ -665,7 +665,11 @@ fn case05_gap_smaller_than_every_element_scrapes() {
         passed.len()
     );
     for k in 0..4 {
-        assert!(pushed[k] > 10e-6, "sphere {k} was not pushed ahead: {:.2e} m", pushed[k]);
+        assert!(
+            pushed[k] > 10e-6,
+            "sphere {k} was not pushed ahead: {:.2e} m",
+            pushed[k]
+        );
     }
 }
 

@@ -295,11 +295,9 @@ impl Fibres {
     }
 }
 
-
 /// θ(γΔt) = clamp(2γΔt − 1, 0, 1): the share of a fibre's contact damping that the second
 /// half kick takes implicitly (see [`Fibres::kick`]).
 #[inline]
 pub fn implicit_share(gamma_dt: f64) -> f64 {
     (2.0 * gamma_dt - 1.0).clamp(0.0, 1.0)
 }
-

@@ -221,7 +221,11 @@ pub(crate) fn contact_forces(
             offset = end;
             let last = wraps && s == n_slabs - 1;
             let wrap: &mut [Wrench] = if last { std::mem::take(&mut wrap_part) } else { &mut [] };
-            let damp_wrap: &mut [f64] = if last { std::mem::take(&mut wrap_part_d) } else { &mut [] };
+            let damp_wrap: &mut [f64] = if last {
+                std::mem::take(&mut wrap_part_d)
+            } else {
+                &mut []
+            };
             if let (Some(h), Some(wh), Some(wt)) = (slab_hist[s].take(), slab_walls[s].take(), slab_touch[s].take()) {
                 tasks.push((
                     s,

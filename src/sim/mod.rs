@@ -656,9 +656,9 @@ impl Simulation {
             damping.fill(0.0);
         }
         let t0 = std::time::Instant::now();
-        let (loads, written) = self.pool.install(|| {
-            forces::contact_forces(&pass, nl, wrench, damping, wall_hist, wall_touch, nonzero)
-        });
+        let (loads, written) = self
+            .pool
+            .install(|| forces::contact_forces(&pass, nl, wrench, damping, wall_hist, wall_touch, nonzero));
         let n = self.elements.len();
         match &self.wrench_prev_nonzero {
             Some(old) if self.wrench_mark.len() == n => old.iter().for_each(|&k| self.wrench_mark[k as usize] = false),
