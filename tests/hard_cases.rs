@@ -341,17 +341,7 @@ fn overlapping(threads: usize) -> Simulation {
     }
     // A fibre lying across the top layer, sunk 30 % of its radius into it.
     let z = 0.7 * r + s + r + 0.7 * FIBRE_R;
-    sim.add_fibre(
-        DVec3::new(s, s, z),
-        DVec3::X,
-        DVec3::ZERO,
-        DVec3::ZERO,
-        10,
-        FIBRE_R,
-        FIBRE_S,
-        1,
-    )
-    .expect("fibre");
+    lying_fibre(&mut sim, DVec3::new(s, s, z), DVec3::X);
     sim
 }
 
@@ -585,29 +575,15 @@ fn scraped(threads: usize) -> Simulation {
         .expect("sphere");
     }
     // One fibre across the roller's path (along y), one along it.
-    sim.add_fibre(
-        DVec3::new(60e-6, 100e-6, FIBRE_R),
-        DVec3::Y,
-        DVec3::ZERO,
-        DVec3::ZERO,
-        10,
-        FIBRE_R,
-        FIBRE_S,
-        1,
-    )
-    .expect("fibre");
-    sim.add_fibre(
-        DVec3::new(200e-6, -100e-6, FIBRE_R),
-        DVec3::X,
-        DVec3::ZERO,
-        DVec3::ZERO,
-        10,
-        FIBRE_R,
-        FIBRE_S,
-        1,
-    )
-    .expect("fibre");
+    lying_fibre(&mut sim, DVec3::new(60e-6, 100e-6, FIBRE_R), DVec3::Y);
+    lying_fibre(&mut sim, DVec3::new(200e-6, -100e-6, FIBRE_R), DVec3::X);
     sim
+}
+
+/// A 10-element CF fibre at rest, centre `c`, along `axis`.
+fn lying_fibre(sim: &mut Simulation, c: DVec3, axis: DVec3) {
+    sim.add_fibre(c, axis, DVec3::ZERO, DVec3::ZERO, 10, FIBRE_R, FIBRE_S, 1)
+        .expect("fibre");
 }
 
 /// Asserts that no element's centre lies below the substrate or inside the roller.
@@ -691,17 +667,7 @@ fn fibre_pressed_by_the_roller_stays_stable() {
             r.centre_x_m = -2e-6;
         }
         sim.add_wall(r, m.roller_wall()).expect("roller");
-        sim.add_fibre(
-            DVec3::new(0.0, 0.0, FIBRE_R),
-            DVec3::Y,
-            DVec3::ZERO,
-            DVec3::ZERO,
-            10,
-            FIBRE_R,
-            FIBRE_S,
-            1,
-        )
-        .expect("fibre");
+        lying_fibre(&mut sim, DVec3::new(0.0, 0.0, FIBRE_R), DVec3::Y);
         sim
     };
     let stop_at = 7e-6 / 0.02;
@@ -791,17 +757,7 @@ fn coincident(threads: usize) -> Simulation {
     let mut sim = Simulation::new(m.cfg(m.dt(15e-6, true), threads), vec![m.pa, m.cf], &[]).expect("sim");
     sim.add_wall(WallShape::Substrate, m.substrate()).expect("wall");
     for _ in 0..2 {
-        sim.add_fibre(
-            DVec3::new(0.0, 0.0, 20e-6),
-            DVec3::X,
-            DVec3::ZERO,
-            DVec3::ZERO,
-            10,
-            FIBRE_R,
-            FIBRE_S,
-            1,
-        )
-        .expect("fibre");
+        lying_fibre(&mut sim, DVec3::new(0.0, 0.0, 20e-6), DVec3::X);
     }
     for _ in 0..2 {
         sim.add_sphere(DVec3::new(300e-6, 0.0, 40e-6), DVec3::ZERO, DVec3::ZERO, 20e-6, 0)
