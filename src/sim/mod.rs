@@ -839,9 +839,26 @@ const CHUNK: usize = 1024;
 /// (`rayon::yield_now`) and spins briefly when there is none, yielding its core to the OS
 /// scheduler between spins so an oversubscribed machine is not starved. Only the schedule
 /// changes: the work split and every sum are the same, so results stay bit-identical.
+///
+/// Spinning helpers take cores from anything else that runs: when the simulations running
+/// `run_with` in this process together want more threads than the machine has (tests or
+/// sweeps in parallel), the helpers are left out and rayon's own sleeping is kept (two
+/// 2-thread runs side by side on 2 cores: 5.0–5.4e7 element-steps/s in total without helpers,
+/// 4.5–4.9e7 with them).
 fn keep_team_awake<R: Send>(threads: usize, f: impl FnOnce() -> R + Send) -> R {
     use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
-    if threads < 2 {
+    /// Threads of the pools now inside `run_with`, over every simulation of the process.
+    static BUSY: AtomicUsize = AtomicUsize::new(0);
+    struct Busy(usize);
+    impl Drop for Busy {
+        fn drop(&mut self) {
+            BUSY.fetch_sub(self.0, Ordering::AcqRel);
+        }
+    }
+    let before = BUSY.fetch_add(threads, Ordering::AcqRel);
+    let _busy = Busy(threads);
+    let cores = std::thread::available_parallelism().map_or(1, |c| c.get());
+    if threads < 2 || before + threads > cores {
         return f();
     }
     let done = AtomicBool::new(false);
