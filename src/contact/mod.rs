@@ -88,8 +88,8 @@ pub struct ContactOutput {
     /// Net normal force magnitude along −n (N): repulsive positive.
     pub normal: f64,
     /// The larger of the two dashpot coefficients, max(c_n, c_t) (N·s/m): a bound on the
-    /// damping the contact applies along any direction, for the fibres' velocity
-    /// prediction (see `bodies::Fibres::advance`).
+    /// damping the contact applies along any direction, for the fibres' implicit damping
+    /// (see `bodies::Fibres::kick`).
     pub damping: f64,
 }
 

@@ -64,25 +64,36 @@ struct WrenchWindow<'a> {
     touched: Vec<u32>,
 }
 
+/// Element j's entry of a window: in `main` (the task's own range from `base`) or in
+/// `wrap` (slab 0, indexed from 0, for the wrapping slab's task).
+#[inline]
+fn slot<'s, T>(base: usize, main: &'s mut [T], wrap: &'s mut [T], j: usize) -> &'s mut T {
+    if j >= base && j - base < main.len() {
+        &mut main[j - base]
+    } else {
+        &mut wrap[j]
+    }
+}
+
+/// Splits the next window `start..end` off `rest`, which begins at element `offset`.
+fn take_window<'s, T>(rest: &mut &'s mut [T], offset: usize, start: usize, end: usize) -> &'s mut [T] {
+    let (_skip, tail) = std::mem::take(rest).split_at_mut(start - offset);
+    let (window, tail) = tail.split_at_mut(end - start);
+    *rest = tail;
+    window
+}
+
 impl WrenchWindow<'_> {
     /// Adds a contact's dashpot coefficient to element j's sum (j a fibre element).
     #[inline]
     fn add_damping(&mut self, j: usize, c: f64) {
-        if j >= self.base && j - self.base < self.damp_main.len() {
-            self.damp_main[j - self.base] += c;
-        } else {
-            self.damp_wrap[j] += c;
-        }
+        *slot(self.base, self.damp_main, self.damp_wrap, j) += c;
     }
 
     #[inline]
     fn get(&mut self, j: usize) -> &mut Wrench {
         self.touched.push(j as u32);
-        if j >= self.base && j - self.base < self.main.len() {
-            &mut self.main[j - self.base]
-        } else {
-            &mut self.wrap[j]
-        }
+        slot(self.base, self.main, self.wrap, j)
     }
 }
 
@@ -207,14 +218,9 @@ pub(crate) fn contact_forces(
         while s < n_slabs {
             let start = bounds[s];
             let end = bounds[(s + 2).min(n_slabs)];
-            let (_skip, tail) = std::mem::take(&mut rest).split_at_mut(start - offset);
-            let (main, tail) = tail.split_at_mut(end - start);
-            rest = tail;
+            let main = take_window(&mut rest, offset, start, end);
             let damp_main: &mut [f64] = if with_damping {
-                let (_skip, tail) = std::mem::take(&mut rest_d).split_at_mut(start - offset);
-                let (m, tail) = tail.split_at_mut(end - start);
-                rest_d = tail;
-                m
+                take_window(&mut rest_d, offset, start, end)
             } else {
                 &mut []
             };
