@@ -75,7 +75,15 @@ pub fn reverse_code(c: u8) -> u8 {
     (SHIFTS as u8 - 1) - c
 }
 
-/// One size level: sparse cells sorted by key.
+/// One size level: its cells, dense or sparse.
+///
+/// Dense (the usual case): every cell of the members' bounding box (the whole period along
+/// a periodic axis) is numbered, members are placed by a counting sort (no sort by key, no
+/// hashing) and their wrapped centres and radii are stored in cell order, so that the pair
+/// search reads candidates sequentially. Sparse, where the box holds more than
+/// [`DENSE_CELLS_PER_MEMBER`] cells per member (a few elements spread over a large domain)
+/// or a periodic axis has fewer than 3 cells: occupied cells only, sorted by key, found
+/// through a hash table.
 #[derive(Clone, Debug)]
 pub struct Level {
     /// Largest radius in the level (m).
@@ -87,7 +95,22 @@ pub struct Level {
     starts: Vec<u32>,
     items: Vec<u32>,
     table: CellTable,
+    dense: Option<Dense>,
 }
+
+/// The dense cells of a level: `Level::starts` then has one entry per cell (plus one).
+#[derive(Clone, Debug)]
+struct Dense {
+    /// Cells per axis.
+    dims: [i64; 3],
+    /// Period per axis (0 where not periodic).
+    period: DVec3,
+    /// Centre wrapped into the period and radius of each member, in cell order.
+    packed: Vec<[f64; 4]>,
+}
+
+/// Largest number of dense cells per member before a level is kept sparse.
+pub const DENSE_CELLS_PER_MEMBER: usize = 8;
 
 /// Open-addressing hash from a cell key to its index in `keys` (power-of-two capacity,
 /// load ≤ 1/2, linear probing). Lookups are deterministic; nothing iterates it.
@@ -144,7 +167,15 @@ const MASK: i64 = (1 << BITS) - 1;
 
 impl Level {
     /// Builds the level's cells for `members` (element indices), cell size ≥ `cell_size`.
-    pub fn build(space: &Space, pos: &[DVec3], members: &[u32], r_max: f64, cell_size: f64) -> Level {
+    pub fn build(
+        space: &Space,
+        pos: &[DVec3],
+        radius: &[f64],
+        members: &[u32],
+        r_max: f64,
+        cell_size: f64,
+        dense_limit: usize,
+    ) -> Level {
         let mut lo = DVec3::splat(f64::INFINITY);
         for &m in members {
             lo = lo.min(pos[m as usize]);
@@ -169,7 +200,11 @@ impl Level {
             starts: Vec::new(),
             items: Vec::new(),
             table: CellTable::default(),
+            dense: None,
         };
+        if level.build_dense(space, pos, radius, members, dense_limit) {
+            return level;
+        }
         let mut keyed: Vec<(u64, u32)> = members.iter().map(|&m| (level.key_of(pos[m as usize]), m)).collect();
         keyed.sort_unstable();
         level.items = keyed.iter().map(|&(_, m)| m).collect();
@@ -182,6 +217,143 @@ impl Level {
         level.starts.push(keyed.len() as u32);
         level.table = CellTable::new(&level.keys);
         level
+    }
+
+    /// Places the members in dense cells when the grid is small enough and every periodic
+    /// axis has at least 3 cells (so that the 27 neighbour offsets reach 27 different
+    /// cells); returns false, leaving the level untouched, otherwise.
+    fn build_dense(&mut self, space: &Space, pos: &[DVec3], radius: &[f64], members: &[u32], limit: usize) -> bool {
+        if members.is_empty() {
+            return false;
+        }
+        let mut dims = [0i64; 3];
+        let mut period = DVec3::ZERO;
+        for a in 0..3 {
+            if self.ncell[a] > 0 {
+                if self.ncell[a] < 3 {
+                    return false;
+                }
+                dims[a] = self.ncell[a];
+                period[a] = space.len[a];
+            } else {
+                let hi = members
+                    .iter()
+                    .map(|&m| pos[m as usize][a])
+                    .fold(f64::NEG_INFINITY, f64::max);
+                dims[a] = self.coord(a, hi) + 1;
+            }
+        }
+        let cells = dims
+            .iter()
+            .try_fold(1usize, |acc, &d| acc.checked_mul(d.max(1) as usize));
+        let cells = match cells {
+            Some(c) if limit > 0 && c <= limit.saturating_mul(members.len()).max(4096) => c,
+            _ => return false,
+        };
+        let index = |c: [i64; 3]| ((c[0] * dims[1] + c[1]) * dims[2] + c[2]) as usize;
+        let cell_of: Vec<u32> = members
+            .iter()
+            .map(|&m| {
+                let p = pos[m as usize];
+                let c = [0, 1, 2].map(|a| self.coord(a, p[a]).clamp(0, dims[a] - 1));
+                index(c) as u32
+            })
+            .collect();
+        let mut starts = vec![0u32; cells + 1];
+        for &c in &cell_of {
+            starts[c as usize + 1] += 1;
+        }
+        for c in 0..cells {
+            starts[c + 1] += starts[c];
+        }
+        let mut fill = starts.clone();
+        let mut items = vec![0u32; members.len()];
+        let mut packed = vec![[0.0; 4]; members.len()];
+        for (&m, &c) in members.iter().zip(&cell_of) {
+            let slot = &mut fill[c as usize];
+            let p = pos[m as usize];
+            let mut w = p;
+            for a in 0..3 {
+                if period[a] > 0.0 {
+                    w[a] = space.lo[a] + (p[a] - space.lo[a]).rem_euclid(period[a]);
+                }
+            }
+            items[*slot as usize] = m;
+            packed[*slot as usize] = [w.x, w.y, w.z, radius[m as usize]];
+            *slot += 1;
+        }
+        self.starts = starts;
+        self.items = items;
+        self.dense = Some(Dense { dims, period, packed });
+        true
+    }
+
+    /// True when the level's cells are dense (see [`Level`]).
+    #[inline]
+    pub fn is_dense(&self) -> bool {
+        self.dense.is_some()
+    }
+
+    /// Dense levels: calls `f(a, b)` (element indices, each pair once) for the pairs of
+    /// members in the cells `cells` and their half stencil whose wrapped centres are nearer
+    /// than r_a + r_b + skin, widened by a relative 1e-9 so that the caller's exact test on
+    /// the unwrapped positions decides at the cut.
+    pub fn for_each_close_pair(&self, cells: std::ops::Range<usize>, skin: f64, mut f: impl FnMut(u32, u32)) {
+        let Some(dense) = &self.dense else {
+            return;
+        };
+        let dims = dense.dims;
+        let packed = &dense.packed;
+        const WIDEN: f64 = 1.0 + 1e-9;
+        let close = |a: &[f64; 4], b: &[f64; 4], shift: DVec3| {
+            let d = DVec3::new(b[0], b[1], b[2]) + shift - DVec3::new(a[0], a[1], a[2]);
+            let cut = (a[3] + b[3] + skin) * WIDEN;
+            d.length_squared() < cut * cut
+        };
+        for c in cells {
+            let (lo, hi) = (self.starts[c] as usize, self.starts[c + 1] as usize);
+            if lo == hi {
+                continue;
+            }
+            for a in lo..hi {
+                for b in a + 1..hi {
+                    if close(&packed[a], &packed[b], DVec3::ZERO) {
+                        f(self.items[a], self.items[b]);
+                    }
+                }
+            }
+            let at = [
+                c as i64 / (dims[1] * dims[2]),
+                (c as i64 / dims[2]) % dims[1],
+                c as i64 % dims[2],
+            ];
+            'offsets: for &(dx, dy, dz) in &HALF_STENCIL {
+                let mut q = [at[0] + dx, at[1] + dy, at[2] + dz];
+                let mut shift = DVec3::ZERO;
+                for a in 0..3 {
+                    if q[a] < 0 || q[a] >= dims[a] {
+                        if dense.period[a] == 0.0 {
+                            continue 'offsets;
+                        }
+                        // One cell past an end of the period: the neighbour's image lies a
+                        // period beyond its wrapped centre.
+                        let below = q[a] < 0;
+                        q[a] += if below { dims[a] } else { -dims[a] };
+                        shift[a] = if below { -dense.period[a] } else { dense.period[a] };
+                    }
+                }
+                let k = ((q[0] * dims[1] + q[1]) * dims[2] + q[2]) as usize;
+                let (klo, khi) = (self.starts[k] as usize, self.starts[k + 1] as usize);
+                for a in lo..hi {
+                    let pa = &packed[a];
+                    for b in klo..khi {
+                        if close(pa, &packed[b], shift) {
+                            f(self.items[a], self.items[b]);
+                        }
+                    }
+                }
+            }
+        }
     }
 
     #[inline]
@@ -226,6 +398,27 @@ impl Level {
                 c
             }
         };
+        if let Some(dense) = &self.dense {
+            let dims = dense.dims;
+            for a in 0..3 {
+                if self.ncell[a] == 0 {
+                    ranges[a] = [ranges[a][0].max(0), ranges[a][1].min(dims[a] - 1)];
+                }
+            }
+            for cx in ranges[0][0]..=ranges[0][1] {
+                let x = wrap(0, cx);
+                for cy in ranges[1][0]..=ranges[1][1] {
+                    let y = wrap(1, cy);
+                    for cz in ranges[2][0]..=ranges[2][1] {
+                        let k = ((x * dims[1] + y) * dims[2] + wrap(2, cz)) as usize;
+                        for &j in &self.items[self.starts[k] as usize..self.starts[k + 1] as usize] {
+                            f(j);
+                        }
+                    }
+                }
+            }
+            return;
+        }
         for cx in ranges[0][0]..=ranges[0][1] {
             let x = wrap(0, cx);
             for cy in ranges[1][0]..=ranges[1][1] {
@@ -241,13 +434,13 @@ impl Level {
         }
     }
 
-    /// Number of occupied cells.
+    /// Number of cells: the occupied ones of a sparse level, all of a dense one.
     #[inline]
     pub fn cell_count(&self) -> usize {
-        self.keys.len()
+        self.starts.len().saturating_sub(1)
     }
 
-    /// Members of occupied cell `c` (an index below [`Level::cell_count`]).
+    /// Members of cell `c` (an index below [`Level::cell_count`]).
     #[inline]
     pub fn cell_members(&self, c: usize) -> &[u32] {
         &self.items[self.starts[c] as usize..self.starts[c + 1] as usize]
@@ -259,6 +452,7 @@ impl Level {
     /// every pair of members closer than the cell size is met once: in one cell, or in c
     /// and a listed cell.
     pub fn neighbour_cells(&self, c: usize, out: &mut [usize; 27]) -> usize {
+        debug_assert!(self.dense.is_none(), "sparse levels only");
         let key = self.keys[c];
         let at = [
             (key >> (2 * BITS)) as i64 & MASK,
@@ -318,6 +512,7 @@ impl Level {
             + self.starts.capacity() * 4
             + self.items.capacity() * 4
             + self.table.slots.capacity() * 16
+            + self.dense.as_ref().map_or(0, |d| d.packed.capacity() * 32)
     }
 }
 

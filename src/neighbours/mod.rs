@@ -22,7 +22,7 @@ use grid::{assign_levels, reverse_code, shift_code, Level, Space};
 use rayon::prelude::*;
 
 /// The half neighbour list in CSR form, with history and slab bounds.
-#[derive(Clone, Debug, Default)]
+#[derive(Clone, Debug)]
 pub struct NeighbourList {
     /// Row i holds entries `row_start[i]..row_start[i+1]`.
     pub row_start: Vec<u32>,
@@ -41,6 +41,25 @@ pub struct NeighbourList {
     /// History to use at the next build instead of the current rows' (after elements were
     /// removed or a state was loaded): sorted (pair key, history as seen from the lower tag).
     pub pending: Option<Vec<(u64, ContactHistory)>>,
+    /// Largest number of cells per member for which a level's grid is dense
+    /// ([`grid::DENSE_CELLS_PER_MEMBER`]; 0 keeps every level sparse, for tests).
+    pub dense_cells_per_member: usize,
+}
+
+impl Default for NeighbourList {
+    fn default() -> Self {
+        NeighbourList {
+            row_start: Vec::new(),
+            other: Vec::new(),
+            shift: Vec::new(),
+            hist: Vec::new(),
+            slab_bounds: Vec::new(),
+            wraps: false,
+            builds: 0,
+            pending: None,
+            dense_cells_per_member: grid::DENSE_CELLS_PER_MEMBER,
+        }
+    }
 }
 
 /// Inputs of a build that describe the elements (already sorted by slab).
@@ -81,7 +100,15 @@ impl NeighbourList {
         let levels: Vec<Level> = (0..r_max.len())
             .map(|l| {
                 let members: Vec<u32> = (0..n as u32).filter(|&i| level_of[i as usize] as usize == l).collect();
-                Level::build(&input.space, input.pos, &members, r_max[l], 2.0 * r_max[l] + input.skin)
+                Level::build(
+                    &input.space,
+                    input.pos,
+                    input.radius,
+                    &members,
+                    r_max[l],
+                    2.0 * r_max[l] + input.skin,
+                    self.dense_cells_per_member,
+                )
             })
             .collect();
 
@@ -116,6 +143,17 @@ impl NeighbourList {
         let mut found: Vec<Vec<(u32, u32, u8)>> = Vec::new();
         for level in &levels {
             let cells = level.cell_count();
+            if level.is_dense() {
+                found.par_extend((0..cells.div_ceil(CELLS)).into_par_iter().map(|c| {
+                    let mut out = Vec::new();
+                    level.for_each_close_pair(c * CELLS..((c + 1) * CELLS).min(cells), input.skin, |x, y| {
+                        let (i, j) = if x < y { (x, y) } else { (y, x) };
+                        test(i as usize, j as usize, &mut out);
+                    });
+                    out
+                }));
+                continue;
+            }
             found.par_extend((0..cells.div_ceil(CELLS)).into_par_iter().map(|c| {
                 let mut out = Vec::new();
                 let mut near = [0usize; 27];
@@ -314,4 +352,121 @@ fn slab_bounds(slab: &[u32], slabs: usize) -> Vec<usize> {
     }
     b[slabs] = slab.len();
     b
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::particles::NO_BODY;
+    use crate::rng::Rng;
+
+    /// Every pair within r_i + r_j + skin at its nearest image, stored once in its owner's
+    /// row with the image code, by testing all n² pairs.
+    fn brute_force(input: &BuildInput) -> Vec<(u32, u32, u8)> {
+        let n = input.pos.len();
+        let mut out = Vec::new();
+        let l = input.space.len;
+        for i in 0..n {
+            for j in i + 1..n {
+                if !pairable(input, i, j) {
+                    continue;
+                }
+                let d = input.pos[j] - input.pos[i];
+                let k = input.space.image(d);
+                let dd = d + DVec3::new(k[0] as f64 * l.x, k[1] as f64 * l.y, k[2] as f64 * l.z);
+                let cut = input.radius[i] + input.radius[j] + input.skin;
+                if dd.length_squared() < cut * cut {
+                    let code = shift_code(k);
+                    if owns(input, i, j) {
+                        out.push((i as u32, j as u32, code));
+                    } else {
+                        out.push((j as u32, i as u32, reverse_code(code)));
+                    }
+                }
+            }
+        }
+        out.sort_unstable();
+        out
+    }
+
+    fn entries(nl: &NeighbourList) -> Vec<(u32, u32, u8)> {
+        let mut out = Vec::new();
+        for i in 0..nl.row_start.len() - 1 {
+            for k in nl.row_start[i] as usize..nl.row_start[i + 1] as usize {
+                out.push((i as u32, nl.other[k], nl.shift[k]));
+            }
+        }
+        out
+    }
+
+    /// A random mix of 5 µm and 15–35 µm elements (two grid levels), some fixed, some
+    /// outside the periodic box by up to 20 µm (as fibre elements of a fibre whose centre is
+    /// inside), sorted by slab; built with dense and with sparse cells, and compared with
+    /// the brute-force list entry by entry.
+    fn check(periodic: [bool; 3], len: DVec3, n: usize, seed: u64) {
+        let mut rng = Rng::new(seed);
+        let lo = DVec3::new(-1e-4, 2e-4, 0.0);
+        let mut pos: Vec<DVec3> = (0..n)
+            .map(|_| {
+                let mut p = lo + DVec3::new(rng.uniform() * len.x, rng.uniform() * len.y, rng.uniform() * len.z);
+                if rng.uniform() < 0.1 {
+                    p.x += rng.range(-20e-6, 20e-6);
+                }
+                p
+            })
+            .collect();
+        let radius: Vec<f64> = (0..n)
+            .map(|_| {
+                if rng.uniform() < 0.5 {
+                    5e-6
+                } else {
+                    rng.range(15e-6, 35e-6)
+                }
+            })
+            .collect();
+        let fixed: Vec<bool> = (0..n).map(|_| rng.uniform() < 0.2).collect();
+        let skin = 3e-6;
+        let slabs = 4usize;
+        let slab_w = len.x / slabs as f64;
+        let slab_of = |x: f64| ((((x - lo.x) / slab_w).floor().max(0.0)) as usize).min(slabs - 1) as u32;
+        pos.sort_by(|a, b| slab_of(a.x).cmp(&slab_of(b.x)));
+        let slab: Vec<u32> = pos.iter().map(|p| slab_of(p.x)).collect();
+        let tag: Vec<u32> = (0..n as u32).collect();
+        let body = vec![NO_BODY; n];
+        let input = BuildInput {
+            pos: &pos,
+            radius: &radius,
+            tag: &tag,
+            body: &body,
+            fixed: &fixed,
+            slab: &slab,
+            slabs,
+            space: Space { lo, len, periodic },
+            skin,
+        };
+        let expected = brute_force(&input);
+        assert!(
+            expected.len() > n / 2,
+            "too few pairs ({}) to test anything",
+            expected.len()
+        );
+        for dense in [grid::DENSE_CELLS_PER_MEMBER, 0] {
+            let mut nl = NeighbourList {
+                dense_cells_per_member: dense,
+                ..Default::default()
+            };
+            nl.rebuild(&input, &tag);
+            assert_eq!(entries(&nl), expected, "periodic {periodic:?}, dense limit {dense}");
+        }
+    }
+
+    #[test]
+    fn dense_and_sparse_grids_find_every_pair_once() {
+        let len = DVec3::new(0.6e-3, 0.45e-3, 0.3e-3);
+        check([true, true, false], len, 3000, 1);
+        check([false, false, false], len, 3000, 2);
+        check([true, true, true], len, 3000, 3);
+        // Periodic y only 2.5 cells of the coarse level wide: the sparse path throughout.
+        check([true, true, false], DVec3::new(0.6e-3, 0.19e-3, 0.3e-3), 1500, 4);
+    }
 }

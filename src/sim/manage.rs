@@ -125,6 +125,11 @@ impl Simulation {
     /// Removes every body whose centre of mass is outside [x_min, x_max] (whole fibres,
     /// never loose elements); returns what was removed. Contact history of the rest is kept.
     pub fn remove_outside_x(&mut self, x_min: f64, x_max: f64) -> Removed {
+        let pool = self.pool.clone();
+        pool.install(|| self.remove_outside_x_in_pool(x_min, x_max))
+    }
+
+    fn remove_outside_x_in_pool(&mut self, x_min: f64, x_max: f64) -> Removed {
         let mut removed = Removed::default();
         let out_of = |x: f64| x < x_min || x > x_max;
         let e = &self.elements;

@@ -434,6 +434,11 @@ impl Simulation {
 
     /// Sorts elements, builds neighbour lists and computes the initial forces.
     pub fn prepare(&mut self) -> Result<(), SimError> {
+        let pool = self.pool.clone();
+        pool.install(|| self.prepare_in_pool())
+    }
+
+    fn prepare_in_pool(&mut self) -> Result<(), SimError> {
         let range = 2.0 * self.max_radius() + self.cfg.skin_m;
         let longest = self.fibres.half_extent_m.iter().copied().fold(0.0, f64::max);
         // Unique minimum images need two interaction ranges; a fibre must not reach its own
@@ -545,6 +550,8 @@ impl Simulation {
         };
         // Bodies stay contiguous and in axial (tag) order: group by body, then tag.
         let mut order: Vec<(u32, u64, u64, u32, u32)> = (0..n)
+            .into_par_iter()
+            .with_min_len(4096)
             .map(|i| {
                 let p = reference(i);
                 let group = if e.body[i] == NO_BODY {
