@@ -9,10 +9,11 @@ use glam::DVec3;
 use rayon::prelude::*;
 
 /// Read-only element data a force task needs.
+///
+/// The half-step velocities v_{n+½}, ω_{n+½} are not here: each task reads them through its
+/// window ([`Window`]), since its second-phase task also kicks them to v_{n+1}.
 pub(crate) struct ElementView<'a> {
     pub pos: &'a [DVec3],
-    pub vel_half: &'a [DVec3],
-    pub omega_half: &'a [DVec3],
     /// Stored predicted velocities: read for fibre elements, and for every element when
     /// `stored` (the forces of `prepare`, before any step has predicted them).
     pub vel_pred: &'a [DVec3],
@@ -37,7 +38,7 @@ impl ElementView<'_> {
     /// for a free sphere recomputed with `advance`'s arithmetic (the same bits it used to
     /// store), zero for a fixed or frozen one, stored for a fibre element.
     #[inline]
-    fn pred(&self, i: usize) -> (DVec3, DVec3) {
+    fn pred(&self, win: &Window, i: usize) -> (DVec3, DVec3) {
         if self.stored || self.body[i] != crate::particles::NO_BODY {
             (self.vel_pred[i], self.omega_pred[i])
         } else if !self.movable[i] {
@@ -46,16 +47,26 @@ impl ElementView<'_> {
             let wr = &self.wrench_prev[i];
             let dv = (wr.force * self.inv_mass[i] + self.g) * self.half;
             let dw = wr.torque * (self.inv_inertia[i] * self.half);
-            (self.vel_half[i] + dv, self.omega_half[i] + dw)
+            let (v, w) = win.half_step(i);
+            (v + dv, w + dw)
         }
     }
 }
 
-/// Mutable wrench storage of one task: its own range plus, for the wrapping slab, slab 0.
-struct WrenchWindow<'a> {
+/// The elements one task may touch: its own range plus, for the wrapping slab, slab 0 —
+/// their wrenches (written), half-step velocities (read, and kicked by a second-phase task)
+/// and, with fibres, summed dashpot coefficients.
+struct Window<'a> {
     base: usize,
     main: &'a mut [Wrench],
     wrap: &'a mut [Wrench],
+    vel_main: &'a mut [DVec3],
+    vel_wrap: &'a mut [DVec3],
+    omega_main: &'a mut [DVec3],
+    omega_wrap: &'a mut [DVec3],
+    /// The same ranges of the wrench marks: set where the task writes a wrench.
+    mark_main: &'a mut [bool],
+    mark_wrap: &'a mut [bool],
     /// The same ranges of the fibre elements' summed dashpot coefficients (empty without
     /// fibres).
     damp_main: &'a mut [f64],
@@ -75,15 +86,78 @@ fn slot<'s, T>(base: usize, main: &'s mut [T], wrap: &'s mut [T], j: usize) -> &
     }
 }
 
-/// Splits the next window `start..end` off `rest`, which begins at element `offset`.
-fn take_window<'s, T>(rest: &mut &'s mut [T], offset: usize, start: usize, end: usize) -> &'s mut [T] {
-    let (_skip, tail) = std::mem::take(rest).split_at_mut(start - offset);
-    let (window, tail) = tail.split_at_mut(end - start);
-    *rest = tail;
-    window
+/// [`slot`] for reading.
+#[inline]
+fn read<T: Copy>(base: usize, main: &[T], wrap: &[T], j: usize) -> T {
+    if j >= base && j - base < main.len() {
+        main[j - base]
+    } else {
+        wrap[j]
+    }
 }
 
-impl WrenchWindow<'_> {
+/// The windows of one phase's tasks over one per-element array, in task order: for the
+/// task of slab s (s = phase, phase + 2, …) its own range, slabs s and s + 1, and for the
+/// wrapping slab's task of the second phase also slab 0 (else an empty slice). An empty
+/// array (the dashpot sums without fibres) gives empty windows.
+fn phase_windows<'a, T>(
+    data: &'a mut [T],
+    (bounds, phase, wraps): (&[usize], usize, bool),
+) -> Vec<(&'a mut [T], &'a mut [T])> {
+    let n_slabs = bounds.len() - 1;
+    let mut out = Vec::with_capacity(n_slabs / 2 + 1);
+    if data.is_empty() {
+        let mut s = phase;
+        while s < n_slabs {
+            out.push((<&mut [T]>::default(), <&mut [T]>::default()));
+            s += 2;
+        }
+        return out;
+    }
+    let mut rest = data;
+    let mut offset = 0;
+    let mut wrap_part: &mut [T] = &mut [];
+    if phase == 1 && wraps {
+        let (w0, tail) = rest.split_at_mut(bounds[1]);
+        wrap_part = w0;
+        rest = tail;
+        offset = bounds[1];
+    }
+    let mut s = phase;
+    while s < n_slabs {
+        let (start, end) = (bounds[s], bounds[(s + 2).min(n_slabs)]);
+        let (_skip, tail) = std::mem::take(&mut rest).split_at_mut(start - offset);
+        let (main, tail) = tail.split_at_mut(end - start);
+        rest = tail;
+        offset = end;
+        let wrap = if wraps && s == n_slabs - 1 {
+            std::mem::take(&mut wrap_part)
+        } else {
+            &mut []
+        };
+        out.push((main, wrap));
+        s += 2;
+    }
+    out
+}
+
+impl Window<'_> {
+    /// v_{n+½} and ω_{n+½} of element j.
+    #[inline]
+    fn half_step(&self, j: usize) -> (DVec3, DVec3) {
+        (
+            read(self.base, self.vel_main, self.vel_wrap, j),
+            read(self.base, self.omega_main, self.omega_wrap, j),
+        )
+    }
+
+    /// Second half kick of the window's free spheres, once every contribution to their
+    /// wrenches is in.
+    fn kick_spheres(&mut self, v: &ElementView) {
+        kick_part(v, self.base, self.main, self.mark_main, self.vel_main, self.omega_main);
+        kick_part(v, 0, self.wrap, self.mark_wrap, self.vel_wrap, self.omega_wrap);
+    }
+
     /// Adds a contact's dashpot coefficient to element j's sum (j a fibre element).
     #[inline]
     fn add_damping(&mut self, j: usize, c: f64) {
@@ -93,6 +167,7 @@ impl WrenchWindow<'_> {
     #[inline]
     fn get(&mut self, j: usize) -> &mut Wrench {
         self.touched.push(j as u32);
+        *slot(self.base, self.mark_main, self.mark_wrap, j) = true;
         slot(self.base, self.main, self.wrap, j)
     }
 }
@@ -126,12 +201,25 @@ pub(crate) struct WallLoad {
 /// summed in task order (so independent of the thread count), and the indices of the
 /// wrenches written (every other one is +0).
 ///
+/// `vel`, `omega`: the half-step velocities the laws read. With `kick`, every free sphere's
+/// are then kicked to the end of the step, v ← v + ½Δt a_{n+1}: by the second-phase task
+/// whose window holds it, as soon as its wrench is complete (the task's data still in
+/// cache), and for slab 0 of a list that does not wrap (complete after the first phase)
+/// after the pass.
+///
+/// `mark`: all false on entry; set at every wrench written (the others stay +0).
+///
 /// `nonzero`: when known, the only indices at which `wrench` may hold anything but +0
 /// (they alone are zeroed); `None` zeroes it all.
+#[allow(clippy::too_many_arguments)]
 pub(crate) fn contact_forces(
     pass: &PairPass,
     nl: &mut NeighbourList,
     wrench: &mut [Wrench],
+    vel: &mut [DVec3],
+    omega: &mut [DVec3],
+    mark: &mut [bool],
+    kick: bool,
     damping: &mut [f64],
     wall_hist: &mut [ContactHistory],
     wall_touch: &mut [bool],
@@ -143,6 +231,9 @@ pub(crate) fn contact_forces(
     let n_slabs = nl.slab_bounds.len().saturating_sub(1);
     if n_slabs == 0 {
         wrench.fill(Wrench::default());
+        if kick {
+            kick_range(pass, wrench, mark, vel, omega, 0);
+        }
         return (wall_total, written);
     }
     let zero_all = match nonzero {
@@ -191,54 +282,38 @@ pub(crate) fn contact_forces(
     for phase in 0..2 {
         type Task<'t> = (
             usize,
-            WrenchWindow<'t>,
+            Window<'t>,
             &'t mut [ContactHistory],
             &'t mut [ContactHistory],
             &'t mut [bool],
         );
         let mut tasks: Vec<Task> = Vec::new();
-        let mut rest: &mut [Wrench] = &mut *wrench;
-        let with_damping = !damping.is_empty();
-        let mut rest_d: &mut [f64] = &mut *damping;
-        let mut offset = 0usize;
-        let mut wrap_part: &mut [Wrench] = &mut [];
-        let mut wrap_part_d: &mut [f64] = &mut [];
-        if phase == 1 && wraps {
-            let (w0, tail) = rest.split_at_mut(bounds[1]);
-            wrap_part = w0;
-            rest = tail;
-            if with_damping {
-                let (d0, tail) = rest_d.split_at_mut(bounds[1]);
-                wrap_part_d = d0;
-                rest_d = tail;
-            }
-            offset = bounds[1];
-        }
+        let layout = (&bounds[..], phase, wraps);
+        let mut wrenches = phase_windows(&mut *wrench, layout).into_iter();
+        let mut vels = phase_windows(&mut *vel, layout).into_iter();
+        let mut omegas = phase_windows(&mut *omega, layout).into_iter();
+        let mut marks = phase_windows(&mut *mark, layout).into_iter();
+        let mut damps = phase_windows(&mut *damping, layout).into_iter();
         let mut s = phase;
         while s < n_slabs {
-            let start = bounds[s];
-            let end = bounds[(s + 2).min(n_slabs)];
-            let main = take_window(&mut rest, offset, start, end);
-            let damp_main: &mut [f64] = if with_damping {
-                take_window(&mut rest_d, offset, start, end)
-            } else {
-                &mut []
-            };
-            offset = end;
-            let last = wraps && s == n_slabs - 1;
-            let wrap: &mut [Wrench] = if last { std::mem::take(&mut wrap_part) } else { &mut [] };
-            let damp_wrap: &mut [f64] = if last {
-                std::mem::take(&mut wrap_part_d)
-            } else {
-                &mut []
-            };
+            let (main, wrap) = wrenches.next().expect("one window per task");
+            let (vel_main, vel_wrap) = vels.next().expect("one window per task");
+            let (omega_main, omega_wrap) = omegas.next().expect("one window per task");
+            let (mark_main, mark_wrap) = marks.next().expect("one window per task");
+            let (damp_main, damp_wrap) = damps.next().expect("one window per task");
             if let (Some(h), Some(wh), Some(wt)) = (slab_hist[s].take(), slab_walls[s].take(), slab_touch[s].take()) {
                 tasks.push((
                     s,
-                    WrenchWindow {
-                        base: start,
+                    Window {
+                        base: bounds[s],
                         main,
                         wrap,
+                        vel_main,
+                        vel_wrap,
+                        omega_main,
+                        omega_wrap,
+                        mark_main,
+                        mark_wrap,
                         damp_main,
                         damp_wrap,
                         touched: Vec::new(),
@@ -275,6 +350,11 @@ pub(crate) fn contact_forces(
                         wt[k] = element_walls(pass, i, &mut wh[k * nw..(k + 1) * nw], wt[k], &mut win, &mut on_walls);
                     }
                 }
+                if phase == 1 && kick {
+                    // Every contribution to this window is in: the first-phase tasks of
+                    // slabs s − 1 and s + 1 are done, and no other task adds to them.
+                    win.kick_spheres(&pass.view);
+                }
                 (on_walls, win.touched)
             })
             .collect();
@@ -286,18 +366,61 @@ pub(crate) fn contact_forces(
             }
         }
     }
+    if kick && !wraps {
+        // Slab 0 is in no second-phase window; its wrenches were complete after the first.
+        let end = bounds[1];
+        kick_range(
+            pass,
+            &wrench[..end],
+            &mark[..end],
+            &mut vel[..end],
+            &mut omega[..end],
+            0,
+        );
+    }
     (wall_total, written)
 }
 
+/// Second half kick, v ← v + ½Δt a_{n+1}, of the free spheres among elements
+/// `first..first + vel.len()`. An unmarked wrench is +0 and is not read: the gravity
+/// increment it gives, (+0·(1/m) + g)·½Δt, is used instead (and +0 is still added to ω, so
+/// that −0 becomes +0 as the full update would make it).
 #[inline]
-fn slab_rows(
-    pass: &PairPass,
-    i: usize,
-    others: &[u32],
-    shifts: &[u8],
-    hist: &mut [ContactHistory],
-    win: &mut WrenchWindow,
-) {
+fn kick_part(v: &ElementView, first: usize, wrench: &[Wrench], mark: &[bool], vel: &mut [DVec3], omega: &mut [DVec3]) {
+    let dv0 = (DVec3::ZERO + v.g) * v.half;
+    let len = vel.len();
+    let r = first..first + len;
+    let (body, movable) = (&v.body[r.clone()], &v.movable[r.clone()]);
+    let (inv_mass, inv_inertia) = (&v.inv_mass[r.clone()], &v.inv_inertia[r]);
+    let (wrench, mark, omega) = (&wrench[..len], &mark[..len], &mut omega[..len]);
+    for k in 0..len {
+        if body[k] == crate::particles::NO_BODY && movable[k] {
+            if mark[k] {
+                let wr = &wrench[k];
+                vel[k] += (wr.force * inv_mass[k] + v.g) * v.half;
+                omega[k] += wr.torque * (inv_inertia[k] * v.half);
+            } else {
+                vel[k] += dv0;
+                omega[k] += DVec3::ZERO;
+            }
+        }
+    }
+}
+
+/// [`kick_part`] for elements `first..first + vel.len()`, in parallel chunks.
+fn kick_range(pass: &PairPass, wrench: &[Wrench], mark: &[bool], vel: &mut [DVec3], omega: &mut [DVec3], first: usize) {
+    const CHUNK: usize = 1024;
+    vel.par_chunks_mut(CHUNK)
+        .zip(omega.par_chunks_mut(CHUNK))
+        .zip(wrench.par_chunks(CHUNK).zip(mark.par_chunks(CHUNK)))
+        .enumerate()
+        .for_each(|(c, ((vel, omega), (wrench, mark)))| {
+            kick_part(&pass.view, first + c * CHUNK, wrench, mark, vel, omega)
+        });
+}
+
+#[inline]
+fn slab_rows(pass: &PairPass, i: usize, others: &[u32], shifts: &[u8], hist: &mut [ContactHistory], win: &mut Window) {
     if others.is_empty() {
         // Nothing to add: the wrench was zeroed and x + 0 = x for every value it can hold
         // (a sum started at +0 is never −0), so skipping the add leaves the bits unchanged.
@@ -309,6 +432,7 @@ fn slab_rows(
     let with_damping = !win.damp_main.is_empty();
     let fibre_i = v.body[i] != crate::particles::NO_BODY;
     let mut acc_damping = 0.0;
+    let mut any = false;
     for ((&j, &code), h) in others.iter().zip(shifts).zip(hist.iter_mut()) {
         let j = j as usize;
         let d = v.pos[j] + pass.shifts[code as usize] - pi;
@@ -324,8 +448,8 @@ fn slab_rows(
         if dist2 == 0.0 {
             continue; // coincident centres: no defined normal this step
         }
-        let (vi, wi) = v.pred(i);
-        let (vj, oj) = v.pred(j);
+        let (vi, wi) = v.pred(win, i);
+        let (vj, oj) = v.pred(win, j);
         let (mi, ii, mat_i) = (v.mass[i], v.inv_inertia[i], v.material[i]);
         let dist = dist2.sqrt();
         let n = d / dist;
@@ -333,8 +457,8 @@ fn slab_rows(
         let li = ri - 0.5 * overlap;
         let lj = rj - 0.5 * overlap;
         let v_rel = (vi + wi.cross(n * li)) - (vj - oj.cross(n * lj));
-        let v_rel_half =
-            (v.vel_half[i] + v.omega_half[i].cross(n * li)) - (v.vel_half[j] - v.omega_half[j].cross(n * lj));
+        let ((vhi, whi), (vhj, whj)) = (win.half_step(i), win.half_step(j));
+        let v_rel_half = (vhi + whi.cross(n * li)) - (vhj - whj.cross(n * lj));
         let params: &PairParams = pass.pairs.get(mat_i, v.material[j]);
         let input = ContactInput {
             normal: n,
@@ -347,6 +471,7 @@ fn slab_rows(
             inv_inertia_sum: ii + v.inv_inertia[j],
         };
         if let Some(out) = resolve(&input, params, pass.model, pass.dt, h) {
+            any = true;
             let t_i = (n * li).cross(out.tangential) + out.rolling_torque;
             let t_j = (n * lj).cross(out.tangential) - out.rolling_torque;
             acc.force += out.force;
@@ -361,6 +486,10 @@ fn slab_rows(
                 }
             }
         }
+    }
+    if !any {
+        // Nothing to add (see above): the wrench stays unwritten and unmarked.
+        return;
     }
     let wi_ = win.get(i);
     wi_.force += acc.force;
@@ -382,7 +511,7 @@ fn element_walls(
     i: usize,
     hist: &mut [ContactHistory],
     touched: bool,
-    win: &mut WrenchWindow,
+    win: &mut Window,
     on_walls: &mut [WallLoad],
 ) -> bool {
     let v = &pass.view;
@@ -408,9 +537,10 @@ fn element_walls(
         }
         near = true;
         let li = ri - 0.5 * c.overlap;
-        let (vi, wi) = v.pred(i);
+        let (vi, wi) = v.pred(win, i);
         let v_rel = vi + wi.cross(c.normal * li) - c.surface_velocity;
-        let v_rel_half = v.vel_half[i] + v.omega_half[i].cross(c.normal * li) - c.surface_velocity;
+        let (vhi, whi) = win.half_step(i);
+        let v_rel_half = vhi + whi.cross(c.normal * li) - c.surface_velocity;
         let input = ContactInput {
             normal: c.normal,
             overlap: c.overlap,

@@ -104,9 +104,9 @@ pub struct Simulation {
     /// re-sorts them). Lets the pass zero only those of the buffer it reuses.
     wrench_nonzero: Option<Vec<u32>>,
     wrench_prev_nonzero: Option<Vec<u32>>,
-    /// Per element: false only when `elements.wrench` is +0 there (set from
-    /// `wrench_nonzero` after each force pass; all true after a build). The kicks skip
-    /// reading a +0 wrench and use the gravity increment it gives.
+    /// Per element: false only when `elements.wrench` is +0 there (set by the force pass
+    /// where it writes; all true after a build). The kicks skip reading a +0 wrench and use
+    /// the gravity increment it gives.
     wrench_mark: Vec<bool>,
     pub(crate) tag_index: Vec<u32>,
     pub(crate) next_tag: u32,
@@ -621,8 +621,6 @@ impl Simulation {
         let nonzero = self.wrench_nonzero.take();
         let view = ElementView {
             pos: &e.pos,
-            vel_half: &e.vel,
-            omega_half: &e.omega,
             vel_pred: &e.vel_pred,
             omega_pred: &e.omega_pred,
             stored,
@@ -649,6 +647,7 @@ impl Simulation {
         };
         let nl = &mut self.nl;
         let wrench = &mut e.wrench;
+        let (vel, omega) = (&mut e.vel, &mut e.omega);
         let wall_hist = &mut e.wall_hist;
         if self.wall_touch.len() != e.pos.len() {
             self.wall_touch = vec![true; e.pos.len()];
@@ -663,17 +662,19 @@ impl Simulation {
             damping.fill(0.0);
         }
         let t0 = std::time::Instant::now();
-        let (loads, written) = self
-            .pool
-            .install(|| forces::contact_forces(&pass, nl, wrench, damping, wall_hist, wall_touch, nonzero));
-        let n = self.elements.len();
+        // The marks described the buffer now in `wrench_prev`: clear them; the pass sets
+        // those of the wrenches it writes.
+        let n = e.pos.len();
+        let mark = &mut self.wrench_mark;
         match &self.wrench_prev_nonzero {
-            Some(old) if self.wrench_mark.len() == n => old.iter().for_each(|&k| self.wrench_mark[k as usize] = false),
-            _ => self.wrench_mark = vec![false; n],
+            Some(old) if mark.len() == n => old.iter().for_each(|&k| mark[k as usize] = false),
+            _ => *mark = vec![false; n],
         }
-        for &k in &written {
-            self.wrench_mark[k as usize] = true;
-        }
+        let (loads, written) = self.pool.install(|| {
+            forces::contact_forces(
+                &pass, nl, wrench, vel, omega, mark, !stored, damping, wall_hist, wall_touch, nonzero,
+            )
+        });
         self.wrench_nonzero = Some(written);
         self.timings.forces_s += t0.elapsed().as_secs_f64();
         self.wall_force_n = loads.iter().map(|l| l.force).collect();
@@ -732,22 +733,17 @@ impl Simulation {
             *w += 0.5 * (p0 + p1) * dt;
         }
         let t_kick = std::time::Instant::now();
-        let e = &mut self.elements;
-        let movable = &self.movable;
-        if self.wrench_mark.len() != e.len() {
-            self.wrench_mark = vec![true; e.len()];
-        }
-        let mark = &self.wrench_mark;
-        let fibres = &mut self.fibres;
-        let damping = &self.fibre_damping;
-        self.pool.install(|| {
-            kick(e, movable, mark, g, half);
-            if !fibres.is_empty() {
+        if !self.fibres.is_empty() {
+            // Free spheres were kicked in the force pass; fibres need their whole wrench.
+            let e = &mut self.elements;
+            let fibres = &mut self.fibres;
+            let damping = &self.fibre_damping;
+            self.pool.install(|| {
                 fibres.gather(&e.wrench, &e.pos, damping, &e.axial_offset_m, &e.radius);
                 fibres.kick(g, half);
                 sync_fibre_elements(e, fibres, false);
-            }
-        });
+            });
+        }
         self.timings.integrate_s += t_kick.elapsed().as_secs_f64();
         self.time_s += dt;
         self.steps += 1;
@@ -989,35 +985,4 @@ fn sync_fibre_elements(e: &mut Elements, f: &Fibres, with_pred: bool) -> f64 {
             worst
         })
         .reduce(|| 0.0, f64::max)
-}
-
-/// Second half kick of free spheres: v ← v + ½Δt a_{n+1}.
-fn kick(e: &mut Elements, movable: &[bool], mark: &[bool], g: DVec3, half: f64) {
-    // What a +0 wrench gives (see `advance`); the +0 angular increment is still added, so
-    // that −0 becomes +0 as before.
-    let dv0 = (DVec3::ZERO + g) * half;
-    e.vel
-        .par_chunks_mut(CHUNK)
-        .zip(e.omega.par_chunks_mut(CHUNK))
-        .enumerate()
-        .for_each(|(c, (vel, omega))| {
-            let base = c * CHUNK;
-            let len = vel.len();
-            let r = base..base + len;
-            let (body, movable, wrench) = (&e.body[r.clone()], &movable[r.clone()], &e.wrench[r.clone()]);
-            let mark = &mark[r.clone()];
-            let (inv_mass, inv_inertia, omega) = (&e.inv_mass[r.clone()], &e.inv_inertia[r], &mut omega[..len]);
-            for k in 0..len {
-                if body[k] == NO_BODY && movable[k] {
-                    if mark[k] {
-                        let wr = &wrench[k];
-                        vel[k] += (wr.force * inv_mass[k] + g) * half;
-                        omega[k] += wr.torque * (inv_inertia[k] * half);
-                    } else {
-                        vel[k] += dv0;
-                        omega[k] += DVec3::ZERO;
-                    }
-                }
-            }
-        });
 }
