@@ -179,6 +179,9 @@ pub struct BenchResult {
     pub element_steps_per_s: f64,
     /// 2 × particle–particle contacts / elements at the end (walls excluded).
     pub contacts_per_element: f64,
+    /// Neighbour-list entries (pairs within r_i + r_j + skin, walls excluded) / elements at
+    /// the end: what the force pass tests each step.
+    pub neighbour_pairs_per_element: f64,
     /// Height of the centre of mass at the end (m).
     pub centre_of_mass_z_m: f64,
     /// Heap bytes per element held by state, neighbour lists and history at the end.
@@ -238,6 +241,7 @@ pub fn run_settle(
         wall_s,
         element_steps_per_s: n as f64 * steps as f64 / wall_s.max(1e-12),
         contacts_per_element: 2.0 * contacts as f64 / n.max(1) as f64,
+        neighbour_pairs_per_element: sim.neighbours().len() as f64 / n.max(1) as f64,
         centre_of_mass_z_m: if m > 0.0 { mz / m } else { 0.0 },
         heap_bytes_per_element: sim.heap_bytes() as f64 / n.max(1) as f64,
         neighbour_builds: sim.neighbours().builds - builds0,

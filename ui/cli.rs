@@ -656,8 +656,8 @@ fn dispatch(cli: Cli) -> Result<i32> {
                 println!("{}", serde_json::to_string_pretty(&r)?);
             } else {
                 println!(
-                    "elements {}  fibres {}  steps {}  threads {}  wall {:.3} s  {:.3e} element-steps/s  contacts/element {:.3}  z_com {:.3e} m  {:.0} B/element  builds {}  dt {:.3e} s  {:.3e} s per (kg·simulated s)",
-                    r.elements, r.fibres, r.steps, r.threads, r.wall_s, r.element_steps_per_s, r.contacts_per_element, r.centre_of_mass_z_m,
+                    "elements {}  fibres {}  steps {}  threads {}  wall {:.3} s  {:.3e} element-steps/s  contacts/element {:.3}  list pairs/element {:.3}  z_com {:.3e} m  {:.0} B/element  builds {}  dt {:.3e} s  {:.3e} s per (kg·simulated s)",
+                    r.elements, r.fibres, r.steps, r.threads, r.wall_s, r.element_steps_per_s, r.contacts_per_element, r.neighbour_pairs_per_element, r.centre_of_mass_z_m,
                     r.heap_bytes_per_element, r.neighbour_builds, r.dt_s, r.wall_s / (r.powder_mass_kg * r.steps as f64 * r.dt_s)
                 );
                 let t = r.timings;
