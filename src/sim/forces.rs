@@ -220,6 +220,7 @@ pub(crate) fn contact_forces(
     omega: &mut [DVec3],
     mark: &mut [bool],
     kick: bool,
+    team: &crate::sim::team::Team,
     damping: &mut [f64],
     wall_hist: &mut [ContactHistory],
     wall_touch: &mut [bool],
@@ -325,9 +326,10 @@ pub(crate) fn contact_forces(
             }
             s += 2;
         }
-        let on_walls: Vec<(Vec<WallLoad>, Vec<u32>)> = tasks
-            .into_par_iter()
-            .map(|(s, mut win, hist, wh, wt)| {
+        let task_slabs: Vec<usize> = tasks.iter().map(|t| t.0).collect();
+        let queues = team.queues(tasks.len(), |k| task_slabs[k]);
+        let on_walls: Vec<(Vec<WallLoad>, Vec<u32>)> =
+            crate::sim::team::run_owned(&queues, tasks, |_, (s, mut win, hist, wh, wt)| {
                 let first = row_start[bounds[s]] as usize;
                 if phase == 0 && zero_all {
                     // The phase-0 windows (slabs s and s + 1 for even s) cover every element
@@ -356,8 +358,7 @@ pub(crate) fn contact_forces(
                     win.kick_spheres(&pass.view);
                 }
                 (on_walls, win.touched)
-            })
-            .collect();
+            });
         for (part, touched) in on_walls {
             written.extend_from_slice(&touched);
             for (t, p) in wall_total.iter_mut().zip(part) {

@@ -13,6 +13,7 @@ pub(crate) mod forces;
 mod health;
 mod manage;
 mod report;
+mod team;
 
 pub use manage::{BodyKind, BodyView, Removed};
 pub use report::ContactRecord;
@@ -108,6 +109,8 @@ pub struct Simulation {
     /// where it writes; all true after a build). The kicks skip reading a +0 wrench and use
     /// the gravity increment it gives.
     wrench_mark: Vec<bool>,
+    /// Which pool thread owns which slabs (for the drift and the force pass).
+    team: team::Team,
     pub(crate) tag_index: Vec<u32>,
     pub(crate) next_tag: u32,
     pub(crate) ready: bool,
@@ -190,6 +193,7 @@ impl Simulation {
             wrench_nonzero: None,
             wrench_prev_nonzero: None,
             wrench_mark: Vec::new(),
+            team: team::Team::default(),
             tag_index: Vec::new(),
             next_tag: 0,
             ready: false,
@@ -608,6 +612,11 @@ impl Simulation {
         let nl = &mut self.nl;
         self.pool.install(|| nl.rebuild(&input, &old_tags_of_rows));
         e.ref_pos.clone_from(&e.pos);
+        let (bounds, rows) = (&self.nl.slab_bounds, &self.nl.row_start);
+        self.team = team::Team::balanced(self.pool.current_num_threads(), bounds.len() - 1, |s| {
+            let (a, b) = (bounds[s], bounds[s + 1]);
+            (b - a) as u64 + (rows[b] - rows[a]) as u64
+        });
     }
 
     /// Computes the step's forces into `wrench` (the wrench before moves to `wrench_prev`).
@@ -672,7 +681,7 @@ impl Simulation {
         }
         let (loads, written) = self.pool.install(|| {
             forces::contact_forces(
-                &pass, nl, wrench, vel, omega, mark, !stored, damping, wall_hist, wall_touch, nonzero,
+                &pass, nl, wrench, vel, omega, mark, !stored, &self.team, damping, wall_hist, wall_touch, nonzero,
             )
         });
         self.wrench_nonzero = Some(written);
@@ -704,8 +713,9 @@ impl Simulation {
         }
         let mark = &self.wrench_mark;
         let fibres = &mut self.fibres;
+        let (team, slab_bounds) = (&self.team, &self.nl.slab_bounds);
         let worst = self.pool.install(|| {
-            let spheres = advance(e, movable, mark, g, dt);
+            let spheres = advance(e, movable, mark, g, dt, team, slab_bounds);
             if fibres.is_empty() {
                 return spheres;
             }
@@ -907,46 +917,61 @@ fn keep_team_awake<R: Send>(threads: usize, f: impl FnOnce() -> R + Send) -> R {
 /// x ← x + Δt v. (Their prediction v + ½Δt a_n is recomputed by the force pass from
 /// `wrench_prev`, with this arithmetic.) Returns the largest squared displacement since the
 /// last neighbour build.
-fn advance(e: &mut Elements, movable: &[bool], mark: &[bool], g: DVec3, dt: f64) -> f64 {
+///
+/// Chunks go to the thread that owns their first element's slab (`team`, see `team.rs`).
+fn advance(
+    e: &mut Elements,
+    movable: &[bool],
+    mark: &[bool],
+    g: DVec3,
+    dt: f64,
+    team: &team::Team,
+    slab_bounds: &[usize],
+) -> f64 {
     let half = 0.5 * dt;
     // What a +0 wrench gives: (+0·(1/m) + g)·½Δt, and +0 for the angular increment.
     let dv0 = (DVec3::ZERO + g) * half;
-    e.pos
-        .par_chunks_mut(CHUNK)
-        .zip(e.vel.par_chunks_mut(CHUNK))
-        .zip(e.omega.par_chunks_mut(CHUNK))
-        .enumerate()
-        .map(|(c, ((pos, vel), omega))| {
-            let base = c * CHUNK;
-            let len = pos.len();
-            let r = base..base + len;
-            // Same-length slices, so the loop indexes them without bounds checks.
-            let (body, movable, wrench) = (&e.body[r.clone()], &movable[r.clone()], &e.wrench[r.clone()]);
-            let mark = &mark[r.clone()];
-            let (inv_mass, inv_inertia, ref_pos) = (&e.inv_mass[r.clone()], &e.inv_inertia[r.clone()], &e.ref_pos[r]);
-            let (vel, omega) = (&mut vel[..len], &mut omega[..len]);
-            let mut worst: f64 = 0.0;
-            for k in 0..len {
-                if body[k] != NO_BODY || !movable[k] {
-                    continue;
-                }
-                let (dv, dw) = if mark[k] {
-                    let wr = &wrench[k];
-                    ((wr.force * inv_mass[k] + g) * half, wr.torque * (inv_inertia[k] * half))
-                } else {
-                    (dv0, DVec3::ZERO)
-                };
-                let v = vel[k] + dv;
-                let w = omega[k] + dw;
-                let p = pos[k] + v * dt;
-                vel[k] = v;
-                omega[k] = w;
-                pos[k] = p;
-                worst = worst.max(p.distance_squared(ref_pos[k]));
+    let chunks: Vec<_> = e
+        .pos
+        .chunks_mut(CHUNK)
+        .zip(e.vel.chunks_mut(CHUNK))
+        .zip(e.omega.chunks_mut(CHUNK))
+        .collect();
+    let slab_of = |c: usize| slab_bounds.partition_point(|&b| b <= c * CHUNK).saturating_sub(1);
+    let queues = team.queues(chunks.len(), slab_of);
+    let (body, wrench, inv_mass, inv_inertia, ref_pos) = (&e.body, &e.wrench, &e.inv_mass, &e.inv_inertia, &e.ref_pos);
+    team::run_owned(&queues, chunks, |c, ((pos, vel), omega)| {
+        let base = c * CHUNK;
+        let len = pos.len();
+        let r = base..base + len;
+        // Same-length slices, so the loop indexes them without bounds checks.
+        let (body, movable, wrench) = (&body[r.clone()], &movable[r.clone()], &wrench[r.clone()]);
+        let mark = &mark[r.clone()];
+        let (inv_mass, inv_inertia, ref_pos) = (&inv_mass[r.clone()], &inv_inertia[r.clone()], &ref_pos[r]);
+        let (vel, omega) = (&mut vel[..len], &mut omega[..len]);
+        let mut worst: f64 = 0.0;
+        for k in 0..len {
+            if body[k] != NO_BODY || !movable[k] {
+                continue;
             }
-            worst
-        })
-        .reduce(|| 0.0, f64::max)
+            let (dv, dw) = if mark[k] {
+                let wr = &wrench[k];
+                ((wr.force * inv_mass[k] + g) * half, wr.torque * (inv_inertia[k] * half))
+            } else {
+                (dv0, DVec3::ZERO)
+            };
+            let v = vel[k] + dv;
+            let w = omega[k] + dw;
+            let p = pos[k] + v * dt;
+            vel[k] = v;
+            omega[k] = w;
+            pos[k] = p;
+            worst = worst.max(p.distance_squared(ref_pos[k]));
+        }
+        worst
+    })
+    .into_iter()
+    .fold(0.0, f64::max)
 }
 
 /// Writes fibre elements' state from their fibres: position c + a·offset, velocity

@@ -1,0 +1,189 @@
+//! Work with a home thread: each pool thread first runs the items it owns, then steals.
+//!
+//! rayon hands each task to whichever thread steals it, so from pass to pass (the drift,
+//! then the force phases) an element's data can be touched by different cores and move
+//! between their caches. Measured on the settle case at 20 000 elements, 2 threads: the
+//! force tasks ran ~1.4× slower per task than on one thread, while two separate one-thread
+//! processes side by side each ran at full speed. Here every pass gives the same thread the
+//! same elements (the slabs its thread owns, [`Team`]): a thread takes its own items from the
+//! front, in order, and only when they are gone steals from the back of another's, so a
+//! slow or descheduled thread still gets helped. Only the schedule depends on this: each
+//! item is computed the same way by whoever runs it, and results are combined in item
+//! order, so they stay bit-identical for any thread count.
+
+use std::ops::Range;
+use std::sync::atomic::{AtomicU64, Ordering};
+use std::sync::Mutex;
+
+/// Which thread owns which slabs: contiguous ranges balanced by work (elements plus
+/// neighbour-list entries), recomputed at every neighbour build.
+#[derive(Clone, Debug, Default)]
+pub(crate) struct Team {
+    /// Slab bounds of the owners: thread t owns slabs `slabs[t]..slabs[t + 1]`.
+    pub slabs: Vec<usize>,
+}
+
+impl Team {
+    /// Splits slabs among `threads` owners so that each gets about the same weight:
+    /// `weight(s)` of slab s.
+    pub fn balanced(threads: usize, n_slabs: usize, weight: impl Fn(usize) -> u64) -> Team {
+        let threads = threads.max(1);
+        let weights: Vec<u64> = (0..n_slabs).map(&weight).collect();
+        let total: u64 = weights.iter().sum();
+        let mut slabs = vec![0usize; threads + 1];
+        let mut acc = 0u64;
+        let mut s = 0usize;
+        for (t, bound) in slabs.iter_mut().enumerate().take(threads).skip(1) {
+            let target = total * t as u64 / threads as u64;
+            while s < n_slabs && acc + weights[s] / 2 < target {
+                acc += weights[s];
+                s += 1;
+            }
+            *bound = s;
+        }
+        slabs[threads] = n_slabs;
+        // Monotone even when the weight is concentrated in a few slabs.
+        for t in 1..=threads {
+            slabs[t] = slabs[t].max(slabs[t - 1]);
+        }
+        Team { slabs }
+    }
+
+    /// Number of owners.
+    pub fn owners(&self) -> usize {
+        self.slabs.len().saturating_sub(1).max(1)
+    }
+
+    /// Owner of slab s.
+    pub fn owner_of_slab(&self, s: usize) -> usize {
+        let t = self.slabs.partition_point(|&b| b <= s);
+        t.saturating_sub(1).min(self.owners() - 1)
+    }
+
+    /// For items that each start at one slab (`slab_of_item`, non-decreasing in the item
+    /// index), the item range of each owner.
+    pub fn queues(&self, n_items: usize, slab_of_item: impl Fn(usize) -> usize) -> Vec<Range<usize>> {
+        let owners = self.owners();
+        let mut out = Vec::with_capacity(owners);
+        let mut start = 0;
+        for t in 0..owners {
+            let mut end = start;
+            while end < n_items && (t + 1 == owners || self.owner_of_slab(slab_of_item(end)) <= t) {
+                end += 1;
+            }
+            out.push(start..end);
+            start = end;
+        }
+        out
+    }
+}
+
+/// Runs `f(i, item)` for every item on the current pool, thread t first taking the items
+/// of `queues[t]` from the front, then stealing from the back of the other queues; returns
+/// the results in item order. `queues` must partition `0..items.len()` in order.
+pub(crate) fn run_owned<T: Send, R: Send>(
+    queues: &[Range<usize>],
+    items: Vec<T>,
+    f: impl Fn(usize, T) -> R + Sync,
+) -> Vec<R> {
+    let n = items.len();
+    debug_assert_eq!(queues.iter().map(|q| q.len()).sum::<usize>(), n);
+    let slots: Vec<Mutex<Option<T>>> = items.into_iter().map(|t| Mutex::new(Some(t))).collect();
+    let results: Vec<Mutex<Option<R>>> = (0..n).map(|_| Mutex::new(None)).collect();
+    // Front and back of each queue packed in one word: (front << 32) | back.
+    let bounds: Vec<AtomicU64> = queues
+        .iter()
+        .map(|q| AtomicU64::new(((q.start as u64) << 32) | q.end as u64))
+        .collect();
+    let run = |i: usize| {
+        let item = slots[i].lock().map(|mut s| s.take()).ok().flatten();
+        if let Some(item) = item {
+            let r = f(i, item);
+            if let Ok(mut slot) = results[i].lock() {
+                *slot = Some(r);
+            }
+        }
+    };
+    let claim = |q: &AtomicU64, from_front: bool| -> Option<usize> {
+        let mut cur = q.load(Ordering::Acquire);
+        loop {
+            let (front, back) = ((cur >> 32) as usize, (cur & 0xFFFF_FFFF) as usize);
+            if front >= back {
+                return None;
+            }
+            let (next, i) = if from_front {
+                ((((front + 1) as u64) << 32) | back as u64, front)
+            } else {
+                (((front as u64) << 32) | (back - 1) as u64, back - 1)
+            };
+            match q.compare_exchange_weak(cur, next, Ordering::AcqRel, Ordering::Acquire) {
+                Ok(_) => return Some(i),
+                Err(now) => cur = now,
+            }
+        }
+    };
+    let worker = || {
+        let owners = bounds.len();
+        let home = rayon::current_thread_index().unwrap_or(0) % owners.max(1);
+        while let Some(i) = claim(&bounds[home], true) {
+            run(i);
+        }
+        for k in 1..owners {
+            let victim = &bounds[(home + k) % owners];
+            while let Some(i) = claim(victim, false) {
+                run(i);
+            }
+        }
+    };
+    if bounds.len() <= 1 || rayon::current_num_threads() <= 1 {
+        worker();
+    } else {
+        rayon::scope(|s| {
+            for _ in 1..bounds.len().min(rayon::current_num_threads()) {
+                s.spawn(|_| worker());
+            }
+            worker();
+        });
+    }
+    results
+        .into_iter()
+        .map(|r| {
+            r.into_inner()
+                .ok()
+                .flatten()
+                .expect("every item is claimed exactly once and run")
+        })
+        .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn balanced_owners_split_the_weight() {
+        let team = Team::balanced(2, 10, |_| 5);
+        assert_eq!(team.slabs, vec![0, 5, 10]);
+        let team = Team::balanced(3, 4, |s| if s == 0 { 100 } else { 1 });
+        assert_eq!(team.slabs.len(), 4);
+        assert!(team.slabs.windows(2).all(|w| w[0] <= w[1]));
+        for s in 0..4 {
+            let t = team.owner_of_slab(s);
+            assert!(team.slabs[t] <= s && s < team.slabs[t + 1], "slab {s} owner {t}: {:?}", team.slabs);
+        }
+    }
+
+    #[test]
+    fn every_item_runs_once_in_order_for_any_pool() {
+        for threads in [1, 2, 3, 7] {
+            let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
+            let team = Team::balanced(threads, 40, |s| 1 + (s % 3) as u64);
+            let queues = team.queues(40, |i| i);
+            assert_eq!(queues.first().map(|q| q.start), Some(0));
+            assert_eq!(queues.last().map(|q| q.end), Some(40));
+            let items: Vec<u64> = (0..40).collect();
+            let out = pool.install(|| run_owned(&queues, items, |i, x| (i as u64) * 1000 + x));
+            assert_eq!(out, (0..40u64).map(|i| i * 1001).collect::<Vec<_>>());
+        }
+    }
+}
