@@ -95,56 +95,34 @@ impl Elements {
                 .map(|&i| old[i as usize])
                 .collect();
         }
-        // Each array on its own task, in the pool the caller runs in (the simulation's).
-        let Elements {
-            pos,
-            vel,
-            omega,
-            vel_pred,
-            omega_pred,
-            wrench,
-            wrench_prev,
-            radius,
-            mass,
-            inv_mass,
-            inv_inertia,
-            material,
-            tag,
-            body,
-            axial_offset_m,
-            frozen,
-            ref_pos,
-            wall_hist,
-        } = self;
-        rayon::scope(|s| {
-            s.spawn(|_| apply(pos, order));
-            s.spawn(|_| apply(vel, order));
-            s.spawn(|_| apply(omega, order));
-            s.spawn(|_| apply(vel_pred, order));
-            s.spawn(|_| apply(omega_pred, order));
-            s.spawn(|_| apply(wrench, order));
-            s.spawn(|_| apply(wrench_prev, order));
-            s.spawn(|_| apply(radius, order));
-            s.spawn(|_| apply(mass, order));
-            s.spawn(|_| apply(inv_mass, order));
-            s.spawn(|_| apply(inv_inertia, order));
-            s.spawn(|_| apply(material, order));
-            s.spawn(|_| apply(tag, order));
-            s.spawn(|_| apply(body, order));
-            s.spawn(|_| apply(axial_offset_m, order));
-            s.spawn(|_| apply(ref_pos, order));
-            s.spawn(|_| apply(frozen, order));
-            if walls > 0 {
-                s.spawn(|_| {
-                    let old = std::mem::take(wall_hist);
-                    *wall_hist = order
-                        .par_iter()
-                        .with_min_len(MIN_LEN)
-                        .flat_map_iter(|&i| old[i as usize * walls..(i as usize + 1) * walls].iter().copied())
-                        .collect();
-                });
-            }
-        });
+        // One array after another, each gathered in parallel (in the pool the caller runs
+        // in, the simulation's): only one old copy is alive at a time, so a build's peak
+        // memory stays one array above the state.
+        apply(&mut self.pos, order);
+        apply(&mut self.vel, order);
+        apply(&mut self.omega, order);
+        apply(&mut self.vel_pred, order);
+        apply(&mut self.omega_pred, order);
+        apply(&mut self.wrench, order);
+        apply(&mut self.wrench_prev, order);
+        apply(&mut self.radius, order);
+        apply(&mut self.mass, order);
+        apply(&mut self.inv_mass, order);
+        apply(&mut self.inv_inertia, order);
+        apply(&mut self.material, order);
+        apply(&mut self.tag, order);
+        apply(&mut self.body, order);
+        apply(&mut self.axial_offset_m, order);
+        apply(&mut self.ref_pos, order);
+        apply(&mut self.frozen, order);
+        if walls > 0 {
+            let old = std::mem::take(&mut self.wall_hist);
+            self.wall_hist = (0..order.len() * walls)
+                .into_par_iter()
+                .with_min_len(MIN_LEN)
+                .map(|k| old[order[k / walls] as usize * walls + k % walls])
+                .collect();
+        }
     }
 
     /// Appends one element (its wall history cleared).

@@ -169,7 +169,11 @@ mod tests {
         assert!(team.slabs.windows(2).all(|w| w[0] <= w[1]));
         for s in 0..4 {
             let t = team.owner_of_slab(s);
-            assert!(team.slabs[t] <= s && s < team.slabs[t + 1], "slab {s} owner {t}: {:?}", team.slabs);
+            assert!(
+                team.slabs[t] <= s && s < team.slabs[t + 1],
+                "slab {s} owner {t}: {:?}",
+                team.slabs
+            );
         }
     }
 
