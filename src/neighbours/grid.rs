@@ -8,6 +8,7 @@
 //! memory follows the elements, not the domain volume.
 
 use glam::DVec3;
+use rayon::prelude::*;
 
 /// Radius ratio that starts a new level. PA12 alone (15–35 µm, ratio 2.33) is one level;
 /// with 5 µm fibre elements there are two.
@@ -252,7 +253,8 @@ impl Level {
         };
         let index = |c: [i64; 3]| ((c[0] * dims[1] + c[1]) * dims[2] + c[2]) as usize;
         let cell_of: Vec<u32> = members
-            .iter()
+            .par_iter()
+            .with_min_len(4096)
             .map(|&m| {
                 let p = pos[m as usize];
                 let c = [0, 1, 2].map(|a| self.coord(a, p[a]).clamp(0, dims[a] - 1));
@@ -275,7 +277,7 @@ impl Level {
             let mut w = p;
             for a in 0..3 {
                 if period[a] > 0.0 {
-                    w[a] = space.lo[a] + (p[a] - space.lo[a]).rem_euclid(period[a]);
+                    w[a] = wrap_coordinate(p[a], space.lo[a], period[a]);
                 }
             }
             items[*slot as usize] = m;
@@ -310,6 +312,45 @@ impl Level {
             let cut = (a[3] + b[3] + skin) * WIDEN;
             d.length_squared() < cut * cut
         };
+        // The members of cells z_lo..=z_hi of column (x, y), as contiguous runs of `items`
+        // (z is the fastest index), each with the periodic shift of its image.
+        let column = |x: i64, y: i64, z_lo: i64, z_hi: i64, shift: DVec3, runs: &mut [(usize, usize, DVec3); 3]| {
+            let base = ((x * dims[1] + y) * dims[2]) as usize;
+            let mut n = 0;
+            let mut push = |z0: i64, z1: i64, sz: f64| {
+                if z0 <= z1 {
+                    let (a, b) = (self.starts[base + z0 as usize], self.starts[base + z1 as usize + 1]);
+                    if a < b {
+                        runs[n] = (a as usize, b as usize, DVec3::new(shift.x, shift.y, sz));
+                        n += 1;
+                    }
+                }
+            };
+            push(z_lo.max(0), z_hi.min(dims[2] - 1), 0.0);
+            if dense.period.z > 0.0 {
+                // One cell past an end of the period: the image lies a period away.
+                if z_lo < 0 {
+                    push(dims[2] - 1, dims[2] - 1, -dense.period.z);
+                }
+                if z_hi >= dims[2] {
+                    push(0, 0, dense.period.z);
+                }
+            }
+            n
+        };
+        // x or y one cell past the grid: wrapped with its shift where periodic, else none.
+        let wrap_axis = |a: usize, q: i64| -> Option<(i64, f64)> {
+            if (0..dims[a]).contains(&q) {
+                Some((q, 0.0))
+            } else if dense.period[a] == 0.0 {
+                None
+            } else if q < 0 {
+                Some((q + dims[a], -dense.period[a]))
+            } else {
+                Some((q - dims[a], dense.period[a]))
+            }
+        };
+        let mut runs = [(0usize, 0usize, DVec3::ZERO); 3];
         for c in cells {
             let (lo, hi) = (self.starts[c] as usize, self.starts[c + 1] as usize);
             if lo == hi {
@@ -322,33 +363,26 @@ impl Level {
                     }
                 }
             }
-            let at = [
+            let (x, y, z) = (
                 c as i64 / (dims[1] * dims[2]),
                 (c as i64 / dims[2]) % dims[1],
                 c as i64 % dims[2],
-            ];
-            'offsets: for &(dx, dy, dz) in &HALF_STENCIL {
-                let mut q = [at[0] + dx, at[1] + dy, at[2] + dz];
-                let mut shift = DVec3::ZERO;
-                for a in 0..3 {
-                    if q[a] < 0 || q[a] >= dims[a] {
-                        if dense.period[a] == 0.0 {
-                            continue 'offsets;
-                        }
-                        // One cell past an end of the period: the neighbour's image lies a
-                        // period beyond its wrapped centre.
-                        let below = q[a] < 0;
-                        q[a] += if below { dims[a] } else { -dims[a] };
-                        shift[a] = if below { -dense.period[a] } else { dense.period[a] };
-                    }
-                }
-                let k = ((q[0] * dims[1] + q[1]) * dims[2] + q[2]) as usize;
-                let (klo, khi) = (self.starts[k] as usize, self.starts[k + 1] as usize);
-                for a in lo..hi {
-                    let pa = &packed[a];
-                    for b in klo..khi {
-                        if close(pa, &packed[b], shift) {
-                            f(self.items[a], self.items[b]);
+            );
+            // The half stencil (HALF_STENCIL) by columns: (0, 0) above c only, (0, +1) and
+            // (+1, −1…+1) whole, z − 1 … z + 1.
+            for (dx, dy) in [(0i64, 0i64), (0, 1), (1, -1), (1, 0), (1, 1)] {
+                let (Some((qx, sx)), Some((qy, sy))) = (wrap_axis(0, x + dx), wrap_axis(1, y + dy)) else {
+                    continue;
+                };
+                let z_lo = if (dx, dy) == (0, 0) { z + 1 } else { z - 1 };
+                let n = column(qx, qy, z_lo, z + 1, DVec3::new(sx, sy, 0.0), &mut runs);
+                for &(klo, khi, shift) in &runs[..n] {
+                    for a in lo..hi {
+                        let pa = &packed[a];
+                        for b in klo..khi {
+                            if close(pa, &packed[b], shift) {
+                                f(self.items[a], self.items[b]);
+                            }
                         }
                     }
                 }
@@ -358,9 +392,9 @@ impl Level {
 
     #[inline]
     fn coord(&self, a: usize, x: f64) -> i64 {
-        let c = ((x - self.origin[a]) / self.cell[a]).floor() as i64;
+        let c = floor_i64((x - self.origin[a]) / self.cell[a]);
         if self.ncell[a] > 0 {
-            c.rem_euclid(self.ncell[a])
+            wrap_cell(c, self.ncell[a])
         } else {
             c
         }
@@ -383,8 +417,8 @@ impl Level {
     pub fn for_each_near(&self, p: DVec3, reach: f64, mut f: impl FnMut(u32)) {
         let mut ranges = [[0i64; 2]; 3];
         for a in 0..3 {
-            let lo = ((p[a] - reach - self.origin[a]) / self.cell[a]).floor() as i64;
-            let hi = ((p[a] + reach - self.origin[a]) / self.cell[a]).floor() as i64;
+            let lo = floor_i64((p[a] - reach - self.origin[a]) / self.cell[a]);
+            let hi = floor_i64((p[a] + reach - self.origin[a]) / self.cell[a]);
             ranges[a] = if self.ncell[a] > 0 && hi - lo + 1 >= self.ncell[a] {
                 [0, self.ncell[a] - 1]
             } else {
@@ -578,5 +612,75 @@ fn wrap_cell(v: i64, n: i64) -> i64 {
         v - n
     } else {
         v.rem_euclid(n)
+    }
+}
+
+/// `x.floor() as i64`, bit for bit (saturating, NaN to 0), without a call: the target's
+/// baseline instruction set has no rounding instruction, and a neighbour build takes a few
+/// floors per element.
+#[inline]
+pub fn floor_i64(x: f64) -> i64 {
+    let t = x as i64;
+    if (t as f64) > x {
+        t.saturating_sub(1)
+    } else {
+        t
+    }
+}
+
+/// `lo + (x − lo).rem_euclid(len)`, bit for bit, without the division (`fmod`) for a
+/// coordinate already inside [lo, lo + len), as nearly every one is at a build.
+#[inline]
+pub fn wrap_coordinate(x: f64, lo: f64, len: f64) -> f64 {
+    let d = x - lo;
+    if (0.0..len).contains(&d) {
+        lo + d
+    } else {
+        lo + d.rem_euclid(len)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn fast_floor_and_wrap_match_the_library() {
+        let xs = [
+            0.0,
+            -0.0,
+            0.5,
+            -0.5,
+            1.0,
+            -1.0,
+            2.999_999,
+            -2.000_001,
+            1e15 + 0.5,
+            -1e15 - 0.5,
+            1e300,
+            -1e300,
+            f64::NAN,
+            f64::INFINITY,
+            f64::NEG_INFINITY,
+            4503599627370497.0,
+            -4503599627370497.0,
+        ];
+        for x in xs {
+            assert_eq!(floor_i64(x), x.floor() as i64, "floor of {x}");
+        }
+        let (lo, len): (f64, f64) = (-1.3e-4, 3.24e-3);
+        for x in [
+            lo,
+            lo + len,
+            lo - 1e-9,
+            lo + len + 2e-9,
+            0.0,
+            1e-3,
+            -2e-3,
+            lo + len * (1.0 - 1e-16),
+        ] {
+            let expect = lo + (x - lo).rem_euclid(len);
+            assert_eq!(wrap_coordinate(x, lo, len).to_bits(), expect.to_bits(), "wrap of {x}");
+        }
     }
 }

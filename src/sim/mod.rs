@@ -497,7 +497,7 @@ impl Simulation {
         let wrap = |p: &mut DVec3| {
             for a in 0..3 {
                 if space.periodic[a] {
-                    p[a] = space.lo[a] + (p[a] - space.lo[a]).rem_euclid(space.len[a]);
+                    p[a] = crate::neighbours::grid::wrap_coordinate(p[a], space.lo[a], space.len[a]);
                 }
             }
         };
@@ -544,12 +544,13 @@ impl Simulation {
         } else {
             width
         };
-        let slab_of = |x: f64| (((x - x0) / slab_w).floor().max(0.0) as usize).min(slabs - 1) as u32;
+        use crate::neighbours::grid::floor_i64;
+        let slab_of = |x: f64| (floor_i64((x - x0) / slab_w).max(0) as usize).min(slabs - 1) as u32;
         // Locality key inside a slab: a coarse cell of the interaction range, y-major.
         let cell_key = |p: DVec3| {
-            let cy = ((p.y / width).floor() as i64 & 0xFFFFF) as u64;
-            let cz = ((p.z / width).floor() as i64 & 0xFFFFF) as u64;
-            let cx = ((p.x / width).floor() as i64 & 0xFFFFF) as u64;
+            let cy = (floor_i64(p.y / width) & 0xFFFFF) as u64;
+            let cz = (floor_i64(p.z / width) & 0xFFFFF) as u64;
+            let cx = (floor_i64(p.x / width) & 0xFFFFF) as u64;
             (cy << 40) | (cz << 20) | cx
         };
         // Bodies stay contiguous and in axial (tag) order: group by body, then tag.
