@@ -35,6 +35,8 @@ pub struct SettleCase {
     pub seed: u64,
     /// Fraction of the total mass in carbon fibres (0: spheres only; 0.3: the paper's mix).
     pub fibre_mass_fraction: f64,
+    /// See [`SimConfig::min_work_per_thread`].
+    pub min_work_per_thread: u64,
 }
 
 /// SPEC §2's simulated carbon fibre (E = 2.3 GPa).
@@ -101,6 +103,7 @@ impl SettleCase {
             box_len_m: DVec3::new(len, len, 1.0),
             skin_m: if with_fibres { 1e-6 } else { 3e-6 },
             threads: self.threads,
+            min_work_per_thread: self.min_work_per_thread,
         };
         let mut sim = Simulation::new(cfg, vec![pa12, cf], &[(0, 1, 0.4)])?;
         let wall = WallMaterial {
@@ -173,6 +176,9 @@ pub struct BenchResult {
     pub steps: u64,
     /// Threads of the pool.
     pub threads: usize,
+    /// Threads the steps ran on at the end (fewer than `threads` when each would get less
+    /// than `--min-work-per-thread`).
+    pub threads_used: usize,
     /// Wall-clock time of the timed steps (s).
     pub wall_s: f64,
     /// elements × steps / wall_s.
@@ -240,6 +246,7 @@ pub fn run_settle(
         threads: sim.threads(),
         wall_s,
         element_steps_per_s: n as f64 * steps as f64 / wall_s.max(1e-12),
+        threads_used: sim.active_threads(),
         contacts_per_element: 2.0 * contacts as f64 / n.max(1) as f64,
         neighbour_pairs_per_element: sim.neighbours().len() as f64 / n.max(1) as f64,
         centre_of_mass_z_m: if m > 0.0 { mz / m } else { 0.0 },

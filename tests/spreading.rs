@@ -351,10 +351,16 @@ fn quick_is_deterministic_and_state_round_trips() {
             run.removed.mass_kg.to_bits(),
         )
     };
-    let mut a = SpreadRun::generate(presets::quick(), 2).expect("quick");
+    // The 2-thread runs split every step (the quick scene is small enough to run on one
+    // thread by default), so that the split path is the one compared.
+    let mut split = presets::quick();
+    split.physics.min_work_per_thread = 0;
+    let mut a = SpreadRun::generate(split.clone(), 2).expect("quick");
     a.run_to_end(|_| {}).expect("run");
     let mut b = SpreadRun::generate(presets::quick(), 1).expect("quick");
     b.run_to_end(|_| {}).expect("run");
+    assert_eq!(a.sim.threads(), 2);
+    assert_eq!(a.sim.active_threads(), 2, "the 2-thread run splits its steps");
     assert_eq!(summary(&a), summary(&b), "1 and 2 threads differ");
     let pile = a.pile.clone().expect("pile");
     let dir = std::env::temp_dir().join(format!("spreadscope-state-{}", std::process::id()));
@@ -363,7 +369,7 @@ fn quick_is_deterministic_and_state_round_trips() {
     pile.save(&path).expect("save");
     let loaded = spreadscope::spread::PileState::load(&path).expect("load");
     assert_eq!(loaded, pile, "the state file round-trips exactly");
-    let mut c = SpreadRun::from_state(presets::quick(), loaded, 2).expect("from state");
+    let mut c = SpreadRun::from_state(split, loaded, 2).expect("from state");
     c.run_to_end(|_| {}).expect("run");
     assert_eq!(
         summary(&a),

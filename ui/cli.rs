@@ -175,6 +175,10 @@ enum BenchCase {
         /// Fraction of the total mass in carbon fibres (0.3 = the paper's 7:3 mix).
         #[arg(long, default_value_t = 0.0)]
         fibre_mass_fraction: f64,
+        /// Work (elements + neighbour-list pairs) each thread needs before a step is split
+        /// for it; 0 splits every step. Only the speed depends on it.
+        #[arg(long, default_value_t = spreadscope::sim::MIN_WORK_PER_THREAD)]
+        min_work_per_thread: u64,
         /// Also write the initial state as a LIGGGHTS data file (spheres only), for
         /// benches/liggghts_settle.sh.
         #[arg(long)]
@@ -615,6 +619,7 @@ fn dispatch(cli: Cli) -> Result<i32> {
                     json,
                     seed,
                     fibre_mass_fraction,
+                    min_work_per_thread,
                     export_lammps,
                 },
         }) => {
@@ -632,6 +637,7 @@ fn dispatch(cli: Cli) -> Result<i32> {
                 velocity_jitter_m_s: 0.0,
                 seed,
                 fibre_mass_fraction,
+                min_work_per_thread,
             };
             if let Some(p) = export_lammps {
                 if fibre_mass_fraction > 0.0 {

@@ -19,6 +19,9 @@ use rayon::prelude::*;
 /// Struct-of-arrays state of every fibre. Index = the `body` value of its elements.
 #[derive(Clone, Debug, Default)]
 pub struct Fibres {
+    /// Run the per-fibre passes on the calling thread only (set by the simulation when its
+    /// step is too small to split between threads).
+    pub(crate) serial: bool,
     /// Centre of mass (m).
     pub com: Vec<DVec3>,
     /// Velocity of the centre of mass (m/s).
@@ -120,7 +123,7 @@ impl Fibres {
                     .zip(self.ang_mom_pred.par_iter_mut()),
             )
             .enumerate()
-            .with_min_len(256)
+            .with_min_len(if self.serial { usize::MAX } else { 256 })
             .for_each(|(b, (((((com, v), l), q), w), ((vp, wp), lp)))| {
                 if frozen[b] {
                     *vp = DVec3::ZERO;
@@ -179,7 +182,7 @@ impl Fibres {
             .zip(self.omega.par_iter_mut())
             .zip(self.wrench.par_iter_mut())
             .enumerate()
-            .with_min_len(256)
+            .with_min_len(if self.serial { usize::MAX } else { 256 })
             .for_each(|(b, (((v, l), w), wr))| {
                 if frozen[b] {
                     return;
@@ -229,7 +232,7 @@ impl Fibres {
             .par_iter_mut()
             .zip(self.damping_rate.par_iter_mut())
             .enumerate()
-            .with_min_len(256)
+            .with_min_len(if self.serial { usize::MAX } else { 256 })
             .for_each(|(b, (w, rate))| {
                 let mut acc = Wrench::default();
                 let (mut c, mut d_ax, mut d_tr) = (0.0, 0.0, 0.0);

@@ -109,11 +109,22 @@ pub struct Physics {
     /// the partner's surface; a fibre jammed in the gap reaches ~0.77 and stays stable).
     #[serde(default = "default_max_overlap_fraction")]
     pub max_overlap_fraction: f64,
+    /// Work (elements + neighbour-list pairs) each thread needs before a step is split for
+    /// it; smaller steps run on fewer threads (on one, the quick scene's ~3 000 elements
+    /// run faster than on two). 0 splits every step. Only the speed depends on it, never
+    /// the results. Optional in scene files (default 8000).
+    #[serde(default = "default_min_work_per_thread")]
+    pub min_work_per_thread: u64,
 }
 
 /// Default of `physics.max_overlap_fraction`: one radius (see the field).
 pub fn default_max_overlap_fraction() -> f64 {
     1.0
+}
+
+/// Default of `physics.min_work_per_thread` (see the field).
+pub fn default_min_work_per_thread() -> u64 {
+    crate::sim::MIN_WORK_PER_THREAD
 }
 
 /// The powder and its pile.

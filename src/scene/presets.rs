@@ -29,6 +29,7 @@ pub fn paper() -> Scene {
             skin_um: 1.0,
             gravity_m_s2: 9.81,
             max_overlap_fraction: default_max_overlap_fraction(),
+            min_work_per_thread: super::default_min_work_per_thread(),
         },
         powder: Powder {
             pa12_distribution: "uniform".into(),

@@ -233,7 +233,7 @@ pub(crate) fn contact_forces(
     if n_slabs == 0 {
         wrench.fill(Wrench::default());
         if kick {
-            kick_range(pass, wrench, mark, vel, omega, 0);
+            kick_range(pass, team.owners() == 1, wrench, mark, vel, omega, 0);
         }
         return (wall_total, written);
     }
@@ -372,6 +372,7 @@ pub(crate) fn contact_forces(
         let end = bounds[1];
         kick_range(
             pass,
+            team.owners() == 1,
             &wrench[..end],
             &mark[..end],
             &mut vel[..end],
@@ -409,12 +410,21 @@ fn kick_part(v: &ElementView, first: usize, wrench: &[Wrench], mark: &[bool], ve
 }
 
 /// [`kick_part`] for elements `first..first + vel.len()`, in parallel chunks.
-fn kick_range(pass: &PairPass, wrench: &[Wrench], mark: &[bool], vel: &mut [DVec3], omega: &mut [DVec3], first: usize) {
+fn kick_range(
+    pass: &PairPass,
+    serial: bool,
+    wrench: &[Wrench],
+    mark: &[bool],
+    vel: &mut [DVec3],
+    omega: &mut [DVec3],
+    first: usize,
+) {
     const CHUNK: usize = 1024;
     vel.par_chunks_mut(CHUNK)
         .zip(omega.par_chunks_mut(CHUNK))
         .zip(wrench.par_chunks(CHUNK).zip(mark.par_chunks(CHUNK)))
         .enumerate()
+        .with_min_len(if serial { usize::MAX } else { 1 })
         .for_each(|(c, ((vel, omega), (wrench, mark)))| {
             kick_part(&pass.view, first + c * CHUNK, wrench, mark, vel, omega)
         });

@@ -53,6 +53,10 @@ pub struct SimConfig {
     pub skin_m: f64,
     /// Worker threads of the simulation's own rayon pool.
     pub threads: usize,
+    /// Work (elements + neighbour-list pairs) each thread needs before a step is split
+    /// for it ([`MIN_WORK_PER_THREAD`]); 0 splits every step over all the threads the
+    /// slabs allow. Results do not depend on it, only the speed.
+    pub min_work_per_thread: u64,
 }
 
 impl Default for SimConfig {
@@ -66,6 +70,7 @@ impl Default for SimConfig {
             box_len_m: DVec3::ONE,
             skin_m: 1e-6,
             threads: 1,
+            min_work_per_thread: MIN_WORK_PER_THREAD,
         }
     }
 }
@@ -111,6 +116,10 @@ pub struct Simulation {
     wrench_mark: Vec<bool>,
     /// Which pool thread owns which slabs (for the drift and the force pass).
     team: team::Team,
+    /// Work (elements + neighbour pairs) a thread needs before a step is split for it.
+    min_work_per_thread: u64,
+    /// Set while the step runs on one thread: the keep-awake helpers then sleep.
+    helpers_idle: std::sync::Arc<std::sync::atomic::AtomicBool>,
     pub(crate) tag_index: Vec<u32>,
     pub(crate) next_tag: u32,
     pub(crate) ready: bool,
@@ -160,6 +169,7 @@ impl Simulation {
         }
         crate::error::check_positive("time_step.dt_s", cfg.dt_s, "s")?;
         crate::error::check_positive("neighbours.skin_m", cfg.skin_m, "m")?;
+        let min_work_per_thread = cfg.min_work_per_thread;
         if cfg.threads == 0 || cfg.threads > 1024 {
             return Err(SimError::invalid(
                 "threads",
@@ -194,6 +204,8 @@ impl Simulation {
             wrench_prev_nonzero: None,
             wrench_mark: Vec::new(),
             team: team::Team::default(),
+            min_work_per_thread,
+            helpers_idle: Default::default(),
             tag_index: Vec::new(),
             next_tag: 0,
             ready: false,
@@ -613,11 +625,37 @@ impl Simulation {
         let nl = &mut self.nl;
         self.pool.install(|| nl.rebuild(&input, &old_tags_of_rows));
         e.ref_pos.clone_from(&e.pos);
+        self.update_team();
+    }
+
+    /// Shares the slabs among the pool's threads by work (elements + neighbour pairs), on
+    /// fewer threads when the step is too small to split (see [`MIN_WORK_PER_THREAD`]).
+    fn update_team(&mut self) {
         let (bounds, rows) = (&self.nl.slab_bounds, &self.nl.row_start);
-        self.team = team::Team::balanced(self.pool.current_num_threads(), bounds.len() - 1, |s| {
+        if bounds.len() < 2 || rows.len() != self.elements.len() + 1 {
+            return;
+        }
+        let threads = self.pool.current_num_threads();
+        self.team = team::Team::balanced(threads, bounds.len() - 1, self.min_work_per_thread, |s| {
             let (a, b) = (bounds[s], bounds[s + 1]);
             (b - a) as u64 + (rows[b] - rows[a]) as u64
         });
+        let serial = self.team.owners() == 1;
+        self.fibres.serial = serial;
+        self.helpers_idle.store(serial, std::sync::atomic::Ordering::Release);
+    }
+
+    /// Work (elements + neighbour-list pairs) each thread needs before a step is split for
+    /// it ([`MIN_WORK_PER_THREAD`] by default); 0 splits every step over all the threads
+    /// the slabs allow (the determinism checks use it). Results do not depend on it.
+    pub fn set_min_work_per_thread(&mut self, work: u64) {
+        self.min_work_per_thread = work;
+        self.update_team();
+    }
+
+    /// Threads the step now runs on (at most [`Simulation::threads`]).
+    pub fn active_threads(&self) -> usize {
+        self.team.owners()
     }
 
     /// Computes the step's forces into `wrench` (the wrench before moves to `wrench_prev`).
@@ -776,7 +814,8 @@ impl Simulation {
         }
         let pool = self.pool.clone();
         Ok(pool.install(|| {
-            keep_team_awake(pool.current_num_threads(), || {
+            let step_serial = self.helpers_idle.clone();
+            keep_team_awake(pool.current_num_threads(), &step_serial, || {
                 for k in 0..max_steps {
                     self.step_in_pool();
                     if !observe(self) {
@@ -844,6 +883,11 @@ impl Simulation {
 /// depend on it.
 const CHUNK: usize = 1024;
 
+/// Default work (elements + neighbour-list pairs) per thread below which a step runs on
+/// fewer threads: on the settle benchmark one thread is as fast as two at ~10 000 elements
+/// (5 000: 3.6e7 element-steps/s on 1 thread, 3.1e7 on 2) and two pay from ~20 000.
+pub const MIN_WORK_PER_THREAD: u64 = 8000;
+
 /// Runs `f` on the calling pool thread while the pool's other threads stay awake.
 ///
 /// A step is a handful of short parallel regions (50–150 µs each at 20 000 elements). Between
@@ -859,7 +903,11 @@ const CHUNK: usize = 1024;
 /// sweeps in parallel), the helpers are left out and rayon's own sleeping is kept (two
 /// 2-thread runs side by side on 2 cores: 5.0–5.4e7 element-steps/s in total without helpers,
 /// 4.5–4.9e7 with them).
-fn keep_team_awake<R: Send>(threads: usize, f: impl FnOnce() -> R + Send) -> R {
+fn keep_team_awake<R: Send>(
+    threads: usize,
+    step_serial: &std::sync::atomic::AtomicBool,
+    f: impl FnOnce() -> R + Send,
+) -> R {
     use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
     /// Threads of the pools now inside `run_with`, over every simulation of the process.
     static BUSY: AtomicUsize = AtomicUsize::new(0);
@@ -885,6 +933,11 @@ fn keep_team_awake<R: Send>(threads: usize, f: impl FnOnce() -> R + Send) -> R {
                 while !done.load(Ordering::Acquire) {
                     match rayon::yield_now() {
                         Some(rayon::Yield::Executed) => idle = 0,
+                        _ if step_serial.load(Ordering::Acquire) => {
+                            // The step runs on one thread: leave the core to others (the
+                            // calling thread runs any job not taken, so nothing waits).
+                            std::thread::sleep(std::time::Duration::from_micros(200));
+                        }
                         _ => {
                             idle += 1;
                             if idle % 64 == 0 {
@@ -989,6 +1042,7 @@ fn sync_fibre_elements(e: &mut Elements, f: &Fibres, with_pred: bool) -> f64 {
         .zip(e.omega.par_chunks_mut(CHUNK))
         .zip(e.vel_pred.par_chunks_mut(CHUNK).zip(e.omega_pred.par_chunks_mut(CHUNK)))
         .enumerate()
+        .with_min_len(if f.serial { usize::MAX } else { 1 })
         .map(|(c, (((pos, vel), omega), (vp, wp)))| {
             let mut worst: f64 = 0.0;
             for k in 0..pos.len() {

@@ -15,6 +15,9 @@ use std::ops::Range;
 use std::sync::atomic::{AtomicU64, Ordering};
 use std::sync::Mutex;
 
+/// Fewest slabs an owner gets.
+pub(crate) const SLABS_PER_OWNER: usize = 2;
+
 /// Which thread owns which slabs: contiguous ranges balanced by work (elements plus
 /// neighbour-list entries), recomputed at every neighbour build.
 #[derive(Clone, Debug, Default)]
@@ -24,12 +27,19 @@ pub(crate) struct Team {
 }
 
 impl Team {
-    /// Splits slabs among `threads` owners so that each gets about the same weight:
-    /// `weight(s)` of slab s.
-    pub fn balanced(threads: usize, n_slabs: usize, weight: impl Fn(usize) -> u64) -> Team {
-        let threads = threads.max(1);
+    /// Splits slabs among at most `threads` owners so that each gets about the same weight
+    /// (`weight(s)` of slab s), with fewer owners when there is too little to split: each
+    /// owner gets at least [`SLABS_PER_OWNER`] slabs (so that both phases of the force pass
+    /// have a task for it) and, unless `min_weight` is 0, at least `min_weight` of weight.
+    pub fn balanced(threads: usize, n_slabs: usize, min_weight: u64, weight: impl Fn(usize) -> u64) -> Team {
         let weights: Vec<u64> = (0..n_slabs).map(&weight).collect();
         let total: u64 = weights.iter().sum();
+        let by_work = if min_weight == 0 {
+            usize::MAX
+        } else {
+            (total / min_weight) as usize
+        };
+        let threads = threads.min(n_slabs / SLABS_PER_OWNER).min(by_work).max(1);
         let mut slabs = vec![0usize; threads + 1];
         let mut acc = 0u64;
         let mut s = 0usize;
@@ -162,12 +172,16 @@ mod tests {
 
     #[test]
     fn balanced_owners_split_the_weight() {
-        let team = Team::balanced(2, 10, |_| 5);
+        let team = Team::balanced(2, 10, 0, |_| 5);
         assert_eq!(team.slabs, vec![0, 5, 10]);
-        let team = Team::balanced(3, 4, |s| if s == 0 { 100 } else { 1 });
+        // Too little weight, or too few slabs, for two owners.
+        assert_eq!(Team::balanced(2, 10, 30, |_| 5).owners(), 1);
+        assert_eq!(Team::balanced(2, 3, 0, |_| 5).owners(), 1);
+        let team = Team::balanced(3, 12, 0, |s| if s == 0 { 100 } else { 1 });
         assert_eq!(team.slabs.len(), 4);
         assert!(team.slabs.windows(2).all(|w| w[0] <= w[1]));
-        for s in 0..4 {
+        assert_eq!(team.owners(), 3);
+        for s in 0..12 {
             let t = team.owner_of_slab(s);
             assert!(
                 team.slabs[t] <= s && s < team.slabs[t + 1],
@@ -181,7 +195,8 @@ mod tests {
     fn every_item_runs_once_in_order_for_any_pool() {
         for threads in [1, 2, 3, 7] {
             let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
-            let team = Team::balanced(threads, 40, |s| 1 + (s % 3) as u64);
+            let team = Team::balanced(threads, 40, 0, |s| 1 + (s % 3) as u64);
+            assert_eq!(team.owners(), threads.min(20));
             let queues = team.queues(40, |i| i);
             assert_eq!(queues.first().map(|q| q.start), Some(0));
             assert_eq!(queues.last().map(|q| q.end), Some(40));

@@ -199,6 +199,7 @@ impl SpreadRun {
             box_len_m: DVec3::new(1.0, layout.width_m, 1.0),
             skin_m: p.skin_um * 1e-6,
             threads,
+            min_work_per_thread: p.min_work_per_thread,
         };
         let mut sim = Simulation::new(cfg, species.to_vec(), &[(0, 1, scene.materials.pair_friction)])?;
         let wall = scene.simulated_wall();

@@ -300,6 +300,7 @@ pub fn gas_drift_run(dt_fraction: f64, side: usize, collisions: usize) -> GasDri
         box_len_m: DVec3::splat(len),
         skin_m: 3e-6,
         threads: 2,
+        ..SimConfig::default()
     };
     let mut sim = Simulation::new(cfg, vec![m], &[]).expect("valid");
     let mut rng = Rng::new(11);
@@ -389,6 +390,8 @@ pub fn determinism_checks() -> Vec<Check> {
             velocity_jitter_m_s: 0.2,
             seed: 5,
             fibre_mass_fraction: 0.0,
+            // Split every step over the threads, however small (the path checked here).
+            min_work_per_thread: 0,
         };
         let mut sim = case.build().expect("bench case");
         sim.run(400).expect("run");

@@ -474,6 +474,8 @@ pub fn determinism() -> Vec<Check> {
             velocity_jitter_m_s: 0.2,
             seed: 9,
             fibre_mass_fraction: 0.3,
+            // Split every step over the threads, however small (the path checked here).
+            min_work_per_thread: 0,
         };
         let mut sim = case.build().expect("case");
         sim.run(300).expect("run");
