@@ -935,8 +935,11 @@ fn keep_team_awake<R: Send>(
                         Some(rayon::Yield::Executed) => idle = 0,
                         _ if step_serial.load(Ordering::Acquire) => {
                             // The step runs on one thread: leave the core to others (the
-                            // calling thread runs any job not taken, so nothing waits).
-                            std::thread::sleep(std::time::Duration::from_micros(200));
+                            // calling thread runs any job not taken, so nothing waits). A
+                            // short nap costs the running thread: at 5 000 elements with
+                            // 200 µs naps a 2-thread pool ran 10–20 % below 1 thread; with
+                            // 2 ms as fast.
+                            std::thread::sleep(std::time::Duration::from_millis(2));
                         }
                         _ => {
                             idle += 1;
