@@ -790,7 +790,7 @@ impl Simulation {
             self.pool.install(|| {
                 fibres.gather(&e.wrench, &e.pos, damping, &e.axial_offset_m, &e.radius);
                 fibres.kick(g, half);
-                sync_fibre_elements(e, fibres, false);
+                sync_fibre_velocities(e, fibres);
             });
         }
         self.timings.integrate_s += t_kick.elapsed().as_secs_f64();
@@ -1048,14 +1048,19 @@ fn sync_fibre_elements(e: &mut Elements, f: &Fibres, with_pred: bool) -> f64 {
         .with_min_len(if f.serial { usize::MAX } else { 1 })
         .map(|(c, (((pos, vel), omega), (vp, wp)))| {
             let mut worst: f64 = 0.0;
+            // A fibre's elements are contiguous: its axis is computed once per run of them.
+            let (mut last, mut a) = (NO_BODY, DVec3::ZERO);
             for k in 0..pos.len() {
                 let i = c * CHUNK + k;
                 let b = body[i];
                 if b == NO_BODY {
                     continue;
                 }
+                if b != last {
+                    (last, a) = (b, crate::bodies::axis(f.quat[b as usize]));
+                }
                 let b = b as usize;
-                let r = crate::bodies::axis(f.quat[b]) * offset[i];
+                let r = a * offset[i];
                 pos[k] = f.com[b] + r;
                 vel[k] = f.vel[b] + f.omega[b].cross(r);
                 omega[k] = f.omega[b];
@@ -1068,4 +1073,36 @@ fn sync_fibre_elements(e: &mut Elements, f: &Fibres, with_pred: bool) -> f64 {
             worst
         })
         .reduce(|| 0.0, f64::max)
+}
+
+/// After the fibres' second half kick: writes their elements' velocities and angular
+/// velocities only (positions have not changed since `sync_fibre_elements`; the same
+/// r = a·offset gives the same bits).
+fn sync_fibre_velocities(e: &mut Elements, f: &Fibres) {
+    if f.is_empty() {
+        return;
+    }
+    let (body, offset) = (&e.body, &e.axial_offset_m);
+    e.vel
+        .par_chunks_mut(CHUNK)
+        .zip(e.omega.par_chunks_mut(CHUNK))
+        .enumerate()
+        .with_min_len(if f.serial { usize::MAX } else { 1 })
+        .for_each(|(c, (vel, omega))| {
+            let (mut last, mut a) = (NO_BODY, DVec3::ZERO);
+            for k in 0..vel.len() {
+                let i = c * CHUNK + k;
+                let b = body[i];
+                if b == NO_BODY {
+                    continue;
+                }
+                if b != last {
+                    (last, a) = (b, crate::bodies::axis(f.quat[b as usize]));
+                }
+                let b = b as usize;
+                let r = a * offset[i];
+                vel[k] = f.vel[b] + f.omega[b].cross(r);
+                omega[k] = f.omega[b];
+            }
+        });
 }
