@@ -243,3 +243,36 @@ fn a_panic_inside_a_multi_thread_run_reaches_the_caller() {
     sim.run(5).expect("run after the panic");
     assert_eq!(sim.steps, before + 5);
 }
+
+/// A step too small to split runs on one thread of a 2-thread pool, a large enough one on
+/// both; `min_work_per_thread` = 0 splits the small one too, and the state stays the same
+/// bit for bit whichever way it ran.
+#[test]
+fn small_steps_run_on_fewer_threads_with_the_same_results() {
+    use spreadscope::bench::SettleCase;
+    let run = |n: usize, threads: usize, min_work: u64| {
+        let case = SettleCase {
+            n,
+            threads,
+            cohesion: false,
+            velocity_jitter_m_s: 0.1,
+            seed: 3,
+            fibre_mass_fraction: 0.0,
+            min_work_per_thread: min_work,
+        };
+        let mut sim = case.build().expect("case");
+        sim.run(40).expect("run");
+        (sim.state_hash(), sim.threads(), sim.active_threads())
+    };
+    let default = spreadscope::sim::MIN_WORK_PER_THREAD;
+    let (h1, _, a1) = run(5000, 1, default);
+    assert_eq!(a1, 1);
+    let (h2, t2, a2) = run(5000, 2, default);
+    assert_eq!((t2, a2), (2, 1), "5 000 spheres (~5 400 of work) are below 2 × 8 000");
+    let (h3, _, a3) = run(5000, 2, 0);
+    assert_eq!(a3, 2, "min_work_per_thread = 0 splits every step");
+    assert_eq!(h1, h2);
+    assert_eq!(h1, h3);
+    let (_, _, big) = run(20000, 2, default);
+    assert_eq!(big, 2, "20 000 spheres are split over both threads");
+}
