@@ -429,7 +429,7 @@ mod tests {
         let slabs = 4usize;
         let slab_w = len.x / slabs as f64;
         let slab_of = |x: f64| ((((x - lo.x) / slab_w).floor().max(0.0)) as usize).min(slabs - 1) as u32;
-        pos.sort_by(|a, b| slab_of(a.x).cmp(&slab_of(b.x)));
+        pos.sort_by_key(|p| slab_of(p.x));
         let slab: Vec<u32> = pos.iter().map(|p| slab_of(p.x)).collect();
         let tag: Vec<u32> = (0..n as u32).collect();
         let body = vec![NO_BODY; n];

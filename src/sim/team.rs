@@ -34,11 +34,7 @@ impl Team {
     pub fn balanced(threads: usize, n_slabs: usize, min_weight: u64, weight: impl Fn(usize) -> u64) -> Team {
         let weights: Vec<u64> = (0..n_slabs).map(&weight).collect();
         let total: u64 = weights.iter().sum();
-        let by_work = if min_weight == 0 {
-            usize::MAX
-        } else {
-            (total / min_weight) as usize
-        };
+        let by_work = total.checked_div(min_weight).map_or(usize::MAX, |w| w as usize);
         let threads = threads.min(n_slabs / SLABS_PER_OWNER).min(by_work).max(1);
         let mut slabs = vec![0usize; threads + 1];
         let mut acc = 0u64;
