@@ -29,7 +29,8 @@ pub struct Elements {
     /// Velocity predicted to the end of the step, v_{n+½} + ½Δt a_n: the velocity the
     /// velocity-dependent laws (damping, slip) see, which keeps them second order.
     pub vel_pred: Vec<DVec3>,
-    /// Angular velocity predicted likewise.
+    /// Angular velocity predicted likewise (read for spheres; a fibre element's is its
+    /// fibre's, `Fibres::omega_pred`, and is not copied here).
     pub omega_pred: Vec<DVec3>,
     /// Force and torque of the current step.
     pub wrench: Vec<Wrench>,

@@ -18,6 +18,9 @@ pub(crate) struct ElementView<'a> {
     /// `stored` (the forces of `prepare`, before any step has predicted them).
     pub vel_pred: &'a [DVec3],
     pub omega_pred: &'a [DVec3],
+    /// The fibres' predicted angular velocities (a fibre element's is its fibre's; not
+    /// copied to the elements).
+    pub fibre_omega_pred: &'a [DVec3],
     pub stored: bool,
     /// a_n of each element (the wrench `advance` integrated with), for recomputing a free
     /// sphere's predicted velocity.
@@ -39,7 +42,10 @@ impl ElementView<'_> {
     /// store), zero for a fixed or frozen one, stored for a fibre element.
     #[inline]
     fn pred(&self, win: &Window, i: usize) -> (DVec3, DVec3) {
-        if self.stored || self.body[i] != crate::particles::NO_BODY {
+        let b = self.body[i];
+        if b != crate::particles::NO_BODY {
+            (self.vel_pred[i], self.fibre_omega_pred[b as usize])
+        } else if self.stored {
             (self.vel_pred[i], self.omega_pred[i])
         } else if !self.movable[i] {
             (DVec3::ZERO, DVec3::ZERO)

@@ -671,6 +671,7 @@ impl Simulation {
             pos: &e.pos,
             vel_pred: &e.vel_pred,
             omega_pred: &e.omega_pred,
+            fibre_omega_pred: &self.fibres.omega_pred,
             stored,
             wrench_prev: &e.wrench_prev,
             inv_mass: &e.inv_mass,
@@ -1032,8 +1033,9 @@ fn advance(
 }
 
 /// Writes fibre elements' state from their fibres: position c + a·offset, velocity
-/// v + ω × r, angular velocity ω; with `with_pred`, also the predicted velocities. Returns the
-/// largest squared displacement of a fibre element since the last build.
+/// v + ω × r, angular velocity ω; with `with_pred`, also the predicted velocity (the
+/// predicted ω stays the fibre's). Returns the largest squared displacement of a fibre
+/// element since the last build.
 fn sync_fibre_elements(e: &mut Elements, f: &Fibres, with_pred: bool) -> f64 {
     if f.is_empty() {
         return 0.0;
@@ -1043,10 +1045,10 @@ fn sync_fibre_elements(e: &mut Elements, f: &Fibres, with_pred: bool) -> f64 {
         .par_chunks_mut(CHUNK)
         .zip(e.vel.par_chunks_mut(CHUNK))
         .zip(e.omega.par_chunks_mut(CHUNK))
-        .zip(e.vel_pred.par_chunks_mut(CHUNK).zip(e.omega_pred.par_chunks_mut(CHUNK)))
+        .zip(e.vel_pred.par_chunks_mut(CHUNK))
         .enumerate()
         .with_min_len(if f.serial { usize::MAX } else { 1 })
-        .map(|(c, (((pos, vel), omega), (vp, wp)))| {
+        .map(|(c, (((pos, vel), omega), vp))| {
             let mut worst: f64 = 0.0;
             // A fibre's elements are contiguous: its axis is computed once per run of them.
             let (mut last, mut a) = (NO_BODY, DVec3::ZERO);
@@ -1065,8 +1067,8 @@ fn sync_fibre_elements(e: &mut Elements, f: &Fibres, with_pred: bool) -> f64 {
                 vel[k] = f.vel[b] + f.omega[b].cross(r);
                 omega[k] = f.omega[b];
                 if with_pred {
+                    // (The predicted ω is the fibre's: the force pass reads it there.)
                     vp[k] = f.vel_pred[b] + f.omega_pred[b].cross(r);
-                    wp[k] = f.omega_pred[b];
                 }
                 worst = worst.max(pos[k].distance_squared(ref_pos[i]));
             }
