@@ -118,25 +118,8 @@ impl NeighbourList {
         // Pairs across levels, from the element i of the finer level. Rows are sorted
         // afterwards, so the list does not depend on the order pairs are found in.
         let test = |i: usize, j: usize, out: &mut Vec<(u32, u32, u8)>| {
-            if !pairable(input, i, j) {
-                return;
-            }
-            let pi = input.pos[i];
-            let d = input.pos[j] - pi;
-            let k = input.space.image(d);
-            let dd = d + DVec3::new(
-                k[0] as f64 * input.space.len.x,
-                k[1] as f64 * input.space.len.y,
-                k[2] as f64 * input.space.len.z,
-            );
-            let cut = input.radius[i] + input.radius[j] + input.skin;
-            if dd.length_squared() < cut * cut {
-                let code = shift_code(k);
-                if owns(input, i, j) {
-                    out.push((i as u32, j as u32, code));
-                } else {
-                    out.push((j as u32, i as u32, reverse_code(code)));
-                }
+            if let Some(entry) = list_entry(input, i, j) {
+                out.push(entry);
             }
         };
         const CELLS: usize = 1024;
@@ -314,6 +297,29 @@ pub fn pair_key(a: u32, b: u32) -> (u64, bool) {
     }
 }
 
+/// The list entry of elements i and j, (owner, other, image code), when they may pair and
+/// their nearest images are within r_i + r_j + skin.
+#[inline]
+fn list_entry(input: &BuildInput, i: usize, j: usize) -> Option<(u32, u32, u8)> {
+    if !pairable(input, i, j) {
+        return None;
+    }
+    let d = input.pos[j] - input.pos[i];
+    let k = input.space.image(d);
+    let l = input.space.len;
+    let dd = d + DVec3::new(k[0] as f64 * l.x, k[1] as f64 * l.y, k[2] as f64 * l.z);
+    let cut = input.radius[i] + input.radius[j] + input.skin;
+    if dd.length_squared() >= cut * cut {
+        return None;
+    }
+    let code = shift_code(k);
+    Some(if owns(input, i, j) {
+        (i as u32, j as u32, code)
+    } else {
+        (j as u32, i as u32, reverse_code(code))
+    })
+}
+
 #[inline]
 fn pairable(input: &BuildInput, i: usize, j: usize) -> bool {
     let same_body = input.body[i] != crate::particles::NO_BODY && input.body[i] == input.body[j];
@@ -360,31 +366,12 @@ mod tests {
     use crate::particles::NO_BODY;
     use crate::rng::Rng;
 
-    /// Every pair within r_i + r_j + skin at its nearest image, stored once in its owner's
-    /// row with the image code, by testing all n² pairs.
+    /// Every list entry, by testing all n² pairs (the search is what is checked here).
     fn brute_force(input: &BuildInput) -> Vec<(u32, u32, u8)> {
         let n = input.pos.len();
-        let mut out = Vec::new();
-        let l = input.space.len;
-        for i in 0..n {
-            for j in i + 1..n {
-                if !pairable(input, i, j) {
-                    continue;
-                }
-                let d = input.pos[j] - input.pos[i];
-                let k = input.space.image(d);
-                let dd = d + DVec3::new(k[0] as f64 * l.x, k[1] as f64 * l.y, k[2] as f64 * l.z);
-                let cut = input.radius[i] + input.radius[j] + input.skin;
-                if dd.length_squared() < cut * cut {
-                    let code = shift_code(k);
-                    if owns(input, i, j) {
-                        out.push((i as u32, j as u32, code));
-                    } else {
-                        out.push((j as u32, i as u32, reverse_code(code)));
-                    }
-                }
-            }
-        }
+        let mut out: Vec<_> = (0..n)
+            .flat_map(|i| (i + 1..n).filter_map(move |j| list_entry(input, i, j)))
+            .collect();
         out.sort_unstable();
         out
     }

@@ -1050,19 +1050,8 @@ fn sync_fibre_elements(e: &mut Elements, f: &Fibres, with_pred: bool) -> f64 {
         .with_min_len(if f.serial { usize::MAX } else { 1 })
         .map(|(c, (((pos, vel), omega), vp))| {
             let mut worst: f64 = 0.0;
-            // A fibre's elements are contiguous: its axis is computed once per run of them.
-            let (mut last, mut a) = (NO_BODY, DVec3::ZERO);
-            for k in 0..pos.len() {
+            fibre_arms(f, body, offset, c * CHUNK, pos.len(), |k, b, r| {
                 let i = c * CHUNK + k;
-                let b = body[i];
-                if b == NO_BODY {
-                    continue;
-                }
-                if b != last {
-                    (last, a) = (b, crate::bodies::axis(f.quat[b as usize]));
-                }
-                let b = b as usize;
-                let r = a * offset[i];
                 pos[k] = f.com[b] + r;
                 vel[k] = f.vel[b] + f.omega[b].cross(r);
                 omega[k] = f.omega[b];
@@ -1071,10 +1060,36 @@ fn sync_fibre_elements(e: &mut Elements, f: &Fibres, with_pred: bool) -> f64 {
                     vp[k] = f.vel_pred[b] + f.omega_pred[b].cross(r);
                 }
                 worst = worst.max(pos[k].distance_squared(ref_pos[i]));
-            }
+            });
             worst
         })
         .reduce(|| 0.0, f64::max)
+}
+
+/// Calls `each(k, b, r)` for the fibre elements among `first..first + len` (k from 0): b
+/// their fibre, r = a·offset their arm from its centre of mass. A fibre's elements are
+/// contiguous, so its axis a is computed once per run of them.
+#[inline]
+fn fibre_arms(
+    f: &Fibres,
+    body: &[u32],
+    offset: &[f64],
+    first: usize,
+    len: usize,
+    mut each: impl FnMut(usize, usize, DVec3),
+) {
+    let (mut last, mut a) = (NO_BODY, DVec3::ZERO);
+    for k in 0..len {
+        let i = first + k;
+        let b = body[i];
+        if b == NO_BODY {
+            continue;
+        }
+        if b != last {
+            (last, a) = (b, crate::bodies::axis(f.quat[b as usize]));
+        }
+        each(k, b as usize, a * offset[i]);
+    }
 }
 
 /// After the fibres' second half kick: writes their elements' velocities and angular
@@ -1091,20 +1106,9 @@ fn sync_fibre_velocities(e: &mut Elements, f: &Fibres) {
         .enumerate()
         .with_min_len(if f.serial { usize::MAX } else { 1 })
         .for_each(|(c, (vel, omega))| {
-            let (mut last, mut a) = (NO_BODY, DVec3::ZERO);
-            for k in 0..vel.len() {
-                let i = c * CHUNK + k;
-                let b = body[i];
-                if b == NO_BODY {
-                    continue;
-                }
-                if b != last {
-                    (last, a) = (b, crate::bodies::axis(f.quat[b as usize]));
-                }
-                let b = b as usize;
-                let r = a * offset[i];
+            fibre_arms(f, body, offset, c * CHUNK, vel.len(), |k, b, r| {
                 vel[k] = f.vel[b] + f.omega[b].cross(r);
                 omega[k] = f.omega[b];
-            }
+            });
         });
 }
