@@ -94,8 +94,8 @@ fn contact_through_the_periodic_boundary() {
         .expect("b");
     sim.prepare().expect("prepare");
     let (ia, ib) = (sim.index_of(a).expect("a"), sim.index_of(b).expect("b"));
-    let fa = sim.elements.wrench[ia].force;
-    let fb = sim.elements.wrench[ib].force;
+    let fa = sim.elements().wrench[ia].force;
+    let fb = sim.elements().wrench[ib].force;
     assert!(fa.x > 0.0, "a is pushed to +x, away from b's image at -x: {fa}");
     assert_eq!(fa, -fb);
 }
@@ -114,10 +114,10 @@ fn element_exactly_on_the_periodic_boundary() {
         .expect("b");
     sim.prepare().expect("prepare");
     let ia = sim.index_of(a).expect("a");
-    assert!(sim.elements.pos[ia].x >= 0.0 && sim.elements.pos[ia].x < 400e-6);
-    assert!(sim.elements.wrench[ia].force.x < 0.0);
+    assert!(sim.elements().pos[ia].x >= 0.0 && sim.elements().pos[ia].x < 400e-6);
+    assert!(sim.elements().wrench[ia].force.x < 0.0);
     sim.run(10).expect("runs");
-    assert!(sim.elements.pos.iter().all(|p| p.is_finite()));
+    assert!(sim.elements().pos.iter().all(|p| p.is_finite()));
 }
 
 /// The tangential spring of a sustained contact survives neighbour rebuilds and re-sorting:
@@ -143,7 +143,7 @@ fn history_survives_rebuilds() {
             .expect("sphere");
         sim.run(200).expect("run");
         let i = sim.index_of(t).expect("tag");
-        (sim.elements.vel[i], sim.neighbours().builds)
+        (sim.elements().vel[i], sim.neighbours().builds)
     };
     let (v_rare, builds_rare) = run(5e-6);
     let (v_often, builds_often) = run(1e-11);
@@ -275,4 +275,48 @@ fn small_steps_run_on_fewer_threads_with_the_same_results() {
     assert_eq!(h1, h3);
     let (_, _, big) = run(20000, 2, default);
     assert_eq!(big, 2, "20 000 spheres are split over both threads");
+}
+
+/// The step drifts the free spheres inside the force pass when the last kick predicted that
+/// no rebuild is due, and in a pass of its own otherwise (`elements_mut` drops the
+/// prediction, so every step takes the separate pass). Both ways must give the same state
+/// bit for bit and rebuild the lists at the same steps, with spheres and fibres, on 1 and 3
+/// threads: a wrong prediction would skip or add a rebuild, a wrong fused drift would
+/// change the bits.
+#[test]
+fn the_drift_fused_into_the_force_pass_changes_nothing() {
+    use spreadscope::bench::SettleCase;
+    let run = |threads: usize, fibres: f64, fused: bool| {
+        let case = SettleCase {
+            n: 3000,
+            threads,
+            cohesion: true,
+            velocity_jitter_m_s: 0.3,
+            seed: 5,
+            fibre_mass_fraction: fibres,
+            min_work_per_thread: 0,
+        };
+        let mut sim = case.build().expect("case");
+        let mut builds = Vec::new();
+        for _ in 0..300 {
+            if !fused {
+                sim.elements_mut();
+            }
+            sim.step().expect("step");
+            builds.push(sim.neighbours().builds);
+        }
+        (sim.state_hash(), builds)
+    };
+    for fibres in [0.0, 0.3] {
+        let (h_sep, b_sep) = run(1, fibres, false);
+        assert!(
+            b_sep.last() > b_sep.first(),
+            "the case must rebuild during the run (fibres {fibres})"
+        );
+        for threads in [1, 3] {
+            let (h, b) = run(threads, fibres, true);
+            assert_eq!(b, b_sep, "rebuild steps differ (fibres {fibres}, {threads} threads)");
+            assert_eq!(h, h_sep, "state differs (fibres {fibres}, {threads} threads)");
+        }
+    }
 }

@@ -166,7 +166,7 @@ fn trace(
     let mut t = Trace {
         hash: 0,
         steps: 0,
-        elements: sim.elements.len(),
+        elements: sim.elements().len(),
         max_overlap: sim.max_overlap_fraction(),
         max_excess_j: f64::NEG_INFINITY,
         scale_j: e0.abs(),
@@ -187,17 +187,24 @@ fn trace(
             .scale_j
             .max(e0.abs() + sim.wall_work_j.iter().map(|x| x.abs()).sum::<f64>());
         t.max_overlap = t.max_overlap.max(sim.max_overlap_fraction());
-        t.max_speed = sim.elements.vel.iter().map(|v| v.length()).fold(t.max_speed, f64::max);
+        t.max_speed = sim
+            .elements()
+            .vel
+            .iter()
+            .map(|v| v.length())
+            .fold(t.max_speed, f64::max);
         t.work_j = w;
     }
     if steps == 0 {
         t.max_excess_j = sim.energies().total() - e0;
     }
-    for i in 0..sim.elements.len() {
+    for i in 0..sim.elements().len() {
         assert!(
-            sim.elements.pos[i].is_finite() && sim.elements.vel[i].is_finite() && sim.elements.omega[i].is_finite(),
+            sim.elements().pos[i].is_finite()
+                && sim.elements().vel[i].is_finite()
+                && sim.elements().omega[i].is_finite(),
             "element {} not finite",
-            sim.elements.tag[i]
+            sim.elements().tag[i]
         );
     }
     t.steps = sim.steps;
@@ -361,7 +368,7 @@ fn case02_insertion_with_overlaps_is_resolved_slowly() {
     let mut raw_speed: f64 = 0.0;
     for _ in 0..200 {
         raw.run(10).expect("run");
-        raw_speed = raw.elements.vel.iter().map(|v| v.length()).fold(raw_speed, f64::max);
+        raw_speed = raw.elements().vel.iter().map(|v| v.length()).fold(raw_speed, f64::max);
     }
     let (mut a, na, initial) = run(1);
     let (mut b, nb, _) = run(2);
@@ -506,7 +513,7 @@ fn case04_dt_fraction_0_9_warns_and_is_stable_or_stopped() {
             "no Δt warning: {:?}",
             run.warnings
         );
-        let n = run.sim.elements.len();
+        let n = run.sim.elements().len();
         let r = run.advance(6000);
         (r.map(|_| run.sim.state_hash()), run, n)
     };
@@ -520,7 +527,7 @@ fn case04_dt_fraction_0_9_warns_and_is_stable_or_stopped() {
     match (&a, &b) {
         (Ok(ha), Ok(hb)) => {
             assert_eq!(ha, hb);
-            let e = &run_a.sim.elements;
+            let e = &run_a.sim.elements();
             assert!((0..e.len()).all(|i| e.pos[i].is_finite() && e.vel[i].is_finite()));
             let worst = run_a.sim.max_overlap_fraction();
             println!("HARD 4: max overlap/r at the end {worst:.4}");
@@ -536,7 +543,7 @@ fn case04_dt_fraction_0_9_warns_and_is_stable_or_stopped() {
         ) => {
             assert_eq!((step, element), (s2, e2), "the diagnostic depends on the thread count");
             assert!(*step > 0 && !cause.is_empty());
-            assert!(run_a.sim.elements.tag.contains(element), "no element {element}");
+            assert!(run_a.sim.elements().tag.contains(element), "no element {element}");
         }
         _ => panic!("1 and 2 threads disagree: {} / {}", fig(&a), fig(&b)),
     }
@@ -591,7 +598,7 @@ fn nothing_tunnels(sim: &mut Simulation) {
     let Some(WallShape::Roller(r)) = sim.wall_shape(1).copied() else {
         return;
     };
-    let e = &sim.elements;
+    let e = &sim.elements();
     for i in 0..e.len() {
         let p = e.pos[i];
         let to_axis = DVec3::new(p.x - r.centre_x_m, 0.0, p.z - r.centre_z_m).length();
@@ -614,7 +621,7 @@ fn case05_gap_smaller_than_every_element_scrapes() {
     // Scraping: each sphere is pushed ahead before the roller passes over it.
     let mut sim = scraped(1);
     sim.prepare().expect("prepare");
-    let start: Vec<DVec3> = sim.elements.pos.clone();
+    let start: Vec<DVec3> = sim.elements().pos.clone();
     let mut pushed = vec![0.0f64; start.len()];
     let mut passed = vec![false; start.len()];
     let mut done = 0;
@@ -624,7 +631,7 @@ fn case05_gap_smaller_than_every_element_scrapes() {
         let Some(WallShape::Roller(r)) = sim.wall_shape(1).copied() else {
             unreachable!()
         };
-        let e = &sim.elements;
+        let e = &sim.elements();
         for i in 0..e.len() {
             let k = e.tag[i] as usize;
             if e.pos[i].x < r.centre_x_m {
@@ -728,7 +735,7 @@ fn jkr_allowance(sim: &Simulation) -> f64 {
     let e_star = effective_youngs_modulus(&m.pa, &m.pa).min(effective_youngs_modulus(&m.pa, &m.wall));
     let deepest = (sim.max_overlap_fraction() * r).max(0.0);
     let a = cohesion::jkr_contact_radius(deepest, r, e_star, w).unwrap_or(0.0);
-    let walls = sim.elements.pos.iter().filter(|p| p.z < r + 1e-6).count();
+    let walls = sim.elements().pos.iter().filter(|p| p.z < r + 1e-6).count();
     (sim.contact_count() + walls) as f64 * w * PI * a * a
 }
 
@@ -1086,12 +1093,12 @@ fn watchdog_names_element_step_and_contact() {
     let mut sim = two_spheres(-0.5, DVec3::ZERO, 100e-6);
     sim.run(1).expect("run");
     let i = sim.index_of(1).expect("b");
-    sim.elements.vel[i] = DVec3::new(0.0, 0.0, 5.0);
+    sim.elements_mut().vel[i] = DVec3::new(0.0, 0.0, 5.0);
     let (_, element, _, cause, text) = blowup(sim.check_health(&limits));
     println!("HARD watchdog energy: {text}");
     assert!(cause.contains("energy") && element == 1, "{text}");
     // Non-finite.
-    sim.elements.pos[i].x = f64::NAN;
+    sim.elements_mut().pos[i].x = f64::NAN;
     let (_, element, _, cause, text) = blowup(sim.check_health(&limits));
     assert!(cause.contains("non-finite") && element == 1, "{text}");
     // And a healthy pair passes.

@@ -47,7 +47,7 @@ fn mass_bookkeeping_for_each_pattern() {
         let mut lowest = f64::INFINITY;
         while run.stage != Stage::Done {
             run.advance(1000).expect("advance");
-            let e = &run.sim.elements;
+            let e = &run.sim.elements();
             lowest = lowest.min((0..e.len()).map(|i| e.pos[i].z).fold(f64::INFINITY, f64::min));
         }
         let f = run.measure();
@@ -107,7 +107,7 @@ fn roller_sign_convention_drags_the_right_way() {
             .expect("sphere");
         sim.run(2000).expect("run");
         let i = sim.index_of(t).expect("tag");
-        let vx = sim.elements.vel[i].x;
+        let vx = sim.elements().vel[i].x;
         assert!(vx * sign > 1e-6, "ω_y = {omega}: v_x = {vx}, expected sign {sign}");
     }
 }
@@ -227,10 +227,10 @@ fn coordination_of_a_known_cluster_with_a_fibre_and_walls() {
     sim.prepare().expect("prepare");
     let records = sim.contact_records();
     let body_of = |i: usize| {
-        if sim.elements.body[i] == u32::MAX {
-            sim.elements.tag[i]
+        if sim.elements().body[i] == u32::MAX {
+            sim.elements().tag[i]
         } else {
-            1000 + sim.elements.body[i]
+            1000 + sim.elements().body[i]
         }
     };
     let pairs: Vec<(u32, u32)> = records
@@ -451,7 +451,7 @@ fn shipped_default_pile_loads_and_spreads() {
     let mut run = SpreadRun::from_state(presets::default_scene(), pile, 2).expect("loads");
     assert_eq!(run.stage, Stage::Spreading);
     run.advance(500).expect("spreads");
-    assert!(run.sim.elements.pos.iter().all(|p| p.is_finite()));
+    assert!(run.sim.elements().pos.iter().all(|p| p.is_finite()));
 }
 
 /// Seed-to-seed spread (sample standard deviation) of ρ_d on the reduced `quick` of these
@@ -500,7 +500,7 @@ fn rough_substrate_layer_is_fixed_and_supports_the_powder() {
     scene.substrate.kind = "particles".into();
     let mut run = SpreadRun::generate(scene, 2).expect("generate");
     let fixed: Vec<(u32, DVec3)> = {
-        let e = &run.sim.elements;
+        let e = &run.sim.elements();
         (0..e.len())
             .filter(|&i| e.inv_mass[i] == 0.0 && e.body[i] == u32::MAX)
             .map(|i| (e.tag[i], e.pos[i]))
@@ -515,6 +515,6 @@ fn rough_substrate_layer_is_fixed_and_supports_the_powder() {
     run.advance(4000).expect("advance");
     for (tag, p) in &fixed {
         let i = run.sim.index_of(*tag).expect("still there");
-        assert_eq!(run.sim.elements.pos[i], *p, "a fixed particle moved");
+        assert_eq!(run.sim.elements().pos[i], *p, "a fixed particle moved");
     }
 }

@@ -310,7 +310,7 @@ fn run_cmd(
         fin.packing_density,
         fin.solid_fraction,
         fin.heightmap.rms_roughness() * 1e6,
-        run.sim.elements.len(),
+        run.sim.elements().len(),
         run.steps,
         wall_s,
         run.element_steps / wall_s.max(1e-9),
@@ -523,7 +523,7 @@ fn render_cmd(
         w,
         h,
         run.sim.time_s * 1e3,
-        run.sim.elements.len()
+        run.sim.elements().len()
     );
     Ok(0)
 }

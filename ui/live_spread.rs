@@ -55,7 +55,7 @@ impl LiveSim for LiveSpread {
         let stats = SimStats {
             time_s: self.run.sim.time_s,
             steps: self.run.steps,
-            elements: self.run.sim.elements.len(),
+            elements: self.run.sim.elements().len(),
             contacts: frame.contacts.len(),
             stage: self.run.stage.name().to_string(),
             roller_x_m: r.centre_x_m,

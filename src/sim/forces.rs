@@ -4,6 +4,7 @@ use crate::contact::{resolve, ContactHistory, ContactInput, ContactModel};
 use crate::material::{effective_mass, PairParams, PairTable};
 use crate::neighbours::NeighbourList;
 use crate::particles::Wrench;
+use crate::sim::farther;
 use crate::walls::WallShape;
 use glam::DVec3;
 use rayon::prelude::*;
@@ -13,7 +14,11 @@ use rayon::prelude::*;
 /// The half-step velocities v_{n+½}, ω_{n+½} are not here: each task reads them through its
 /// window ([`Window`]), since its second-phase task also kicks them to v_{n+1}.
 pub(crate) struct ElementView<'a> {
-    pub pos: &'a [DVec3],
+    /// Positions at the last neighbour build (for the next step's rebuild decision, made
+    /// by the kick; see [`kick_part`]). The positions themselves are read through each
+    /// task's window, since a first-phase task may drift them ([`contact_forces`]).
+    pub ref_pos: &'a [DVec3],
+    pub dt: f64,
     /// Stored predicted velocities: read for fibre elements, and for every element when
     /// `stored` (the forces of `prepare`, before any step has predicted them).
     pub vel_pred: &'a [DVec3],
@@ -66,6 +71,8 @@ struct Window<'a> {
     base: usize,
     main: &'a mut [Wrench],
     wrap: &'a mut [Wrench],
+    pos_main: &'a mut [DVec3],
+    pos_wrap: &'a mut [DVec3],
     vel_main: &'a mut [DVec3],
     vel_wrap: &'a mut [DVec3],
     omega_main: &'a mut [DVec3],
@@ -148,6 +155,12 @@ fn phase_windows<'a, T>(
 }
 
 impl Window<'_> {
+    /// Position of element j.
+    #[inline]
+    fn pos(&self, j: usize) -> DVec3 {
+        read(self.base, self.pos_main, self.pos_wrap, j)
+    }
+
     /// v_{n+½} and ω_{n+½} of element j.
     #[inline]
     fn half_step(&self, j: usize) -> (DVec3, DVec3) {
@@ -159,9 +172,44 @@ impl Window<'_> {
 
     /// Second half kick of the window's free spheres, once every contribution to their
     /// wrenches is in.
-    fn kick_spheres(&mut self, v: &ElementView) {
-        kick_part(v, self.base, self.main, self.mark_main, self.vel_main, self.omega_main);
-        kick_part(v, 0, self.wrap, self.mark_wrap, self.vel_wrap, self.omega_wrap);
+    /// Returns the largest squared displacement the next step's drift will give them
+    /// (see [`kick_part`]).
+    fn kick_spheres(&mut self, v: &ElementView) -> f64 {
+        let main = kick_part(
+            v,
+            self.base,
+            self.main,
+            self.mark_main,
+            self.pos_main,
+            self.vel_main,
+            self.omega_main,
+        );
+        let wrap = kick_part(
+            v,
+            0,
+            self.wrap,
+            self.mark_wrap,
+            self.pos_wrap,
+            self.vel_wrap,
+            self.omega_wrap,
+        );
+        main.max(wrap)
+    }
+
+    /// The fused drift: first half kick and drift of the free spheres of the task's own
+    /// range (`advance`'s arithmetic, see [`drift_part`]), then their wrench marks cleared
+    /// for the wrenches this pass sums.
+    fn drift_spheres(&mut self, v: &ElementView) -> f64 {
+        let worst = drift_part(
+            v,
+            self.base,
+            self.mark_main,
+            self.pos_main,
+            self.vel_main,
+            self.omega_main,
+        );
+        self.mark_main.fill(false);
+        worst
     }
 
     /// Adds a contact's dashpot coefficient to element j's sum (j a fibre element).
@@ -190,6 +238,9 @@ pub(crate) struct PairPass<'a> {
     pub margin: f64,
     /// False for fixed elements (they meet no wall).
     pub movable: &'a [bool],
+    /// With a fused drift, the largest squared displacement it may give (checked with
+    /// debug assertions on).
+    pub drift_limit: f64,
 }
 
 /// Force on a wall and the power it delivers to the elements, summed over its contacts.
@@ -213,35 +264,49 @@ pub(crate) struct WallLoad {
 /// cache), and for slab 0 of a list that does not wrap (complete after the first phase)
 /// after the pass.
 ///
-/// `mark`: all false on entry; set at every wrench written (the others stay +0).
+/// `mark`: on entry, all false — or, with `drift`, the marks of `wrench_prev`; on return
+/// set at every wrench written (the others stay +0).
+///
+/// `drift`: the step's first half kick and drift of the free spheres are done here rather
+/// than by a pass of their own: each first-phase task drifts its own range (its slabs s and
+/// s + 1; together they cover every element once) before it reads any of it, so the
+/// elements are streamed from memory once for both. The caller must know that the drift
+/// needs no neighbour rebuild (the kick's prediction, see [`kick_part`]).
 ///
 /// `nonzero`: when known, the only indices at which `wrench` may hold anything but +0
 /// (they alone are zeroed); `None` zeroes it all.
+///
+/// Returns also, with `kick`, the largest squared displacement from the build positions
+/// that the next step's drift will give the free spheres (0 without `kick`).
 #[allow(clippy::too_many_arguments)]
 pub(crate) fn contact_forces(
     pass: &PairPass,
     nl: &mut NeighbourList,
     wrench: &mut [Wrench],
+    pos: &mut [DVec3],
     vel: &mut [DVec3],
     omega: &mut [DVec3],
     mark: &mut [bool],
     kick: bool,
+    drift: bool,
     team: &crate::sim::team::Team,
     damping: &mut [f64],
     wall_hist: &mut [ContactHistory],
     wall_touch: &mut [bool],
     nonzero: Option<Vec<u32>>,
-) -> (Vec<WallLoad>, Vec<u32>) {
+) -> (Vec<WallLoad>, Vec<u32>, f64) {
     let nw = pass.walls.len();
     let mut wall_total = vec![WallLoad::default(); nw];
     let mut written = Vec::new();
+    let mut next_worst: f64 = 0.0;
     let n_slabs = nl.slab_bounds.len().saturating_sub(1);
     if n_slabs == 0 {
+        // (The caller fuses the drift only into a pass with slabs.)
         wrench.fill(Wrench::default());
         if kick {
-            kick_range(pass, team.owners() == 1, wrench, mark, vel, omega, 0);
+            next_worst = kick_range(pass, team.owners() == 1, wrench, mark, pos, vel, omega, 0);
         }
-        return (wall_total, written);
+        return (wall_total, written, next_worst);
     }
     let zero_all = match nonzero {
         Some(list) => {
@@ -297,6 +362,7 @@ pub(crate) fn contact_forces(
         let mut tasks: Vec<Task> = Vec::new();
         let layout = (&bounds[..], phase, wraps);
         let mut wrenches = phase_windows(&mut *wrench, layout).into_iter();
+        let mut poss = phase_windows(&mut *pos, layout).into_iter();
         let mut vels = phase_windows(&mut *vel, layout).into_iter();
         let mut omegas = phase_windows(&mut *omega, layout).into_iter();
         let mut marks = phase_windows(&mut *mark, layout).into_iter();
@@ -304,6 +370,7 @@ pub(crate) fn contact_forces(
         let mut s = phase;
         while s < n_slabs {
             let (main, wrap) = wrenches.next().expect("one window per task");
+            let (pos_main, pos_wrap) = poss.next().expect("one window per task");
             let (vel_main, vel_wrap) = vels.next().expect("one window per task");
             let (omega_main, omega_wrap) = omegas.next().expect("one window per task");
             let (mark_main, mark_wrap) = marks.next().expect("one window per task");
@@ -315,6 +382,8 @@ pub(crate) fn contact_forces(
                         base: bounds[s],
                         main,
                         wrap,
+                        pos_main,
+                        pos_wrap,
                         vel_main,
                         vel_wrap,
                         omega_main,
@@ -334,9 +403,13 @@ pub(crate) fn contact_forces(
         }
         let task_slabs: Vec<usize> = tasks.iter().map(|t| t.0).collect();
         let queues = team.queues(tasks.len(), |k| task_slabs[k]);
-        let on_walls: Vec<(Vec<WallLoad>, Vec<u32>)> =
+        let on_walls: Vec<(Vec<WallLoad>, Vec<u32>, f64)> =
             crate::sim::team::run_owned(&queues, tasks, |_, (s, mut win, hist, wh, wt)| {
                 let first = row_start[bounds[s]] as usize;
+                if phase == 0 && drift {
+                    let _worst = win.drift_spheres(&pass.view);
+                    debug_assert!(_worst <= pass.drift_limit, "the kick's prediction allowed this drift");
+                }
                 if phase == 0 && zero_all {
                     // The phase-0 windows (slabs s and s + 1 for even s) cover every element
                     // once: zero the wrenches here, just before they are summed into.
@@ -345,27 +418,43 @@ pub(crate) fn contact_forces(
                 let mut on_walls = vec![WallLoad::default(); nw];
                 for i in bounds[s]..bounds[s + 1] {
                     let (a, b) = (row_start[i] as usize, row_start[i + 1] as usize);
-                    slab_rows(
-                        pass,
-                        i,
-                        &other[a..b],
-                        &shift[a..b],
-                        &mut hist[a - first..b - first],
-                        &mut win,
-                    );
+                    if a != b {
+                        slab_rows(
+                            pass,
+                            i,
+                            &other[a..b],
+                            &shift[a..b],
+                            &mut hist[a - first..b - first],
+                            &mut win,
+                        );
+                    }
                     if nw > 0 && pass.movable[i] {
                         let k = i - bounds[s];
-                        wt[k] = element_walls(pass, i, &mut wh[k * nw..(k + 1) * nw], wt[k], &mut win, &mut on_walls);
+                        // Most elements are out of every wall's reach with no wall history
+                        // to reset: for them `element_walls` would do nothing, and its
+                        // set-up is skipped.
+                        let (p, r) = (win.pos(i), pass.view.radius[i]);
+                        if wt[k]
+                            || pass
+                                .walls
+                                .iter()
+                                .any(|(shape, _)| shape.contact(p, r, pass.margin).is_some())
+                        {
+                            wt[k] =
+                                element_walls(pass, i, &mut wh[k * nw..(k + 1) * nw], wt[k], &mut win, &mut on_walls);
+                        }
                     }
                 }
+                let mut worst = 0.0;
                 if phase == 1 && kick {
                     // Every contribution to this window is in: the first-phase tasks of
                     // slabs s − 1 and s + 1 are done, and no other task adds to them.
-                    win.kick_spheres(&pass.view);
+                    worst = win.kick_spheres(&pass.view);
                 }
-                (on_walls, win.touched)
+                (on_walls, win.touched, worst)
             });
-        for (part, touched) in on_walls {
+        for (part, touched, worst) in on_walls {
+            next_worst = next_worst.max(worst);
             written.extend_from_slice(&touched);
             for (t, p) in wall_total.iter_mut().zip(part) {
                 t.force += p.force;
@@ -376,64 +465,136 @@ pub(crate) fn contact_forces(
     if kick && !wraps {
         // Slab 0 is in no second-phase window; its wrenches were complete after the first.
         let end = bounds[1];
-        kick_range(
+        let worst = kick_range(
             pass,
             team.owners() == 1,
             &wrench[..end],
             &mark[..end],
+            &pos[..end],
             &mut vel[..end],
             &mut omega[..end],
             0,
         );
+        next_worst = next_worst.max(worst);
     }
-    (wall_total, written)
+    (wall_total, written, next_worst)
 }
 
 /// Second half kick, v ← v + ½Δt a_{n+1}, of the free spheres among elements
 /// `first..first + vel.len()`. An unmarked wrench is +0 and is not read: the gravity
 /// increment it gives, (+0·(1/m) + g)·½Δt, is used instead (and +0 is still added to ω, so
 /// that −0 becomes +0 as the full update would make it).
+///
+/// The next step's first half kick adds the same increment again and drifts, x + Δt (v +
+/// ½Δt a_{n+1}): with the same arithmetic, the displacement it will give is known here.
+/// Returns the largest squared displacement from the build positions that drift will
+/// give, so that the next step knows before drifting whether it must rebuild the lists.
 #[inline]
-fn kick_part(v: &ElementView, first: usize, wrench: &[Wrench], mark: &[bool], vel: &mut [DVec3], omega: &mut [DVec3]) {
+fn kick_part(
+    v: &ElementView,
+    first: usize,
+    wrench: &[Wrench],
+    mark: &[bool],
+    pos: &[DVec3],
+    vel: &mut [DVec3],
+    omega: &mut [DVec3],
+) -> f64 {
     let dv0 = (DVec3::ZERO + v.g) * v.half;
     let len = vel.len();
     let r = first..first + len;
     let (body, movable) = (&v.body[r.clone()], &v.movable[r.clone()]);
-    let (inv_mass, inv_inertia) = (&v.inv_mass[r.clone()], &v.inv_inertia[r]);
-    let (wrench, mark, omega) = (&wrench[..len], &mark[..len], &mut omega[..len]);
+    let (inv_mass, inv_inertia, ref_pos) = (&v.inv_mass[r.clone()], &v.inv_inertia[r.clone()], &v.ref_pos[r]);
+    let (wrench, mark, omega, pos) = (&wrench[..len], &mark[..len], &mut omega[..len], &pos[..len]);
+    let mut worst: f64 = 0.0;
     for k in 0..len {
         if body[k] == crate::particles::NO_BODY && movable[k] {
-            if mark[k] {
+            let dv = if mark[k] {
                 let wr = &wrench[k];
-                vel[k] += (wr.force * inv_mass[k] + v.g) * v.half;
                 omega[k] += wr.torque * (inv_inertia[k] * v.half);
+                (wr.force * inv_mass[k] + v.g) * v.half
             } else {
-                vel[k] += dv0;
                 omega[k] += DVec3::ZERO;
-            }
+                dv0
+            };
+            let v1 = vel[k] + dv;
+            vel[k] = v1;
+            let next = pos[k] + (v1 + dv) * v.dt;
+            worst = farther(worst, next.distance_squared(ref_pos[k]));
         }
     }
+    worst
+}
+
+/// First half kick and drift of the free spheres among elements `first..first +
+/// pos.len()`, v ← v + ½Δt a_n, x ← x + Δt v, with a_n from `wrench_prev` and `mark` its
+/// marks (`advance`'s arithmetic, so the same bits). Returns the largest squared
+/// displacement from the build positions when debug assertions are on (to check the
+/// kick's prediction), else 0.
+#[inline]
+fn drift_part(
+    v: &ElementView,
+    first: usize,
+    mark: &[bool],
+    pos: &mut [DVec3],
+    vel: &mut [DVec3],
+    omega: &mut [DVec3],
+) -> f64 {
+    let dv0 = (DVec3::ZERO + v.g) * v.half;
+    let len = pos.len();
+    let r = first..first + len;
+    let (body, movable, wrench) = (&v.body[r.clone()], &v.movable[r.clone()], &v.wrench_prev[r.clone()]);
+    let (inv_mass, inv_inertia, ref_pos) = (&v.inv_mass[r.clone()], &v.inv_inertia[r.clone()], &v.ref_pos[r]);
+    let (mark, vel, omega) = (&mark[..len], &mut vel[..len], &mut omega[..len]);
+    let mut worst: f64 = 0.0;
+    for k in 0..len {
+        if body[k] != crate::particles::NO_BODY || !movable[k] {
+            continue;
+        }
+        let (dv, dw) = if mark[k] {
+            let wr = &wrench[k];
+            (
+                (wr.force * inv_mass[k] + v.g) * v.half,
+                wr.torque * (inv_inertia[k] * v.half),
+            )
+        } else {
+            (dv0, DVec3::ZERO)
+        };
+        let w = vel[k] + dv;
+        omega[k] += dw;
+        let p = pos[k] + w * v.dt;
+        vel[k] = w;
+        pos[k] = p;
+        if cfg!(debug_assertions) {
+            worst = farther(worst, p.distance_squared(ref_pos[k]));
+        }
+    }
+    worst
 }
 
 /// [`kick_part`] for elements `first..first + vel.len()`, in parallel chunks.
+/// Returns the largest squared displacement of the next drift (see [`kick_part`]).
+#[allow(clippy::too_many_arguments)]
 fn kick_range(
     pass: &PairPass,
     serial: bool,
     wrench: &[Wrench],
     mark: &[bool],
+    pos: &[DVec3],
     vel: &mut [DVec3],
     omega: &mut [DVec3],
     first: usize,
-) {
+) -> f64 {
     const CHUNK: usize = 1024;
     vel.par_chunks_mut(CHUNK)
         .zip(omega.par_chunks_mut(CHUNK))
         .zip(wrench.par_chunks(CHUNK).zip(mark.par_chunks(CHUNK)))
+        .zip(pos.par_chunks(CHUNK))
         .enumerate()
         .with_min_len(if serial { usize::MAX } else { 1 })
-        .for_each(|(c, ((vel, omega), (wrench, mark)))| {
-            kick_part(&pass.view, first + c * CHUNK, wrench, mark, vel, omega)
-        });
+        .map(|(c, (((vel, omega), (wrench, mark)), pos))| {
+            kick_part(&pass.view, first + c * CHUNK, wrench, mark, pos, vel, omega)
+        })
+        .reduce(|| 0.0, f64::max)
 }
 
 #[inline]
@@ -444,7 +605,7 @@ fn slab_rows(pass: &PairPass, i: usize, others: &[u32], shifts: &[u8], hist: &mu
         return;
     }
     let v = &pass.view;
-    let (pi, ri) = (v.pos[i], v.radius[i]);
+    let (pi, ri) = (win.pos(i), v.radius[i]);
     let mut acc = Wrench::default();
     let with_damping = !win.damp_main.is_empty();
     let fibre_i = v.body[i] != crate::particles::NO_BODY;
@@ -452,7 +613,7 @@ fn slab_rows(pass: &PairPass, i: usize, others: &[u32], shifts: &[u8], hist: &mu
     let mut any = false;
     for ((&j, &code), h) in others.iter().zip(shifts).zip(hist.iter_mut()) {
         let j = j as usize;
-        let d = v.pos[j] + pass.shifts[code as usize] - pi;
+        let d = win.pos(j) + pass.shifts[code as usize] - pi;
         let dist2 = d.length_squared();
         let rj = v.radius[j];
         let sum_r = ri + rj;
@@ -522,7 +683,7 @@ fn slab_rows(pass: &PairPass, i: usize, others: &[u32], shifts: &[u8], hist: &mu
 /// of walls out of reach are then left unread (they need no reset). Returns the flag for
 /// the next pass: true when some wall was within reach (its history may now be non-zero);
 /// false otherwise, since every history out of reach has been reset or was already default.
-#[inline]
+#[inline(never)]
 fn element_walls(
     pass: &PairPass,
     i: usize,
@@ -532,7 +693,7 @@ fn element_walls(
     on_walls: &mut [WallLoad],
 ) -> bool {
     let v = &pass.view;
-    let (pi, ri) = (v.pos[i], v.radius[i]);
+    let (pi, ri) = (win.pos(i), v.radius[i]);
     let mut near = false;
     for (wall_idx, (shape, params)) in pass.walls.iter().enumerate() {
         let Some(c) = shape.contact(pi, ri, pass.margin) else {

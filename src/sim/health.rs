@@ -251,6 +251,7 @@ impl Simulation {
 
     /// Scales down every body's velocity and spin to the speed cap (see `relax_overlaps`).
     fn cap_speeds(&mut self, cap: f64) {
+        self.next_drift = None;
         let e = &mut self.elements;
         for i in 0..e.len() {
             if e.body[i] != crate::particles::NO_BODY || e.inv_mass[i] == 0.0 || e.frozen[i] {

@@ -89,7 +89,7 @@ pub struct Simulation {
     /// Configuration.
     pub cfg: SimConfig,
     /// Element state.
-    pub elements: Elements,
+    pub(crate) elements: Elements,
     pub(crate) species: Vec<Material>,
     pub(crate) pairs: PairTable,
     pub(crate) walls: Vec<(WallShape, Vec<PairParams>)>,
@@ -120,6 +120,9 @@ pub struct Simulation {
     min_work_per_thread: u64,
     /// Set while the step runs on one thread: the keep-awake helpers then sleep.
     helpers_idle: std::sync::Arc<std::sync::atomic::AtomicBool>,
+    /// What the last force pass's kick predicted for the next step's drift of the free
+    /// spheres; taken by that step, cleared by anything that changes the state between.
+    next_drift: Option<NextDrift>,
     pub(crate) tag_index: Vec<u32>,
     pub(crate) next_tag: u32,
     pub(crate) ready: bool,
@@ -143,6 +146,20 @@ pub struct Simulation {
     pub timings: Timings,
     /// Rigid fibres; their elements are in `elements` with `body` = fibre index.
     pub fibres: Fibres,
+}
+
+/// The next drift of the free spheres, known at the end of a step: their second half kick
+/// v_{n+1} = v_{n+½} + ½Δt a_{n+1} and the next step's first, v_{n+3/2} = v_{n+1} + ½Δt
+/// a_{n+1}, add the same increment, so the kick can compute x_{n+1} + Δt v_{n+3/2} with the
+/// drift's own arithmetic and say whether the lists will still hold. Valid only for the
+/// step right after it, with the same Δt and g, and only while nothing else changes the
+/// elements: `prepare`, [`Simulation::elements_mut`] and every internal change clear it.
+#[derive(Clone, Copy, Debug)]
+struct NextDrift {
+    /// Largest squared displacement from the build positions the drift will give (m²).
+    worst: f64,
+    dt_s: f64,
+    gravity_m_s2: DVec3,
 }
 
 /// Wall-clock seconds spent in each stage of the step.
@@ -206,6 +223,7 @@ impl Simulation {
             team: team::Team::default(),
             min_work_per_thread,
             helpers_idle: Default::default(),
+            next_drift: None,
             tag_index: Vec::new(),
             next_tag: 0,
             ready: false,
@@ -455,6 +473,7 @@ impl Simulation {
     }
 
     fn prepare_in_pool(&mut self) -> Result<(), SimError> {
+        self.next_drift = None;
         let range = 2.0 * self.max_radius() + self.cfg.skin_m;
         let longest = self.fibres.half_extent_m.iter().copied().fold(0.0, f64::max);
         // Unique minimum images need two interaction ranges; a fibre must not reach its own
@@ -483,7 +502,7 @@ impl Simulation {
         // removal) the last step's forces stand, since evaluating the laws again would add
         // a second Δt of slip to every tangential spring.
         if self.steps == 0 {
-            self.compute_forces(true);
+            self.compute_forces(true, false);
             let e = &self.elements;
             self.fibres
                 .gather(&e.wrench, &e.pos, &self.fibre_damping, &e.axial_offset_m, &e.radius);
@@ -661,14 +680,15 @@ impl Simulation {
     /// Computes the step's forces into `wrench` (the wrench before moves to `wrench_prev`).
     /// `stored`: the predicted velocities are the stored ones (before the first step);
     /// otherwise a free sphere's are recomputed from `wrench_prev` as `advance` did.
-    fn compute_forces(&mut self, stored: bool) {
+    fn compute_forces(&mut self, stored: bool, drift: bool) {
         let shifts = self.space().shift_table();
         let e = &mut self.elements;
         std::mem::swap(&mut e.wrench, &mut e.wrench_prev);
         std::mem::swap(&mut self.wrench_nonzero, &mut self.wrench_prev_nonzero);
         let nonzero = self.wrench_nonzero.take();
         let view = ElementView {
-            pos: &e.pos,
+            ref_pos: &e.ref_pos,
+            dt: self.cfg.dt_s,
             vel_pred: &e.vel_pred,
             omega_pred: &e.omega_pred,
             fibre_omega_pred: &self.fibres.omega_pred,
@@ -693,36 +713,46 @@ impl Simulation {
             walls: &self.walls,
             margin: self.cfg.skin_m,
             movable: &self.movable,
+            drift_limit: 0.25 * self.cfg.skin_m * self.cfg.skin_m,
         };
         let nl = &mut self.nl;
+        let n = e.pos.len();
         let wrench = &mut e.wrench;
-        let (vel, omega) = (&mut e.vel, &mut e.omega);
+        let (pos, vel, omega) = (&mut e.pos, &mut e.vel, &mut e.omega);
         let wall_hist = &mut e.wall_hist;
-        if self.wall_touch.len() != e.pos.len() {
-            self.wall_touch = vec![true; e.pos.len()];
+        if self.wall_touch.len() != n {
+            self.wall_touch = vec![true; n];
         }
         let wall_touch = &mut self.wall_touch;
         let damping = &mut self.fibre_damping;
         if self.fibres.is_empty() {
             damping.clear();
-        } else if damping.len() != e.pos.len() {
-            *damping = vec![0.0; e.pos.len()];
+        } else if damping.len() != n {
+            *damping = vec![0.0; n];
         } else {
             damping.fill(0.0);
         }
         let t0 = std::time::Instant::now();
         // The marks described the buffer now in `wrench_prev`: clear them; the pass sets
         // those of the wrenches it writes.
-        let n = e.pos.len();
         let mark = &mut self.wrench_mark;
+        // (With the drift fused in, they describe the wrenches it integrates with: each
+        // first-phase task clears those of its range after drifting it.)
         match &self.wrench_prev_nonzero {
+            _ if drift => debug_assert_eq!(mark.len(), n),
             Some(old) if mark.len() == n => old.iter().for_each(|&k| mark[k as usize] = false),
             _ => *mark = vec![false; n],
         }
-        let (loads, written) = self.pool.install(|| {
+        let (loads, written, next_worst) = self.pool.install(|| {
             forces::contact_forces(
-                &pass, nl, wrench, vel, omega, mark, !stored, &self.team, damping, wall_hist, wall_touch, nonzero,
+                &pass, nl, wrench, pos, vel, omega, mark, !stored, drift, &self.team, damping, wall_hist, wall_touch,
+                nonzero,
             )
+        });
+        self.next_drift = (!stored).then_some(NextDrift {
+            worst: next_worst,
+            dt_s: self.cfg.dt_s,
+            gravity_m_s2: self.cfg.gravity_m_s2,
         });
         self.wrench_nonzero = Some(written);
         self.timings.forces_s += t0.elapsed().as_secs_f64();
@@ -746,23 +776,42 @@ impl Simulation {
         let g = self.cfg.gravity_m_s2;
         let half = 0.5 * dt;
         let skin_half2 = 0.25 * self.cfg.skin_m * self.cfg.skin_m;
+        // The last kick's prediction of the free spheres' drift, if nothing has touched the
+        // state or the step since (see `NextDrift`).
+        let predicted = self
+            .next_drift
+            .take()
+            .filter(|p| p.dt_s == dt && p.gravity_m_s2 == g && self.wrench_mark.len() == self.elements.len())
+            .map(|p| p.worst);
         let e = &mut self.elements;
-        let movable = &self.movable;
-        if self.wrench_mark.len() != e.len() {
-            self.wrench_mark = vec![true; e.len()];
-        }
-        let mark = &self.wrench_mark;
         let fibres = &mut self.fibres;
-        let (team, slab_bounds) = (&self.team, &self.nl.slab_bounds);
-        let worst = self.pool.install(|| {
-            let spheres = advance(e, movable, mark, g, dt, team, slab_bounds);
-            if fibres.is_empty() {
-                return spheres;
+        // Fibres and free spheres are integrated independently (disjoint elements), fibres
+        // first so that the spheres' drift can wait for the force pass.
+        let fibre_worst = if fibres.is_empty() {
+            0.0
+        } else {
+            self.pool.install(|| {
+                fibres.advance(g, dt);
+                sync_fibre_elements(e, fibres, true)
+            })
+        };
+        // Fused: no rebuild is due, so the force pass drifts the spheres itself, each slab
+        // just before its forces. (A pass without slabs has no elements to drift.)
+        let fuse =
+            predicted.is_some_and(|w| w <= skin_half2) && fibre_worst <= skin_half2 && self.nl.slab_bounds.len() >= 2;
+        let mut needs_rebuild = false;
+        if !fuse {
+            let movable = &self.movable;
+            if self.wrench_mark.len() != e.len() {
+                self.wrench_mark = vec![true; e.len()];
             }
-            fibres.advance(g, dt);
-            spheres.max(sync_fibre_elements(e, fibres, true))
-        });
-        let needs_rebuild = worst > skin_half2;
+            let mark = &self.wrench_mark;
+            let (team, slab_bounds) = (&self.team, &self.nl.slab_bounds);
+            let spheres = self
+                .pool
+                .install(|| advance(e, movable, mark, g, dt, team, slab_bounds));
+            needs_rebuild = spheres.max(fibre_worst) > skin_half2;
+        }
         for w in self.walls.iter_mut() {
             if let WallShape::Roller(r) = &mut w.0 {
                 r.centre_x_m += r.velocity_m_s.x * dt;
@@ -777,7 +826,7 @@ impl Simulation {
             self.timings.rebuild_s += t.elapsed().as_secs_f64();
         }
         let power_before = std::mem::take(&mut self.wall_power_w);
-        self.compute_forces(false);
+        self.compute_forces(false, fuse);
         self.wall_work_j.resize(self.walls.len(), 0.0);
         for ((w, p0), p1) in self.wall_work_j.iter_mut().zip(&power_before).zip(&self.wall_power_w) {
             *w += 0.5 * (p0 + p1) * dt;
@@ -826,6 +875,18 @@ impl Simulation {
                 max_steps
             })
         }))
+    }
+
+    /// The elements' state.
+    pub fn elements(&self) -> &Elements {
+        &self.elements
+    }
+
+    /// The elements' state, for changing it between steps. (The next step then integrates
+    /// without the last step's prediction of the drift, see `NextDrift`.)
+    pub fn elements_mut(&mut self) -> &mut Elements {
+        self.next_drift = None;
+        &mut self.elements
     }
 
     /// The neighbour list (for diagnostics and metrics).
@@ -1024,12 +1085,24 @@ fn advance(
             vel[k] = v;
             omega[k] = w;
             pos[k] = p;
-            worst = worst.max(p.distance_squared(ref_pos[k]));
+            worst = farther(worst, p.distance_squared(ref_pos[k]));
         }
         worst
     })
     .into_iter()
     .fold(0.0, f64::max)
+}
+
+/// The larger of a running maximum of squared displacements and a new one (neither is NaN
+/// for finite states; a NaN one is left out). A plain comparison: `f64::max`'s NaN handling
+/// put four dependent instructions on the loop-carried path of the kick and drift loops.
+#[inline(always)]
+pub(crate) fn farther(worst: f64, d2: f64) -> f64 {
+    if d2 > worst {
+        d2
+    } else {
+        worst
+    }
 }
 
 /// Writes fibre elements' state from their fibres: position c + a·offset, velocity
@@ -1059,7 +1132,7 @@ fn sync_fibre_elements(e: &mut Elements, f: &Fibres, with_pred: bool) -> f64 {
                     // (The predicted ω is the fibre's: the force pass reads it there.)
                     vp[k] = f.vel_pred[b] + f.omega_pred[b].cross(r);
                 }
-                worst = worst.max(pos[k].distance_squared(ref_pos[i]));
+                worst = farther(worst, pos[k].distance_squared(ref_pos[i]));
             });
             worst
         })
@@ -1111,4 +1184,49 @@ fn sync_fibre_velocities(e: &mut Elements, f: &Fibres) {
                 omega[k] = f.omega[b];
             });
         });
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The kick's prediction of the next drift is the displacement that drift gives, to
+    /// the bit: after each step, the separate drift pass run on a copy of the state must
+    /// return exactly the predicted largest squared displacement. (A prediction off by the
+    /// ½Δt² a term would rarely change when the lists are rebuilt, so the rebuild steps
+    /// alone would not show it.)
+    #[test]
+    fn the_kick_predicts_the_next_drift_exactly() {
+        let case = crate::bench::SettleCase {
+            n: 2000,
+            threads: 2,
+            cohesion: true,
+            velocity_jitter_m_s: 0.3,
+            seed: 7,
+            fibre_mass_fraction: 0.0,
+            min_work_per_thread: 0,
+        };
+        let mut sim = case.build().expect("case");
+        let (g, dt) = (sim.cfg.gravity_m_s2, sim.cfg.dt_s);
+        let mut nonzero = 0;
+        for _ in 0..200 {
+            sim.step().expect("step");
+            let predicted = sim.next_drift.expect("a step leaves a prediction").worst;
+            let mut copy = sim.elements.clone();
+            let actual = sim.pool.install(|| {
+                advance(
+                    &mut copy,
+                    &sim.movable,
+                    &sim.wrench_mark,
+                    g,
+                    dt,
+                    &sim.team,
+                    &sim.nl.slab_bounds,
+                )
+            });
+            assert_eq!(predicted.to_bits(), actual.to_bits(), "step {}", sim.steps);
+            nonzero += usize::from(actual > 0.0);
+        }
+        assert!(nonzero > 150, "the spheres move: {nonzero} steps with a displacement");
+    }
 }
