@@ -167,9 +167,12 @@ struct NextDrift {
 pub struct Timings {
     /// Neighbour-list builds (sorting, grid, pair search, history transfer).
     pub rebuild_s: f64,
-    /// Contact forces (particle–particle and walls).
+    /// The force pass: contact forces (particle–particle and walls), the free spheres'
+    /// second half kick and, on steps that need no rebuild, their first half kick and
+    /// drift (fused into it).
     pub forces_s: f64,
-    /// Kicks, drift, prediction and the skin check.
+    /// The rest of the integration: the free spheres' drift on steps that rebuild, the
+    /// fibres' drift, kick and element updates, the walls' motion.
     pub integrate_s: f64,
 }
 
