@@ -84,10 +84,30 @@ impl Elements {
     /// Reorders every per-element array: new index k holds old index `order[k]`. The arrays
     /// are gathered in parallel on the rayon pool the caller runs in (the simulation calls
     /// it inside its own pool).
+    ///
+    /// When `order` is a permutation that moves few elements (between two neighbour builds
+    /// most elements keep their place in the slab and cell order: at 20 000 settling
+    /// spheres 0–8 % move), only the moved entries are rewritten, in place: a permutation
+    /// maps the moved positions onto themselves, so reading all their new values first and
+    /// then writing them gives the same arrays as the full gather.
     pub fn permute(&mut self, order: &[u32], walls: usize) {
         use rayon::prelude::*;
         /// Below this many elements an array is gathered by one task.
         const MIN_LEN: usize = 4096;
+        if order.len() == self.len() {
+            let moved: Vec<u32> = order
+                .par_iter()
+                .with_min_len(MIN_LEN)
+                .enumerate()
+                .filter(|&(k, &i)| k != i as usize)
+                .map(|(k, _)| k as u32)
+                .collect();
+            // Past a quarter moved the full gather is as fast and leaves the arrays dense.
+            if moved.len() * 4 <= order.len() {
+                self.permute_moved(order, &moved, walls);
+                return;
+            }
+        }
         fn apply<T: Copy + Send + Sync>(v: &mut Vec<T>, order: &[u32]) {
             let old = std::mem::take(v);
             *v = order
@@ -123,6 +143,48 @@ impl Elements {
                 .with_min_len(MIN_LEN)
                 .map(|k| old[order[k / walls] as usize * walls + k % walls])
                 .collect();
+        }
+    }
+
+    /// [`Elements::permute`] for a permutation `order` that moves only the positions in
+    /// `moved` (ascending): each array's moved entries are read, then written.
+    fn permute_moved(&mut self, order: &[u32], moved: &[u32], walls: usize) {
+        fn apply<T: Copy>(v: &mut [T], order: &[u32], moved: &[u32]) {
+            let new: Vec<T> = moved.iter().map(|&k| v[order[k as usize] as usize]).collect();
+            for (&k, x) in moved.iter().zip(new) {
+                v[k as usize] = x;
+            }
+        }
+        apply(&mut self.pos, order, moved);
+        apply(&mut self.vel, order, moved);
+        apply(&mut self.omega, order, moved);
+        apply(&mut self.vel_pred, order, moved);
+        apply(&mut self.omega_pred, order, moved);
+        apply(&mut self.wrench, order, moved);
+        apply(&mut self.wrench_prev, order, moved);
+        apply(&mut self.radius, order, moved);
+        apply(&mut self.mass, order, moved);
+        apply(&mut self.inv_mass, order, moved);
+        apply(&mut self.inv_inertia, order, moved);
+        apply(&mut self.material, order, moved);
+        apply(&mut self.tag, order, moved);
+        apply(&mut self.body, order, moved);
+        apply(&mut self.axial_offset_m, order, moved);
+        apply(&mut self.ref_pos, order, moved);
+        apply(&mut self.frozen, order, moved);
+        if walls > 0 {
+            let h = &mut self.wall_hist;
+            let new: Vec<ContactHistory> = moved
+                .iter()
+                .flat_map(|&k| {
+                    let from = order[k as usize] as usize * walls;
+                    h[from..from + walls].to_vec()
+                })
+                .collect();
+            for (&k, block) in moved.iter().zip(new.chunks_exact(walls)) {
+                let to = k as usize * walls;
+                h[to..to + walls].copy_from_slice(block);
+            }
         }
     }
 
@@ -173,5 +235,79 @@ impl Elements {
             + self.material.capacity() * 2
             + self.tag.capacity() * 4 * 2
             + self.wall_hist.capacity() * size_of::<ContactHistory>()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn elements(n: usize, walls: usize) -> Elements {
+        let mut e = Elements::default();
+        for k in 0..n {
+            let x = k as f64;
+            e.push(
+                DVec3::new(x, 2.0 * x, 3.0 * x),
+                DVec3::splat(-x),
+                DVec3::splat(0.5 * x),
+                1.0 + x,
+                2.0 + x,
+                1.0 / (2.0 + x),
+                3.0 + x,
+                (k % 3) as u16,
+                k as u32,
+                if k % 5 == 0 { NO_BODY } else { k as u32 / 5 },
+                walls,
+            );
+            e.frozen[k] = k % 7 == 0;
+            e.axial_offset_m[k] = 0.1 * x;
+            for w in 0..walls {
+                e.wall_hist[k * walls + w] = ContactHistory {
+                    xi: DVec3::new(x, w as f64, 1.0),
+                    bonded: (k + w) % 2 == 0,
+                };
+            }
+        }
+        e
+    }
+
+    /// The in-place path for a permutation that moves few elements and the full gather
+    /// give the same arrays as a plain gather, for a permutation of a few swaps and
+    /// 3-cycles (in place) and for a reversal (full gather).
+    #[test]
+    fn permute_in_place_and_gathered_match_a_plain_gather() {
+        let (n, walls) = (1000, 2);
+        let mut few: Vec<u32> = (0..n as u32).collect();
+        few.swap(3, 997);
+        few.swap(10, 11);
+        // A 3-cycle 100 → 200 → 300 → 100.
+        let (a, b, c) = (few[100], few[200], few[300]);
+        few[100] = b;
+        few[200] = c;
+        few[300] = a;
+        let reversed: Vec<u32> = (0..n as u32).rev().collect();
+        for order in [few, reversed] {
+            let before = elements(n, walls);
+            let mut after = before.clone();
+            after.permute(&order, walls);
+            for (k, &i) in order.iter().enumerate() {
+                let i = i as usize;
+                assert_eq!(after.pos[k], before.pos[i]);
+                assert_eq!(after.vel[k], before.vel[i]);
+                assert_eq!(after.omega[k], before.omega[i]);
+                assert_eq!(after.radius[k], before.radius[i]);
+                assert_eq!(after.inv_mass[k], before.inv_mass[i]);
+                assert_eq!(after.inv_inertia[k], before.inv_inertia[i]);
+                assert_eq!(after.material[k], before.material[i]);
+                assert_eq!(after.tag[k], before.tag[i]);
+                assert_eq!(after.body[k], before.body[i]);
+                assert_eq!(after.frozen[k], before.frozen[i]);
+                assert_eq!(after.axial_offset_m[k], before.axial_offset_m[i]);
+                assert_eq!(after.ref_pos[k], before.ref_pos[i]);
+                for w in 0..walls {
+                    assert_eq!(after.wall_hist[k * walls + w], before.wall_hist[i * walls + w]);
+                }
+            }
+        }
     }
 }
