@@ -4,10 +4,11 @@
 //! Elements are sorted by slab (a slab is an x-interval at least one interaction range plus
 //! the largest body's extent wide), so every pair joins elements of the same or adjacent
 //! slabs. Each pair is stored once, in the row of its *owner*: the element in the lower slab
-//! (cyclically), or the lower index within a slab. The force pass then runs even slabs in
-//! parallel, then odd slabs; a slab's task writes only to its own and the next slab's
-//! elements, so no two tasks touch the same element and every element's forces are summed
-//! in a fixed order — bit-identical for any thread count.
+//! (cyclically), or the lower index within a slab. The force pass then runs the tasks of
+//! even slabs in parallel, and each odd slab's task once its two even neighbours are done;
+//! a slab's task writes only to its own and the next slab's elements, so no two tasks that
+//! may run at once touch the same element and every element's forces are summed in a fixed
+//! order — bit-identical for any thread count.
 //!
 //! The list keeps every pair within r_i + r_j + skin and is rebuilt when an element has
 //! moved more than skin/2 since the last build. Contact history (tangential spring, JKR

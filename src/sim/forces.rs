@@ -1,4 +1,5 @@
-//! The force pass: pair contacts by slab phases, then wall contacts per element.
+//! The force pass: pair contacts by slab tasks in two interleaved phases, then wall
+//! contacts per element.
 
 use crate::contact::{resolve, ContactHistory, ContactInput, ContactModel};
 use crate::material::{effective_mass, PairParams, PairTable};
@@ -8,6 +9,7 @@ use crate::sim::farther;
 use crate::walls::WallShape;
 use glam::DVec3;
 use rayon::prelude::*;
+use std::sync::Mutex;
 
 /// Read-only element data a force task needs.
 ///
@@ -64,166 +66,146 @@ impl ElementView<'_> {
     }
 }
 
-/// The elements one task may touch: its own range plus, for the wrapping slab, slab 0 —
-/// their wrenches (written), half-step velocities (read, and kicked by a second-phase task)
-/// and, with fibres, summed dashpot coefficients.
-struct Window<'a> {
+/// One slab's share of the per-element arrays a task may touch: wrenches (written),
+/// positions (drifted by a first-phase task), half-step velocities (read, and kicked by a
+/// second-phase task), wrench marks and, with fibres, summed dashpot coefficients. Handed
+/// from the slab's first-phase task to its second-phase task.
+struct Part<'a> {
+    /// Index of the slab's first element.
     base: usize,
-    main: &'a mut [Wrench],
-    wrap: &'a mut [Wrench],
-    pos_main: &'a mut [DVec3],
-    pos_wrap: &'a mut [DVec3],
-    vel_main: &'a mut [DVec3],
-    vel_wrap: &'a mut [DVec3],
-    omega_main: &'a mut [DVec3],
-    omega_wrap: &'a mut [DVec3],
-    /// The same ranges of the wrench marks: set where the task writes a wrench.
-    mark_main: &'a mut [bool],
-    mark_wrap: &'a mut [bool],
-    /// The same ranges of the fibre elements' summed dashpot coefficients (empty without
-    /// fibres).
-    damp_main: &'a mut [f64],
-    damp_wrap: &'a mut [f64],
+    wrench: &'a mut [Wrench],
+    pos: &'a mut [DVec3],
+    vel: &'a mut [DVec3],
+    omega: &'a mut [DVec3],
+    /// Set where a task writes a wrench.
+    mark: &'a mut [bool],
+    /// Empty without fibres.
+    damp: &'a mut [f64],
+}
+
+impl Part<'_> {
+    /// Element j's offset in the part, if it is there.
+    #[inline]
+    fn offset(&self, j: usize) -> Option<usize> {
+        let o = j.wrapping_sub(self.base);
+        (o < self.pos.len()).then_some(o)
+    }
+}
+
+/// The elements one task may touch: its own slab s and the next, s + 1 (slab 0 for the
+/// wrapping slab's second-phase task; none for a last slab that pairs with nothing after
+/// it).
+struct Window<'a> {
+    own: Part<'a>,
+    next: Option<Part<'a>>,
     /// Every index handed out (so possibly non-zero after the pass).
     touched: Vec<u32>,
 }
 
-/// Element j's entry of a window: in `main` (the task's own range from `base`) or in
-/// `wrap` (slab 0, indexed from 0, for the wrapping slab's task).
-#[inline]
-fn slot<'s, T>(base: usize, main: &'s mut [T], wrap: &'s mut [T], j: usize) -> &'s mut T {
-    if j >= base && j - base < main.len() {
-        &mut main[j - base]
-    } else {
-        &mut wrap[j]
-    }
-}
-
-/// [`slot`] for reading.
-#[inline]
-fn read<T: Copy>(base: usize, main: &[T], wrap: &[T], j: usize) -> T {
-    if j >= base && j - base < main.len() {
-        main[j - base]
-    } else {
-        wrap[j]
-    }
-}
-
-/// The windows of one phase's tasks over one per-element array, in task order: for the
-/// task of slab s (s = phase, phase + 2, …) its own range, slabs s and s + 1, and for the
-/// wrapping slab's task of the second phase also slab 0 (else an empty slice). An empty
-/// array (the dashpot sums without fibres) gives empty windows.
-fn phase_windows<'a, T>(
-    data: &'a mut [T],
-    (bounds, phase, wraps): (&[usize], usize, bool),
-) -> Vec<(&'a mut [T], &'a mut [T])> {
-    let n_slabs = bounds.len() - 1;
-    let mut out = Vec::with_capacity(n_slabs / 2 + 1);
-    if data.is_empty() {
-        let mut s = phase;
-        while s < n_slabs {
-            out.push((<&mut [T]>::default(), <&mut [T]>::default()));
-            s += 2;
+impl<'a> Window<'a> {
+    /// The part that holds element j, and j's offset there.
+    #[inline]
+    fn locate(&self, j: usize) -> (&Part<'a>, usize) {
+        if let Some(o) = self.own.offset(j) {
+            return (&self.own, o);
         }
-        return out;
+        let next = self.next.as_ref().expect("a pair's elements are in the task's window");
+        let o = next.offset(j).expect("a pair's elements are in the task's window");
+        (next, o)
     }
-    let mut rest = data;
-    let mut offset = 0;
-    let mut wrap_part: &mut [T] = &mut [];
-    if phase == 1 && wraps {
-        let (w0, tail) = rest.split_at_mut(bounds[1]);
-        wrap_part = w0;
-        rest = tail;
-        offset = bounds[1];
-    }
-    let mut s = phase;
-    while s < n_slabs {
-        let (start, end) = (bounds[s], bounds[(s + 2).min(n_slabs)]);
-        let (_skip, tail) = std::mem::take(&mut rest).split_at_mut(start - offset);
-        let (main, tail) = tail.split_at_mut(end - start);
-        rest = tail;
-        offset = end;
-        let wrap = if wraps && s == n_slabs - 1 {
-            std::mem::take(&mut wrap_part)
-        } else {
-            &mut []
-        };
-        out.push((main, wrap));
-        s += 2;
-    }
-    out
-}
 
-impl Window<'_> {
+    /// [`Window::locate`] for writing.
+    #[inline]
+    fn locate_mut(&mut self, j: usize) -> (&mut Part<'a>, usize) {
+        if let Some(o) = self.own.offset(j) {
+            return (&mut self.own, o);
+        }
+        let next = self.next.as_mut().expect("a pair's elements are in the task's window");
+        let o = next.offset(j).expect("a pair's elements are in the task's window");
+        (next, o)
+    }
+
     /// Position of element j.
     #[inline]
     fn pos(&self, j: usize) -> DVec3 {
-        read(self.base, self.pos_main, self.pos_wrap, j)
+        let (p, o) = self.locate(j);
+        p.pos[o]
     }
 
     /// v_{n+½} and ω_{n+½} of element j.
     #[inline]
     fn half_step(&self, j: usize) -> (DVec3, DVec3) {
-        (
-            read(self.base, self.vel_main, self.vel_wrap, j),
-            read(self.base, self.omega_main, self.omega_wrap, j),
-        )
+        let (p, o) = self.locate(j);
+        (p.vel[o], p.omega[o])
+    }
+
+    /// True with fibres (the dashpot sums are kept).
+    #[inline]
+    fn has_damping(&self) -> bool {
+        !self.own.damp.is_empty()
     }
 
     /// Second half kick of the window's free spheres, once every contribution to their
-    /// wrenches is in.
-    /// Returns the largest squared displacement the next step's drift will give them
-    /// (see [`kick_part`]).
+    /// wrenches is in. Returns the largest squared displacement the next step's drift will
+    /// give them (see [`kick_part`]).
     fn kick_spheres(&mut self, v: &ElementView) -> f64 {
-        let main = kick_part(
-            v,
-            self.base,
-            self.main,
-            self.mark_main,
-            self.pos_main,
-            self.vel_main,
-            self.omega_main,
-        );
-        let wrap = kick_part(
-            v,
-            0,
-            self.wrap,
-            self.mark_wrap,
-            self.pos_wrap,
-            self.vel_wrap,
-            self.omega_wrap,
-        );
-        main.max(wrap)
+        let mut worst = 0.0;
+        for p in std::iter::once(&mut self.own).chain(self.next.as_mut()) {
+            worst = farther(worst, kick_part(v, p.base, p.wrench, p.mark, p.pos, p.vel, p.omega));
+        }
+        worst
     }
 
-    /// The fused drift: first half kick and drift of the free spheres of the task's own
-    /// range (`advance`'s arithmetic, see [`drift_part`]), then their wrench marks cleared
-    /// for the wrenches this pass sums.
+    /// The fused drift: first half kick and drift of the window's free spheres
+    /// (`advance`'s arithmetic, see [`drift_part`]), then their wrench marks cleared for
+    /// the wrenches this pass sums.
     fn drift_spheres(&mut self, v: &ElementView) -> f64 {
-        let worst = drift_part(
-            v,
-            self.base,
-            self.mark_main,
-            self.pos_main,
-            self.vel_main,
-            self.omega_main,
-        );
-        self.mark_main.fill(false);
+        let mut worst = 0.0;
+        for p in std::iter::once(&mut self.own).chain(self.next.as_mut()) {
+            worst = farther(worst, drift_part(v, p.base, p.mark, p.pos, p.vel, p.omega));
+            p.mark.fill(false);
+        }
         worst
+    }
+
+    /// Zeroes the window's wrenches.
+    fn zero_wrenches(&mut self) {
+        for p in std::iter::once(&mut self.own).chain(self.next.as_mut()) {
+            p.wrench.fill(Wrench::default());
+        }
     }
 
     /// Adds a contact's dashpot coefficient to element j's sum (j a fibre element).
     #[inline]
     fn add_damping(&mut self, j: usize, c: f64) {
-        *slot(self.base, self.damp_main, self.damp_wrap, j) += c;
+        let (p, o) = self.locate_mut(j);
+        p.damp[o] += c;
     }
 
     #[inline]
     fn get(&mut self, j: usize) -> &mut Wrench {
         self.touched.push(j as u32);
-        *slot(self.base, self.mark_main, self.mark_wrap, j) = true;
-        slot(self.base, self.main, self.wrap, j)
+        let (p, o) = self.locate_mut(j);
+        p.mark[o] = true;
+        &mut p.wrench[o]
     }
+}
+
+/// Splits `data` (per element, `per` entries each) at the slab bounds: one slice per slab.
+/// An empty array (the dashpot sums without fibres) gives empty slices.
+fn split_slabs<'a, T>(data: &'a mut [T], bounds: &[usize], per: usize) -> Vec<&'a mut [T]> {
+    let n_slabs = bounds.len() - 1;
+    if data.is_empty() {
+        return (0..n_slabs).map(|_| <&mut [T]>::default()).collect();
+    }
+    let mut out = Vec::with_capacity(n_slabs);
+    let mut rest = data;
+    for s in 0..n_slabs {
+        let (h, tail) = std::mem::take(&mut rest).split_at_mut((bounds[s + 1] - bounds[s]) * per);
+        out.push(h);
+        rest = tail;
+    }
+    out
 }
 
 /// Constant inputs of the force pass.
@@ -257,6 +239,17 @@ pub(crate) struct WallLoad {
 /// slab's rows, then the walls of the slab's elements). Returns the load on each wall,
 /// summed in task order (so independent of the thread count), and the indices of the
 /// wrenches written (every other one is +0).
+///
+/// The task of slab s writes to slabs s and s + 1. Tasks of even slabs (the first phase)
+/// share no element with each other, nor do those of odd slabs (the second), and an odd
+/// slab's task runs after the two even ones it shares slabs with — so every element gets
+/// its first-phase contributions, then its second-phase ones, whatever the schedule. The
+/// two phases run as one wavefront (`team::run_wavefront`): a thread runs its even tasks in
+/// order and each odd task as soon as both of its even neighbours are done, while their
+/// data is still in cache, in one parallel region per step. (As two separate phases, one
+/// after the other, the elements were streamed from memory twice per step; at 320 000
+/// elements the cost per element-step was 1.34–1.37× that at 5 000, with the wavefront
+/// 1.22.)
 ///
 /// `vel`, `omega`: the half-step velocities the laws read. With `kick`, every free sphere's
 /// are then kicked to the end of the step, v ← v + ½Δt a_{n+1}: by the second-phase task
@@ -321,140 +314,189 @@ pub(crate) fn contact_forces(
     let row_start = &nl.row_start;
     let other = &nl.other;
     let shift = &nl.shift;
-    // Split the history into one slice per slab.
-    let mut slab_hist: Vec<Option<&mut [ContactHistory]>> = Vec::with_capacity(n_slabs);
-    {
-        let mut rest = nl.hist.as_mut_slice();
-        for s in 0..n_slabs {
-            let len = (row_start[bounds[s + 1]] - row_start[bounds[s]]) as usize;
-            let (h, tail) = rest.split_at_mut(len);
-            slab_hist.push(Some(h));
-            rest = tail;
-        }
-    }
-    let mut slab_walls: Vec<Option<&mut [ContactHistory]>> = Vec::with_capacity(n_slabs);
-    {
-        let mut rest = wall_hist;
-        for s in 0..n_slabs {
-            let (h, tail) = rest.split_at_mut((bounds[s + 1] - bounds[s]) * nw);
-            slab_walls.push(Some(h));
-            rest = tail;
-        }
-    }
-    let mut slab_touch: Vec<Option<&mut [bool]>> = Vec::with_capacity(n_slabs);
-    {
-        let mut rest = wall_touch;
-        for s in 0..n_slabs {
-            let (h, tail) = rest.split_at_mut(bounds[s + 1] - bounds[s]);
-            slab_touch.push(Some(h));
-            rest = tail;
-        }
-    }
     let wraps = nl.wraps;
-    for phase in 0..2 {
-        type Task<'t> = (
-            usize,
-            Window<'t>,
-            &'t mut [ContactHistory],
-            &'t mut [ContactHistory],
-            &'t mut [bool],
-        );
-        let mut tasks: Vec<Task> = Vec::new();
-        let layout = (&bounds[..], phase, wraps);
-        let mut wrenches = phase_windows(&mut *wrench, layout).into_iter();
-        let mut poss = phase_windows(&mut *pos, layout).into_iter();
-        let mut vels = phase_windows(&mut *vel, layout).into_iter();
-        let mut omegas = phase_windows(&mut *omega, layout).into_iter();
-        let mut marks = phase_windows(&mut *mark, layout).into_iter();
-        let mut damps = phase_windows(&mut *damping, layout).into_iter();
-        let mut s = phase;
-        while s < n_slabs {
-            let (main, wrap) = wrenches.next().expect("one window per task");
-            let (pos_main, pos_wrap) = poss.next().expect("one window per task");
-            let (vel_main, vel_wrap) = vels.next().expect("one window per task");
-            let (omega_main, omega_wrap) = omegas.next().expect("one window per task");
-            let (mark_main, mark_wrap) = marks.next().expect("one window per task");
-            let (damp_main, damp_wrap) = damps.next().expect("one window per task");
-            if let (Some(h), Some(wh), Some(wt)) = (slab_hist[s].take(), slab_walls[s].take(), slab_touch[s].take()) {
-                tasks.push((
-                    s,
-                    Window {
+    // What only slab s's own task touches: its rows' histories, its elements' wall
+    // histories and flags.
+    type Rest<'t> = (&'t mut [ContactHistory], &'t mut [ContactHistory], &'t mut [bool]);
+    let rests: Vec<Mutex<Option<Rest>>> = {
+        let row_bounds: Vec<usize> = bounds.iter().map(|&b| row_start[b] as usize).collect();
+        let first = row_bounds[0];
+        let row_bounds: Vec<usize> = row_bounds.iter().map(|&b| b - first).collect();
+        let hist = split_slabs(&mut nl.hist[first..], &row_bounds, 1);
+        let wh = split_slabs(wall_hist, &bounds, nw);
+        let wt = split_slabs(wall_touch, &bounds, 1);
+        hist.into_iter()
+            .zip(wh)
+            .zip(wt)
+            .map(|((h, wh), wt)| Mutex::new(Some((h, wh, wt))))
+            .collect()
+    };
+    // What the first-phase task of a slab hands on to its second-phase task.
+    let parts: Vec<Mutex<Option<Part>>> = {
+        let mut wrench = split_slabs(wrench, &bounds, 1).into_iter();
+        let mut pos = split_slabs(pos, &bounds, 1).into_iter();
+        let mut vel = split_slabs(vel, &bounds, 1).into_iter();
+        let mut omega = split_slabs(omega, &bounds, 1).into_iter();
+        let mut mark = split_slabs(mark, &bounds, 1).into_iter();
+        let mut damp = split_slabs(damping, &bounds, 1).into_iter();
+        (0..n_slabs)
+            .map(|s| {
+                let mut take = || -> Option<Part> {
+                    Some(Part {
                         base: bounds[s],
-                        main,
-                        wrap,
-                        pos_main,
-                        pos_wrap,
-                        vel_main,
-                        vel_wrap,
-                        omega_main,
-                        omega_wrap,
-                        mark_main,
-                        mark_wrap,
-                        damp_main,
-                        damp_wrap,
-                        touched: Vec::new(),
-                    },
-                    h,
-                    wh,
-                    wt,
-                ));
-            }
-            s += 2;
+                        wrench: wrench.next()?,
+                        pos: pos.next()?,
+                        vel: vel.next()?,
+                        omega: omega.next()?,
+                        mark: mark.next()?,
+                        damp: damp.next()?,
+                    })
+                };
+                Mutex::new(take())
+            })
+            .collect()
+    };
+    // Slab s's task works on slabs s and `next_of(s)`; the tasks of even slabs (the first
+    // phase) run before those of odd slabs (the second) that share a slab with them.
+    let next_of = |s: usize| -> Option<usize> {
+        if s + 1 < n_slabs {
+            Some(s + 1)
+        } else if wraps && s % 2 == 1 {
+            Some(0)
+        } else {
+            None
         }
-        let task_slabs: Vec<usize> = tasks.iter().map(|t| t.0).collect();
-        let queues = team.queues(tasks.len(), |k| task_slabs[k]);
-        let on_walls: Vec<(Vec<WallLoad>, Vec<u32>, f64)> =
-            crate::sim::team::run_owned(&queues, tasks, |_, (s, mut win, hist, wh, wt)| {
-                let first = row_start[bounds[s]] as usize;
-                if phase == 0 && drift {
-                    let _worst = win.drift_spheres(&pass.view);
-                    debug_assert!(_worst <= pass.drift_limit, "the kick's prediction allowed this drift");
+    };
+    // The first-phase task covering slab x.
+    let first_of = |x: usize| x - x % 2;
+    let deps = |s: usize| -> [Option<usize>; 2] {
+        if s % 2 == 0 {
+            [None, None]
+        } else {
+            [Some(first_of(s)), next_of(s).map(first_of)]
+        }
+    };
+    let take_part = |x: usize| -> Part {
+        parts[x]
+            .lock()
+            .ok()
+            .and_then(|mut p| p.take())
+            .expect("a slab's part is free once the tasks before it are done")
+    };
+    let put_part = |x: usize, part| {
+        if let Ok(mut slot) = parts[x].lock() {
+            *slot = Some(part);
+        }
+    };
+    // Thread t's tasks: its slabs' first-phase tasks in order, each second-phase task right
+    // after the later of its two first-phase tasks (its data still in cache), and at the
+    // end those that wait for another thread's slabs.
+    let orders: Vec<Vec<usize>> = (0..team.owners())
+        .map(|t| {
+            let (a, b) = (team.slabs[t], team.slabs.get(t + 1).copied().unwrap_or(n_slabs));
+            let inside = |d: Option<usize>| d.is_none_or(|d| (a..b).contains(&d));
+            let mut order = Vec::with_capacity(b - a);
+            let mut tail = Vec::new();
+            for s in a..b {
+                if s % 2 == 0 {
+                    order.push(s);
                 }
-                if phase == 0 && zero_all {
-                    // The phase-0 windows (slabs s and s + 1 for even s) cover every element
-                    // once: zero the wrenches here, just before they are summed into.
-                    win.main.fill(Wrench::default());
-                }
-                let mut on_walls = vec![WallLoad::default(); nw];
-                for i in bounds[s]..bounds[s + 1] {
-                    let (a, b) = (row_start[i] as usize, row_start[i + 1] as usize);
-                    if a != b {
-                        slab_rows(
-                            pass,
-                            i,
-                            &other[a..b],
-                            &shift[a..b],
-                            &mut hist[a - first..b - first],
-                            &mut win,
-                        );
+                // The second-phase task of slab s − 1 once its first-phase tasks (s − 2 and
+                // s) are listed.
+                if s % 2 == 0 && s > a {
+                    let p = s - 1;
+                    if deps(p).iter().all(|&d| inside(d)) && next_of(p) == Some(s) {
+                        order.push(p);
+                    } else {
+                        tail.push(p);
                     }
-                    if nw > 0 && pass.movable[i] {
-                        let k = i - bounds[s];
-                        // Most elements are out of every wall's reach with no wall history
-                        // to reset: for them `element_walls` would do nothing, and its
-                        // set-up is skipped.
-                        let (p, r) = (win.pos(i), pass.view.radius[i]);
-                        if wt[k]
-                            || pass
-                                .walls
-                                .iter()
-                                .any(|(shape, _)| shape.contact(p, r, pass.margin).is_some())
-                        {
-                            wt[k] =
-                                element_walls(pass, i, &mut wh[k * nw..(k + 1) * nw], wt[k], &mut win, &mut on_walls);
-                        }
-                    }
                 }
-                let mut worst = 0.0;
-                if phase == 1 && kick {
-                    // Every contribution to this window is in: the first-phase tasks of
-                    // slabs s − 1 and s + 1 are done, and no other task adds to them.
-                    worst = win.kick_spheres(&pass.view);
+            }
+            if b > a && (b - 1) % 2 == 1 {
+                tail.push(b - 1);
+            }
+            order.extend(tail);
+            order
+        })
+        .collect();
+    let results = crate::sim::team::run_wavefront(&orders, n_slabs, deps, |s| {
+        let phase = s % 2;
+        let next = next_of(s);
+        let mut win = Window {
+            own: take_part(s),
+            next: next.map(take_part),
+            touched: Vec::new(),
+        };
+        let (hist, wh, wt) = rests[s]
+            .lock()
+            .ok()
+            .and_then(|mut r| r.take())
+            .expect("each slab's own data goes to its task once");
+        if phase == 0 && drift {
+            let _worst = win.drift_spheres(&pass.view);
+            debug_assert!(_worst <= pass.drift_limit, "the kick's prediction allowed this drift");
+        }
+        if phase == 0 && zero_all {
+            // The first-phase windows (slabs s and s + 1 for even s) cover every element
+            // once: zero the wrenches here, just before they are summed into.
+            win.zero_wrenches();
+        }
+        let first = row_start[bounds[s]] as usize;
+        let mut on_walls = vec![WallLoad::default(); nw];
+        for i in bounds[s]..bounds[s + 1] {
+            let (a, b) = (row_start[i] as usize, row_start[i + 1] as usize);
+            if a != b {
+                slab_rows(
+                    pass,
+                    i,
+                    &other[a..b],
+                    &shift[a..b],
+                    &mut hist[a - first..b - first],
+                    &mut win,
+                );
+            }
+            if nw > 0 && pass.movable[i] {
+                let k = i - bounds[s];
+                // Most elements are out of every wall's reach with no wall history to
+                // reset: for them `element_walls` would do nothing, and its set-up is
+                // skipped.
+                let (p, r) = (win.pos(i), pass.view.radius[i]);
+                if wt[k]
+                    || pass
+                        .walls
+                        .iter()
+                        .any(|(shape, _)| shape.contact(p, r, pass.margin).is_some())
+                {
+                    wt[k] = element_walls(pass, i, &mut wh[k * nw..(k + 1) * nw], wt[k], &mut win, &mut on_walls);
                 }
-                (on_walls, win.touched, worst)
-            });
-        for (part, touched, worst) in on_walls {
-            next_worst = next_worst.max(worst);
+            }
+        }
+        let mut worst = 0.0;
+        if phase == 1 && kick {
+            // Every contribution to this window is in: the first-phase tasks of slabs
+            // s − 1 and s + 1 are done, and no other task adds to them.
+            worst = win.kick_spheres(&pass.view);
+        }
+        let Window {
+            own,
+            next: next_part,
+            touched,
+        } = win;
+        put_part(s, own);
+        if let (Some(x), Some(part)) = (next, next_part) {
+            put_part(x, part);
+        }
+        (on_walls, touched, worst)
+    });
+    // Summed in the order of the two phases (even slabs, then odd), as they ran before
+    // the wavefront: the wall loads' bits do not depend on the schedule.
+    let mut results: Vec<Option<(Vec<WallLoad>, Vec<u32>, f64)>> = results.into_iter().map(Some).collect();
+    for phase in 0..2 {
+        for s in (phase..n_slabs).step_by(2) {
+            let Some((part, touched, worst)) = results[s].take() else {
+                continue;
+            };
+            next_worst = farther(next_worst, worst);
             written.extend_from_slice(&touched);
             for (t, p) in wall_total.iter_mut().zip(part) {
                 t.force += p.force;
@@ -464,18 +506,11 @@ pub(crate) fn contact_forces(
     }
     if kick && !wraps {
         // Slab 0 is in no second-phase window; its wrenches were complete after the first.
-        let end = bounds[1];
-        let worst = kick_range(
-            pass,
-            team.owners() == 1,
-            &wrench[..end],
-            &mark[..end],
-            &pos[..end],
-            &mut vel[..end],
-            &mut omega[..end],
-            0,
+        let p = take_part(0);
+        next_worst = farther(
+            next_worst,
+            kick_part(&pass.view, 0, p.wrench, p.mark, p.pos, p.vel, p.omega),
         );
-        next_worst = next_worst.max(worst);
     }
     (wall_total, written, next_worst)
 }
@@ -607,7 +642,7 @@ fn slab_rows(pass: &PairPass, i: usize, others: &[u32], shifts: &[u8], hist: &mu
     let v = &pass.view;
     let (pi, ri) = (win.pos(i), v.radius[i]);
     let mut acc = Wrench::default();
-    let with_damping = !win.damp_main.is_empty();
+    let with_damping = win.has_damping();
     let fibre_i = v.body[i] != crate::particles::NO_BODY;
     let mut acc_damping = 0.0;
     let mut any = false;
@@ -733,7 +768,7 @@ fn element_walls(
             let w = win.get(i);
             w.force += out.force;
             w.torque += (c.normal * li).cross(out.tangential) + out.rolling_torque;
-            if v.body[i] != crate::particles::NO_BODY && !win.damp_main.is_empty() {
+            if v.body[i] != crate::particles::NO_BODY && win.has_damping() {
                 win.add_damping(i, out.damping);
             }
             let load = &mut on_walls[wall_idx];

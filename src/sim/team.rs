@@ -162,6 +162,97 @@ pub(crate) fn run_owned<T: Send, R: Send>(
         .collect()
 }
 
+/// Runs tasks `0..n` on the current pool where some tasks must wait for others: `deps(k)`
+/// are the tasks that must be done before task k starts, and they have no dependencies
+/// themselves. `orders[t]` lists thread t's tasks (every task in exactly one list, each
+/// after its dependencies where they are in the same list). A thread takes its own tasks
+/// in order, then steals from the back of the others' lists; before running a task it
+/// runs any dependency nobody has claimed yet and waits for the claimed ones (which are
+/// running, and never wait themselves). Returns the results in task order. Only the
+/// schedule depends on the threads: each task is computed the same way by whoever runs it.
+pub(crate) fn run_wavefront<R: Send>(
+    orders: &[Vec<usize>],
+    n: usize,
+    deps: impl Fn(usize) -> [Option<usize>; 2] + Sync,
+    f: impl Fn(usize) -> R + Sync,
+) -> Vec<R> {
+    use std::sync::atomic::AtomicBool;
+    debug_assert_eq!(orders.iter().map(|o| o.len()).sum::<usize>(), n);
+    let claimed: Vec<AtomicBool> = (0..n).map(|_| AtomicBool::new(false)).collect();
+    let done: Vec<AtomicBool> = (0..n).map(|_| AtomicBool::new(false)).collect();
+    let results: Vec<Mutex<Option<R>>> = (0..n).map(|_| Mutex::new(None)).collect();
+    let claim = |k: usize| !claimed[k].swap(true, Ordering::AcqRel);
+    let run_one = |k: usize| {
+        // Marked done also when `f` panics, so that no waiter spins for ever (the panic
+        // reaches the caller through the scope).
+        struct Done<'a>(&'a AtomicBool);
+        impl Drop for Done<'_> {
+            fn drop(&mut self) {
+                self.0.store(true, Ordering::Release);
+            }
+        }
+        let _done = Done(&done[k]);
+        let r = f(k);
+        if let Ok(mut slot) = results[k].lock() {
+            *slot = Some(r);
+        }
+    };
+    let run_task = |k: usize| {
+        for d in deps(k).into_iter().flatten() {
+            debug_assert!(deps(d).iter().all(Option::is_none), "dependencies have none");
+            if claim(d) {
+                run_one(d);
+            } else {
+                let mut spins = 0u32;
+                while !done[d].load(Ordering::Acquire) {
+                    spins += 1;
+                    if spins % 64 == 0 {
+                        std::thread::yield_now();
+                    } else {
+                        std::hint::spin_loop();
+                    }
+                }
+            }
+        }
+        run_one(k);
+    };
+    let worker = || {
+        let owners = orders.len();
+        let home = rayon::current_thread_index().unwrap_or(0) % owners.max(1);
+        for &k in &orders[home] {
+            if claim(k) {
+                run_task(k);
+            }
+        }
+        for j in 1..owners {
+            for &k in orders[(home + j) % owners].iter().rev() {
+                if claim(k) {
+                    run_task(k);
+                }
+            }
+        }
+    };
+    if orders.len() <= 1 || rayon::current_num_threads() <= 1 {
+        worker();
+    } else {
+        rayon::scope(|s| {
+            for _ in 1..orders.len().min(rayon::current_num_threads()) {
+                s.spawn(|_| worker());
+            }
+            worker();
+        });
+    }
+    results
+        .into_iter()
+        .map(|r| {
+            r.into_inner()
+                .ok()
+                .flatten()
+                .expect("every task is claimed exactly once and run")
+        })
+        .collect()
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -199,6 +290,47 @@ mod tests {
             let items: Vec<u64> = (0..40).collect();
             let out = pool.install(|| run_owned(&queues, items, |i, x| (i as u64) * 1000 + x));
             assert_eq!(out, (0..40u64).map(|i| i * 1001).collect::<Vec<_>>());
+        }
+    }
+
+    #[test]
+    fn wavefront_runs_every_task_once_after_its_dependencies() {
+        use std::sync::atomic::AtomicUsize;
+        // Task k odd depends on k − 1 and (k + 1) mod n; even tasks on nothing: the force
+        // pass's pattern. Orders as the force pass builds them, and adversarial ones (a
+        // task listed before its dependencies, or on another thread's list).
+        let n = 24;
+        let deps = |k: usize| {
+            if k % 2 == 1 {
+                [Some(k - 1), Some((k + 1) % n)]
+            } else {
+                [None, None]
+            }
+        };
+        let natural: Vec<usize> = (0..n).collect();
+        let odd_first: Vec<usize> = (0..n)
+            .filter(|k| k % 2 == 1)
+            .chain((0..n).filter(|k| k % 2 == 0))
+            .collect();
+        for threads in [1, 2, 3, 7] {
+            let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
+            for order in [&natural, &odd_first] {
+                let orders: Vec<Vec<usize>> = (0..threads)
+                    .map(|t| order.iter().copied().filter(|k| k % threads == t).collect())
+                    .collect();
+                let clock = AtomicUsize::new(0);
+                let stamps: Vec<AtomicUsize> = (0..n).map(|_| AtomicUsize::new(usize::MAX)).collect();
+                let out = pool.install(|| {
+                    run_wavefront(&orders, n, deps, |k| {
+                        for d in deps(k).into_iter().flatten() {
+                            assert_ne!(stamps[d].load(Ordering::Acquire), usize::MAX, "task {k} ran before {d}");
+                        }
+                        stamps[k].store(clock.fetch_add(1, Ordering::AcqRel), Ordering::Release);
+                        k * 10
+                    })
+                });
+                assert_eq!(out, (0..n).map(|k| k * 10).collect::<Vec<_>>());
+            }
         }
     }
 }
