@@ -391,9 +391,17 @@ pub(crate) fn contact_forces(
     // Thread t's tasks: its slabs' first-phase tasks in order, each second-phase task right
     // after the later of its two first-phase tasks (its data still in cache), and at the
     // end those that wait for another thread's slabs.
-    let orders: Vec<Vec<usize>> = (0..team.owners())
-        .map(|t| {
-            let (a, b) = (team.slabs[t], team.slabs.get(t + 1).copied().unwrap_or(n_slabs));
+    // The owners' slab ranges; one owner of all when the team does not describe these
+    // slabs (it is made at every build, so only a caller that skipped one could see that).
+    let whole = [0, n_slabs];
+    let ranges: &[usize] = match team.slabs.as_slice() {
+        r if r.len() >= 2 && r.first() == Some(&0) && r.last() == Some(&n_slabs) => r,
+        _ => &whole,
+    };
+    let orders: Vec<Vec<usize>> = ranges
+        .windows(2)
+        .map(|w| {
+            let (a, b) = (w[0], w[1]);
             let inside = |d: Option<usize>| d.is_none_or(|d| (a..b).contains(&d));
             let mut order = Vec::with_capacity(b - a);
             let mut tail = Vec::new();
