@@ -388,9 +388,6 @@ pub(crate) fn contact_forces(
             *slot = Some(part);
         }
     };
-    // Thread t's tasks: its slabs' first-phase tasks in order, each second-phase task right
-    // after the later of its two first-phase tasks (its data still in cache), and at the
-    // end those that wait for another thread's slabs.
     // The owners' slab ranges; one owner of all when the team does not describe these
     // slabs (it is made at every build, so only a caller that skipped one could see that).
     let whole = [0, n_slabs];
@@ -398,6 +395,9 @@ pub(crate) fn contact_forces(
         r if r.len() >= 2 && r.first() == Some(&0) && r.last() == Some(&n_slabs) => r,
         _ => &whole,
     };
+    // Thread t's tasks: its slabs' first-phase tasks in order, each second-phase task right
+    // after the later of its two first-phase tasks (its data still in cache), and at the
+    // end those that wait for another thread's slabs.
     let orders: Vec<Vec<usize>> = ranges
         .windows(2)
         .map(|w| {
