@@ -92,100 +92,68 @@ impl Elements {
     /// then writing them gives the same arrays as the full gather.
     pub fn permute(&mut self, order: &[u32], walls: usize) {
         use rayon::prelude::*;
-        /// Below this many elements an array is gathered by one task.
-        const MIN_LEN: usize = 4096;
         if order.len() == self.len() {
             let moved: Vec<u32> = order
                 .par_iter()
-                .with_min_len(MIN_LEN)
+                .with_min_len(GATHER_MIN_LEN)
                 .enumerate()
                 .filter(|&(k, &i)| k != i as usize)
                 .map(|(k, _)| k as u32)
                 .collect();
             // Past a quarter moved the full gather is as fast and leaves the arrays dense.
             if moved.len() * 4 <= order.len() {
-                self.permute_moved(order, &moved, walls);
+                self.each_array(&Moved { order, moved: &moved });
+                if walls > 0 {
+                    let h = &mut self.wall_hist;
+                    let new: Vec<ContactHistory> = moved
+                        .iter()
+                        .flat_map(|&k| {
+                            let from = order[k as usize] as usize * walls;
+                            h[from..from + walls].to_vec()
+                        })
+                        .collect();
+                    for (&k, block) in moved.iter().zip(new.chunks_exact(walls)) {
+                        let to = k as usize * walls;
+                        h[to..to + walls].copy_from_slice(block);
+                    }
+                }
                 return;
             }
-        }
-        fn apply<T: Copy + Send + Sync>(v: &mut Vec<T>, order: &[u32]) {
-            let old = std::mem::take(v);
-            *v = order
-                .par_iter()
-                .with_min_len(MIN_LEN)
-                .map(|&i| old[i as usize])
-                .collect();
         }
         // One array after another, each gathered in parallel (in the pool the caller runs
         // in, the simulation's): only one old copy is alive at a time, so a build's peak
         // memory stays one array above the state.
-        apply(&mut self.pos, order);
-        apply(&mut self.vel, order);
-        apply(&mut self.omega, order);
-        apply(&mut self.vel_pred, order);
-        apply(&mut self.omega_pred, order);
-        apply(&mut self.wrench, order);
-        apply(&mut self.wrench_prev, order);
-        apply(&mut self.radius, order);
-        apply(&mut self.mass, order);
-        apply(&mut self.inv_mass, order);
-        apply(&mut self.inv_inertia, order);
-        apply(&mut self.material, order);
-        apply(&mut self.tag, order);
-        apply(&mut self.body, order);
-        apply(&mut self.axial_offset_m, order);
-        apply(&mut self.ref_pos, order);
-        apply(&mut self.frozen, order);
+        self.each_array(&Gather(order));
         if walls > 0 {
             let old = std::mem::take(&mut self.wall_hist);
             self.wall_hist = (0..order.len() * walls)
                 .into_par_iter()
-                .with_min_len(MIN_LEN)
+                .with_min_len(GATHER_MIN_LEN)
                 .map(|k| old[order[k / walls] as usize * walls + k % walls])
                 .collect();
         }
     }
 
-    /// [`Elements::permute`] for a permutation `order` that moves only the positions in
-    /// `moved` (ascending): each array's moved entries are read, then written.
-    fn permute_moved(&mut self, order: &[u32], moved: &[u32], walls: usize) {
-        fn apply<T: Copy>(v: &mut [T], order: &[u32], moved: &[u32]) {
-            let new: Vec<T> = moved.iter().map(|&k| v[order[k as usize] as usize]).collect();
-            for (&k, x) in moved.iter().zip(new) {
-                v[k as usize] = x;
-            }
-        }
-        apply(&mut self.pos, order, moved);
-        apply(&mut self.vel, order, moved);
-        apply(&mut self.omega, order, moved);
-        apply(&mut self.vel_pred, order, moved);
-        apply(&mut self.omega_pred, order, moved);
-        apply(&mut self.wrench, order, moved);
-        apply(&mut self.wrench_prev, order, moved);
-        apply(&mut self.radius, order, moved);
-        apply(&mut self.mass, order, moved);
-        apply(&mut self.inv_mass, order, moved);
-        apply(&mut self.inv_inertia, order, moved);
-        apply(&mut self.material, order, moved);
-        apply(&mut self.tag, order, moved);
-        apply(&mut self.body, order, moved);
-        apply(&mut self.axial_offset_m, order, moved);
-        apply(&mut self.ref_pos, order, moved);
-        apply(&mut self.frozen, order, moved);
-        if walls > 0 {
-            let h = &mut self.wall_hist;
-            let new: Vec<ContactHistory> = moved
-                .iter()
-                .flat_map(|&k| {
-                    let from = order[k as usize] as usize * walls;
-                    h[from..from + walls].to_vec()
-                })
-                .collect();
-            for (&k, block) in moved.iter().zip(new.chunks_exact(walls)) {
-                let to = k as usize * walls;
-                h[to..to + walls].copy_from_slice(block);
-            }
-        }
+    /// Applies `op` to every per-element array with one entry per element (all but the
+    /// wall histories).
+    fn each_array(&mut self, op: &impl ArrayOp) {
+        op.apply(&mut self.pos);
+        op.apply(&mut self.vel);
+        op.apply(&mut self.omega);
+        op.apply(&mut self.vel_pred);
+        op.apply(&mut self.omega_pred);
+        op.apply(&mut self.wrench);
+        op.apply(&mut self.wrench_prev);
+        op.apply(&mut self.radius);
+        op.apply(&mut self.mass);
+        op.apply(&mut self.inv_mass);
+        op.apply(&mut self.inv_inertia);
+        op.apply(&mut self.material);
+        op.apply(&mut self.tag);
+        op.apply(&mut self.body);
+        op.apply(&mut self.axial_offset_m);
+        op.apply(&mut self.ref_pos);
+        op.apply(&mut self.frozen);
     }
 
     /// Appends one element (its wall history cleared).
@@ -235,6 +203,46 @@ impl Elements {
             + self.material.capacity() * 2
             + self.tag.capacity() * 4 * 2
             + self.wall_hist.capacity() * size_of::<ContactHistory>()
+    }
+}
+
+/// Below this many elements an array is gathered by one task.
+const GATHER_MIN_LEN: usize = 4096;
+
+/// An operation done alike on each per-element array ([`Elements::each_array`]).
+trait ArrayOp {
+    fn apply<T: Copy + Send + Sync>(&self, v: &mut Vec<T>);
+}
+
+/// Reorders an array: new index k holds old index `order[k]` (gathered in parallel).
+struct Gather<'a>(&'a [u32]);
+
+impl ArrayOp for Gather<'_> {
+    fn apply<T: Copy + Send + Sync>(&self, v: &mut Vec<T>) {
+        use rayon::prelude::*;
+        let old = std::mem::take(v);
+        *v = self
+            .0
+            .par_iter()
+            .with_min_len(GATHER_MIN_LEN)
+            .map(|&i| old[i as usize])
+            .collect();
+    }
+}
+
+/// [`Gather`] for a permutation that moves only the positions in `moved`, in place: each
+/// moved entry's new value is read before any is written.
+struct Moved<'a> {
+    order: &'a [u32],
+    moved: &'a [u32],
+}
+
+impl ArrayOp for Moved<'_> {
+    fn apply<T: Copy + Send + Sync>(&self, v: &mut Vec<T>) {
+        let new: Vec<T> = self.moved.iter().map(|&k| v[self.order[k as usize] as usize]).collect();
+        for (&k, x) in self.moved.iter().zip(new) {
+            v[k as usize] = x;
+        }
     }
 }
 

@@ -141,16 +141,27 @@ pub(crate) fn run_owned<T: Send, R: Send>(
             }
         }
     };
-    if bounds.len() <= 1 || rayon::current_num_threads() <= 1 {
+    on_owners(bounds.len(), worker);
+    into_results(results)
+}
+
+/// Runs `worker` on the calling thread and on as many more of the current pool's threads
+/// as make `owners` in all (or the pool has).
+fn on_owners(owners: usize, worker: impl Fn() + Sync) {
+    if owners <= 1 || rayon::current_num_threads() <= 1 {
         worker();
     } else {
         rayon::scope(|s| {
-            for _ in 1..bounds.len().min(rayon::current_num_threads()) {
+            for _ in 1..owners.min(rayon::current_num_threads()) {
                 s.spawn(|_| worker());
             }
             worker();
         });
     }
+}
+
+/// The results of items that each ran exactly once, in item order.
+fn into_results<R>(results: Vec<Mutex<Option<R>>>) -> Vec<R> {
     results
         .into_iter()
         .map(|r| {
@@ -232,25 +243,8 @@ pub(crate) fn run_wavefront<R: Send>(
             }
         }
     };
-    if orders.len() <= 1 || rayon::current_num_threads() <= 1 {
-        worker();
-    } else {
-        rayon::scope(|s| {
-            for _ in 1..orders.len().min(rayon::current_num_threads()) {
-                s.spawn(|_| worker());
-            }
-            worker();
-        });
-    }
-    results
-        .into_iter()
-        .map(|r| {
-            r.into_inner()
-                .ok()
-                .flatten()
-                .expect("every task is claimed exactly once and run")
-        })
-        .collect()
+    on_owners(orders.len(), worker);
+    into_results(results)
 }
 
 #[cfg(test)]
