@@ -273,6 +273,7 @@ mod tests {
                 e.wall_hist[k * walls + w] = ContactHistory {
                     xi: DVec3::new(x, w as f64, 1.0),
                     bonded: (k + w) % 2 == 0,
+                    stuck: (k + w) % 3 == 0,
                 };
             }
         }

@@ -228,8 +228,24 @@ fn both(
     let mut s1 = build(1);
     let t1 = trace(&mut s1, steps, every, each, extra).unwrap_or_else(|e| panic!("{name}, 1 thread: {e}"));
     let mut s2 = build(2);
-    assert_eq!(s2.threads(), 2);
+    // Split every step, however small: below min_work_per_thread the pool would run the
+    // steps on one thread and the comparison could not fail.
+    s2.set_min_work_per_thread(0);
     let t2 = trace(&mut s2, steps, every, each, extra).unwrap_or_else(|e| panic!("{name}, 2 threads: {e}"));
+    // A scene of fewer than 4 slabs (one fibre, one element) cannot split: there the
+    // comparison only shows that the pool changes nothing, and the line below says so.
+    let slabs = s2.slab_count();
+    let split = if slabs >= 4 {
+        assert_eq!(
+            s2.active_threads(),
+            2,
+            "{name}: {slabs} slabs, but the 2-thread run did not split its steps over 2 threads"
+        );
+        "split over 2 threads".to_string()
+    } else {
+        format!("NOT split ({slabs} slabs): the 2-thread run ran on one thread")
+    };
+    println!("HARD {name}: 2-thread run {split}");
     println!(
         "HARD {name}: {} elements, {} steps; max overlap/r = {:.4} (bound {overlap_bound}); energy excess = {:.3e} J = {:.2e} of scale {:.3e} J (tol {energy_tol:.0e}); wall work {:.3e} J; max speed {:.3} m/s; hash 1t {:016x} 2t {:016x} {}",
         t1.elements,

@@ -72,6 +72,9 @@ pub struct ContactHistory {
     pub xi: DVec3,
     /// JKR contact made and not yet broken.
     pub bonded: bool,
+    /// The tangential spring stuck at the last step (false: it slid, or the contact is
+    /// new); see [`tangential::mindlin`].
+    pub stuck: bool,
 }
 
 /// What a contact exerts on element i (j gets the opposite force).
@@ -142,8 +145,19 @@ pub fn resolve(
     let v_t_half = input.v_rel_half - n * input.v_rel_half.dot(n);
     let s_t = 8.0 * p.g_star * el.contact_radius_m;
     let c_t = normal::damping_coefficient(p.beta, s_t, input.m_eff);
-    let t = tangential::mindlin(hist.xi, n, v_t_half, v_t, dt, s_t, c_t, p.friction * el.elastic_force_n);
+    let t = tangential::mindlin(
+        hist.xi,
+        hist.stuck,
+        n,
+        v_t_half,
+        v_t,
+        dt,
+        s_t,
+        c_t,
+        p.friction * el.elastic_force_n,
+    );
     hist.xi = t.xi;
+    hist.stuck = !t.sliding;
 
     let rolling_torque = if model.rolling && p.rolling_friction > 0.0 {
         rolling::rolling_torque(

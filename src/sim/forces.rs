@@ -661,7 +661,7 @@ fn slab_rows(pass: &PairPass, i: usize, others: &[u32], shifts: &[u8], hist: &mu
         let rj = v.radius[j];
         let sum_r = ri + rj;
         if dist2 >= sum_r * sum_r && !h.bonded {
-            if h.xi != DVec3::ZERO {
+            if *h != ContactHistory::default() {
                 *h = ContactHistory::default();
             }
             continue;

@@ -675,6 +675,12 @@ impl Simulation {
         self.update_team();
     }
 
+    /// Slabs of the current neighbour list (the units the threads share; a step splits over
+    /// at most half as many threads).
+    pub fn slab_count(&self) -> usize {
+        self.nl.slab_bounds.len().saturating_sub(1)
+    }
+
     /// Threads the step now runs on (at most [`Simulation::threads`]).
     pub fn active_threads(&self) -> usize {
         self.team.owners()

@@ -73,10 +73,34 @@ pub struct PileState {
     pub contacts: Vec<(u32, u32, [f64; 3], bool)>,
     /// Wall histories: (tag, wall, ξ, bonded).
     pub walls: Vec<(u32, u8, [f64; 3], bool)>,
+    /// Whether each pair history's spring stuck at the saved step (one per `contacts` row;
+    /// see `contact::tangential::mindlin`). Absent in files written before the flag
+    /// existed: those contacts are restored as stuck, the rule those files were made with.
+    #[serde(default)]
+    pub contacts_stuck: Option<Vec<bool>>,
+    /// The same for `walls`.
+    #[serde(default)]
+    pub walls_stuck: Option<Vec<bool>>,
     /// Bodies generated, and removed before saving: (spheres, fibres, mass kg) each.
     pub generated: (usize, usize, f64),
     /// Removed before saving.
     pub removed: (usize, usize, f64),
+}
+
+/// The stick flags of `rows` history rows: as saved, or all stuck for a file written before
+/// the flag existed.
+fn stuck_flags(flags: &Option<Vec<bool>>, rows: usize, field: &str) -> Result<Vec<bool>, SimError> {
+    match flags {
+        None => Ok(vec![true; rows]),
+        Some(f) if f.len() == rows => Ok(f.clone()),
+        Some(f) => Err(SimError::invalid(
+            format!("state file: {field}"),
+            format!(
+                "has {} entries for {rows} history rows; it must have one per row",
+                f.len()
+            ),
+        )),
+    }
 }
 
 fn arr(v: DVec3) -> [f64; 3] {
@@ -143,6 +167,8 @@ impl PileState {
                 .map(|(k, h)| ((k >> 32) as u32, *k as u32, arr(h.xi), h.bonded))
                 .collect(),
             walls: walls.iter().map(|(t, w, h)| (*t, *w, arr(h.xi), h.bonded)).collect(),
+            contacts_stuck: Some(pairs.iter().map(|(_, h)| h.stuck).collect()),
+            walls_stuck: Some(walls.iter().map(|(_, _, h)| h.stuck).collect()),
             generated,
             removed,
         }
@@ -196,8 +222,10 @@ impl PileState {
             }
         }
         let remap = |t: u32| map.get(&t).copied();
+        let contacts_stuck = stuck_flags(&self.contacts_stuck, self.contacts.len(), "contacts_stuck")?;
+        let walls_stuck = stuck_flags(&self.walls_stuck, self.walls.len(), "walls_stuck")?;
         let mut pairs = Vec::with_capacity(self.contacts.len());
-        for &(a, b, xi, bonded) in &self.contacts {
+        for (&(a, b, xi, bonded), stuck) in self.contacts.iter().zip(contacts_stuck) {
             if let (Some(na), Some(nb)) = (remap(a), remap(b)) {
                 // ξ was stored as seen from the lower old tag; tags keep their order.
                 pairs.push((
@@ -205,6 +233,7 @@ impl PileState {
                     ContactHistory {
                         xi: DVec3::from(xi),
                         bonded,
+                        stuck,
                     },
                 ));
             }
@@ -212,7 +241,8 @@ impl PileState {
         let walls: Vec<(u32, u8, ContactHistory)> = self
             .walls
             .iter()
-            .filter_map(|&(t, w, xi, bonded)| {
+            .zip(walls_stuck)
+            .filter_map(|(&(t, w, xi, bonded), stuck)| {
                 remap(t).map(|n| {
                     (
                         n,
@@ -220,6 +250,7 @@ impl PileState {
                         ContactHistory {
                             xi: DVec3::from(xi),
                             bonded,
+                            stuck,
                         },
                     )
                 })

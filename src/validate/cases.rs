@@ -5,7 +5,7 @@ use super::impact::{pa12, steel_wall};
 use super::Check;
 use crate::bench::SettleCase;
 use crate::contact::{cohesion, ContactModel};
-use crate::material::{damping_beta, effective_youngs_modulus, rayleigh_time_step, Material};
+use crate::material::{damping_beta, effective_shear_modulus, effective_youngs_modulus, rayleigh_time_step, Material};
 use crate::rng::Rng;
 use crate::sim::{SimConfig, Simulation};
 use crate::walls::WallShape;
@@ -47,8 +47,11 @@ fn resting_sphere(
 }
 
 /// Item 4: a resting sphere given a small tangential kick: the slip u = v_x − ω_y R rings
-/// with the damped frequency of the linearised spring (effective mass 2m/7) and decays with
-/// the logarithmic decrement 2πζ/√(1−ζ²), ζ = −√(5/6) β √(7/2).
+/// with the damped frequency of the linearised spring and decays with the logarithmic
+/// decrement 2πζ/√(1−ζ²), ζ = −√(5/6) β √(7/2). The decrement does not depend on the
+/// tangential stiffness; the period does: T = 2π / (ω₀ √(1−ζ²)), ω₀² = S_t (1/m + l²/I),
+/// with S_t = 8 G* a at the static Hertz radius a = √(R δ₀) and the lever l = R − δ₀/2
+/// (the rolling-coupled effective mass, 2m/7 for l = R). A factor 2 in S_t moves it 29 %.
 pub fn tangential_damping() -> Vec<Check> {
     let mut m = pa12();
     m.friction = 1.0;
@@ -56,24 +59,39 @@ pub fn tangential_damping() -> Vec<Check> {
     let r = 25e-6;
     let model = ContactModel::PLAIN;
     let (mut sim, tag) = resting_sphere(m, r, 1.0, model, DVec3::new(1e-5, 0.0, 0.0), DVec3::ZERO);
+    let dt = sim.cfg.dt_s;
     let mut u = Vec::new();
     for _ in 0..2000 {
         sim.step().expect("step");
         let i = sim.tag_index_of(tag);
         u.push(sim.elements.vel[i].x - sim.elements.omega[i].y * r);
     }
-    // Successive positive peaks of the slip (parabola-refined).
+    // Successive positive peaks of the slip (parabola-refined value and step index).
     let mut peaks = Vec::new();
+    let mut at = Vec::new();
     for k in 1..u.len() - 1 {
         if u[k] > 0.0 && u[k] >= u[k - 1] && u[k] > u[k + 1] {
             let den = u[k - 1] - 2.0 * u[k] + u[k + 1];
             peaks.push(u[k] - (u[k + 1] - u[k - 1]).powi(2) / (8.0 * den));
+            at.push(k as f64 + 0.5 * (u[k - 1] - u[k + 1]) / den);
         }
     }
     let zeta = -(5.0f64 / 6.0).sqrt() * damping_beta(0.5) * 3.5f64.sqrt();
     let expected = 2.0 * PI * zeta / (1.0 - zeta * zeta).sqrt();
     let measured = if peaks.len() >= 2 {
         (peaks[0] / peaks[1]).ln()
+    } else {
+        f64::NAN
+    };
+    let wall = steel_wall(1.0);
+    let mass = mass(&m, r);
+    let delta0 = (3.0 * mass * G / (4.0 * effective_youngs_modulus(&m, &wall.material) * r.sqrt())).powf(2.0 / 3.0);
+    let s_t = 8.0 * effective_shear_modulus(&m, &wall.material) * (r * delta0).sqrt();
+    let lever = r - 0.5 * delta0;
+    let omega0 = (s_t * (1.0 / mass + lever * lever / (0.4 * mass * r * r))).sqrt();
+    let period = 2.0 * PI / (omega0 * (1.0 - zeta * zeta).sqrt());
+    let measured_period = if at.len() >= 3 {
+        (at[2] - at[0]) / 2.0 * dt
     } else {
         f64::NAN
     };
@@ -87,6 +105,13 @@ pub fn tangential_damping() -> Vec<Check> {
             measured,
             expected,
             0.05,
+        ),
+        // Verlet's period error at ~80 steps per period is (ωΔt)²/24 ≈ 3e-4.
+        Check::rel(
+            "tangential stiffness: slip period (s) = 2π/(ω₀√(1−ζ²)), S_t = 8G*a",
+            measured_period,
+            period,
+            0.005,
         ),
     ]
 }
@@ -395,13 +420,18 @@ pub fn determinism_checks() -> Vec<Check> {
         };
         let mut sim = case.build().expect("bench case");
         sim.run(400).expect("run");
-        (sim.state_hash(), sim.threads())
+        (sim.state_hash(), sim.active_threads())
     };
     let (h1, t1) = hash(1);
-    let mut out = vec![Check::holds("determinism: pool of 1 thread", t1 == 1)];
+    let mut out = vec![Check::holds("determinism: 1 thread used", t1 == 1)];
     for t in [2, 3, 7] {
-        let (h, tt) = hash(t);
-        out.push(Check::holds(format!("determinism: pool of {t} threads"), tt == t));
+        let (h, used) = hash(t);
+        // The threads the steps ran on, not the pool's size: a box too small to split
+        // would compare one thread with itself.
+        out.push(Check::holds(
+            format!("determinism: {t} threads used (pool of {t})"),
+            used == t,
+        ));
         out.push(Check::holds(
             format!("determinism: hash with {t} threads equals 1 thread"),
             h == h1,

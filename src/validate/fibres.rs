@@ -466,9 +466,9 @@ pub fn fibre_pairs() -> Vec<Check> {
 
 /// The same pour with fibres gives one state hash for 1, 2 and 7 threads.
 pub fn determinism() -> Vec<Check> {
-    let hash = |threads: usize| {
+    let hash = |n: usize, steps: u64, threads: usize| {
         let case = SettleCase {
-            n: 300,
+            n,
             threads,
             cohesion: true,
             velocity_jitter_m_s: 0.2,
@@ -478,16 +478,27 @@ pub fn determinism() -> Vec<Check> {
             min_work_per_thread: 0,
         };
         let mut sim = case.build().expect("case");
-        sim.run(300).expect("run");
-        (sim.state_hash(), sim.threads(), sim.fibres.len())
+        sim.run(steps).expect("run");
+        (sim.state_hash(), sim.active_threads(), sim.fibres.len())
     };
-    let (h1, _, nf) = hash(1);
-    let mut out = vec![Check::holds("fibre determinism: the pour has fibres", nf > 0)];
-    for t in [2, 7] {
-        let (h, tt, _) = hash(t);
+    let mut out = Vec::new();
+    // Boxes of ≥ 2 slabs per thread (3 000 spheres with fibres by 30 % of the mass: 1.5e5
+    // elements, 2 owners; 6 000: 3.1e5, 3 owners): the threads the steps ran on are
+    // asserted, not the pool's size.
+    for (n, steps, t) in [(3000, 200, 2), (6000, 100, 3)] {
+        let (h1, _, nf) = hash(n, steps, 1);
         out.push(Check::holds(
-            format!("fibre determinism: {t} threads (pool {tt}) equal 1 thread"),
-            h == h1 && tt == t,
+            format!("fibre determinism: the {n}-sphere pour has fibres"),
+            nf > 0,
+        ));
+        let (h, used, _) = hash(n, steps, t);
+        out.push(Check::holds(
+            format!("fibre determinism: {t} threads used (pool of {t}, {n} spheres)"),
+            used == t,
+        ));
+        out.push(Check::holds(
+            format!("fibre determinism: {t} threads equal 1 thread ({n} spheres)"),
+            h == h1,
         ));
     }
     out

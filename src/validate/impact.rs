@@ -7,8 +7,10 @@
 //! Kratos DEM benchmark descriptions of the same tests. Rigid-body impact theory for the
 //! gross-sliding regime: the friction impulse is μ times the normal impulse m*(1+e)v_n,
 //! opposite to the slip (e.g. Brach, "Mechanical Impact Dynamics", 1991). Outside gross
-//! sliding the reference is the converged solution of the same ODE (the same engine at a
-//! 32× smaller step).
+//! sliding the reference is the converged solution of the same ODE (the same engine at
+//! 32–64× smaller steps), and each quantity is judged by its own size: the stick regime
+//! needs 0.1 Δt_R for ≤ 4 %; at the default 0.2 Δt_R it is within 8 % (see
+//! [`STICK_SLIP_TOL_DEFAULT_STEP`]).
 
 use super::Check;
 use crate::contact::ContactModel;
@@ -468,11 +470,36 @@ fn restitution_pair(name: &str, imp: &Impact, want: f64, v0: f64) -> Vec<Check> 
     ]
 }
 
-/// Tolerance, as a fraction of the impact speed, of post-impact velocities at the default
-/// step against the converged solution outside gross sliding. Stick–slip transitions are
-/// resolved at step granularity, so there the scheme converges at first order (measured:
-/// the error halves with Δt; C&O 5 at v_t/v_n = 0.04 is 2.3 % of the speed at 0.2 Δt_R).
-const STICK_SLIP_TOL: f64 = 0.03;
+/// Relative tolerance of post-impact velocities and spins against the converged solution
+/// outside gross sliding, each judged by its own size (with the floor [`VELOCITY_FLOOR`]),
+/// at the step the stick regime needs, [`STICK_STEP`] Δt_R. Measured after the stick–slip
+/// rule of `contact::tangential::mindlin`: ≤ 1 % at 0.1 Δt_R over C&O 4–8 except the ω·R
+/// of C&O 4 at 5° (0.8–1.5 % of the impact speed): 2.0 % (Al oxide, where the reference
+/// itself scatters by 3 %, [`REFERENCE_SPREAD`]) and 3.8 % (Al alloy).
+const STICK_SLIP_TOL: f64 = 0.05;
+/// The step fraction the stick regime needs for [`STICK_SLIP_TOL`].
+const STICK_STEP: f64 = 0.1;
+/// The same comparison at the default step 0.2 Δt_R: the small spin changes of C&O 4 at 5°
+/// and C&O 6 at ωR/v_n = 0.3 (ω·R after: 1–2 % of the impact speed) come out 7.3–8.1 % off
+/// there (C&O 6 second order: 0.7 % at 0.1 Δt_R); every other quantity ≤ 1 %. Before
+/// the stick–slip rule C&O 5 at v_t/v_n = 0.04 lost 99 % of its spin change at this step.
+const STICK_SLIP_TOL_DEFAULT_STEP: f64 = 0.10;
+/// Relative tolerance in gross sliding against the rigid-body impulse theory (which has no
+/// contact compliance: the engine's finite contact duration shifts values by < 1 %).
+const GROSS_SLIDING_TOL: f64 = 0.02;
+/// Floor under the size of a velocity (or ω·R) that is judged relatively, as a fraction of
+/// the impact speed: 0.1 %, small against every nonzero quantity of these cases (≥ 0.8 %
+/// of the speed).
+const VELOCITY_FLOOR: f64 = 1e-3;
+/// The converged solution: the mean of the same engine at these fractions of the default
+/// step (so 1/640 … 1/320 Δt_R).
+const REFERENCE_STEPS: [f64; 3] = [1.0 / 32.0, 1.0 / 48.0, 1.0 / 64.0];
+/// Allowed scatter (max − min over the mean, relative, with the floor) of the reference
+/// runs. Where an unloading dashpot meets the Coulomb limit, SPEC §4's reset (ξ = −F_t/S_t
+/// with the limited force) makes a saw-tooth in the force, of amplitude c_t|v_t| and a
+/// period far below any practical step, which no step resolves: there (C&O 4 at 5°) the
+/// reference scatters by 3 % in ω·R; elsewhere by ≤ 0.7 %.
+const REFERENCE_SPREAD: f64 = 0.04;
 
 /// Post-impact values of `imp` at a step `factor` times its own.
 fn at_step(imp: &Impact, factor: f64) -> ImpactResult {
@@ -481,58 +508,72 @@ fn at_step(imp: &Impact, factor: f64) -> ImpactResult {
     i.run()
 }
 
-fn oblique_checks(name: &str, imp: &Impact, scale: f64, r: f64) -> Vec<Check> {
-    let got = imp.run();
-    let (va, wa, vb, wb, sliding) = imp.gross_sliding_theory();
-    let (ref_va, ref_wa, ref_vb, ref_wb, tol, how) = if sliding {
-        (va, wa, vb, wb, 0.02, "theory")
-    } else {
-        // Richardson extrapolation of first-order runs at Δt/64 and Δt/128.
-        let (a, b) = (at_step(imp, 1.0 / 64.0), at_step(imp, 1.0 / 128.0));
-        let x = |p: DVec3, q: DVec3| 2.0 * q - p;
-        let converged = (x(a.v_a, b.v_a), x(a.w_a, b.w_a), x(a.v_b, b.v_b), x(a.w_b, b.w_b));
-        (
-            converged.0,
-            converged.1,
-            converged.2,
-            converged.3,
-            STICK_SLIP_TOL,
-            "converged",
-        )
-    };
-    let mut out = vec![
-        Check::scaled(format!("{name} v_t after ({how})"), got.v_a.x, ref_va.x, scale, tol),
-        Check::scaled(
-            format!("{name} ω·R after ({how})"),
-            got.w_a.y * r,
-            ref_wa.y * r,
-            scale,
-            tol,
-        ),
-    ];
+/// The post-impact values an oblique check compares: (label, value) from a result.
+fn oblique_values(imp: &Impact, r: &ImpactResult, radius: f64) -> Vec<(&'static str, f64)> {
+    let mut v = vec![("v_t after", r.v_a.x), ("ω·R after", r.w_a.y * radius)];
     if imp.b.is_some() {
-        out.push(Check::scaled(
-            format!("{name} B v_z after ({how})"),
-            got.v_b.z,
-            ref_vb.z,
-            scale,
-            tol,
+        v.push(("B v_z after", r.v_b.z));
+        v.push(("B ω·R after", r.w_b.y * radius));
+        v.push(("A v_z after", r.v_a.z));
+    }
+    v
+}
+
+fn oblique_checks(name: &str, imp: &Impact, scale: f64, r: f64) -> Vec<Check> {
+    let got = oblique_values(imp, &imp.run(), r);
+    let floor = VELOCITY_FLOOR * scale;
+    let (va, wa, vb, wb, sliding) = imp.gross_sliding_theory();
+    if sliding {
+        let theory = ImpactResult {
+            v_a: va,
+            w_a: wa,
+            v_b: vb,
+            w_b: wb,
+            ..ImpactResult::default()
+        };
+        let want = oblique_values(imp, &theory, r);
+        return got
+            .iter()
+            .zip(want)
+            .map(|(&(label, m), (_, e))| {
+                Check::rel_floor(format!("{name} {label} (theory)"), m, e, floor, GROSS_SLIDING_TOL)
+            })
+            .collect();
+    }
+    let refs: Vec<Vec<(&str, f64)>> = REFERENCE_STEPS
+        .iter()
+        .map(|&f| oblique_values(imp, &at_step(imp, f), r))
+        .collect();
+    let finer = oblique_values(imp, &at_step(imp, STICK_STEP / imp.dt_fraction), r);
+    let mut out = Vec::new();
+    let mut spread: f64 = 0.0;
+    for (k, (&(label, m), (_, m_fine))) in got.iter().zip(finer).enumerate() {
+        let vals: Vec<f64> = refs.iter().map(|r| r[k].1).collect();
+        let mean = vals.iter().sum::<f64>() / vals.len() as f64;
+        let (lo, hi) = vals
+            .iter()
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &v| (a.min(v), b.max(v)));
+        spread = spread.max((hi - lo) / mean.abs().max(floor));
+        out.push(Check::rel_floor(
+            format!("{name} {label} at {STICK_STEP} Δt_R (converged)"),
+            m_fine,
+            mean,
+            floor,
+            STICK_SLIP_TOL,
         ));
-        out.push(Check::scaled(
-            format!("{name} B ω·R after ({how})"),
-            got.w_b.y * r,
-            ref_wb.y * r,
-            scale,
-            tol,
-        ));
-        out.push(Check::scaled(
-            format!("{name} A v_z after ({how})"),
-            got.v_a.z,
-            ref_va.z,
-            scale,
-            tol,
+        out.push(Check::rel_floor(
+            format!("{name} {label} at the default step (converged)"),
+            m,
+            mean,
+            floor,
+            STICK_SLIP_TOL_DEFAULT_STEP,
         ));
     }
+    out.push(Check::bound(
+        format!("{name} reference scatter over Δt/32, Δt/48, Δt/64 (relative)"),
+        spread,
+        REFERENCE_SPREAD,
+    ));
     out
 }
 

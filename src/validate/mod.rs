@@ -53,6 +53,20 @@ impl Check {
         )
     }
 
+    /// Compares relatively, with a floor under the expected value's size: rel_error =
+    /// |measured − expected| / max(|expected|, floor). For quantities that may be near zero
+    /// (a spin change, a velocity after an impact), with a floor small against the values
+    /// that matter, so that a small quantity is judged by its own size.
+    pub fn rel_floor(name: impl Into<String>, measured: f64, expected: f64, floor: f64, tolerance: f64) -> Check {
+        Check::make(
+            name,
+            measured,
+            expected,
+            ((measured - expected) / expected.abs().max(floor)).abs(),
+            tolerance,
+        )
+    }
+
     /// A yes/no property (measured 1 = holds).
     pub fn holds(name: impl Into<String>, ok: bool) -> Check {
         Check::make(name, if ok { 1.0 } else { 0.0 }, 1.0, if ok { 0.0 } else { 1.0 }, 0.0)
