@@ -70,6 +70,62 @@ fn bad_flags_exit_2_with_a_message_naming_them() {
     }
 }
 
+/// Bad values that used to start (or finish) a run: each is refused before any work, with
+/// exit 2 and the field named, and no output directory is made.
+#[test]
+fn bad_values_are_refused_before_any_work() {
+    let dir = std::env::temp_dir().join(format!("spreadscope-cli-refuse-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).expect("temp dir");
+    let file = dir.join("a-file");
+    std::fs::write(&file, b"x").expect("file");
+    let out_dir = dir.join("out");
+    let (f, o) = (file.to_str().expect("utf-8"), out_dir.to_str().expect("utf-8"));
+    for (args, needle) in [
+        (vec!["run", "--preset", "quick", "--out", f], "--out"),
+        (
+            vec!["run", "--preset", "quick", "--set", "roller.gap_um=0", "--out", o],
+            "roller.gap_um",
+        ),
+        (
+            vec!["run", "--preset", "quick", "--set", "roller.gap_um=5", "--out", o],
+            "roller.gap_um",
+        ),
+        (
+            vec![
+                "run",
+                "--preset",
+                "quick",
+                "--set",
+                "output.roi_x_min_mm=nan",
+                "--out",
+                o,
+            ],
+            "output.roi_x_min_mm",
+        ),
+        (
+            vec!["run", "--preset", "quick", "--set", "roller.speed_mm_s=inf", "--out", o],
+            "roller.speed_mm_s",
+        ),
+        (
+            vec!["run", "--preset", "quick", "--set", "seed=1.5", "--out", o],
+            "an integer",
+        ),
+        (vec!["validate", "--only", "no-such-case"], "--only"),
+        (
+            vec!["render", "--preset", "quick", "--out", o, "--size", "100000x100"],
+            "--size",
+        ),
+    ] {
+        let out = bin().args(&args).output().expect("runs");
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{args:?}: {err}");
+        assert!(err.contains(needle), "{args:?}: {err}");
+        assert!(!err.contains("panicked"), "{args:?}: {err}");
+    }
+    assert!(!out_dir.exists(), "a refused run wrote its output directory");
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
 #[test]
 fn validate_json_rows_have_the_contract_keys() {
     let out = bin()

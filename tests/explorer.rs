@@ -5,7 +5,8 @@
 //! The window test starts its own Xvfb (on a free display number, :99 if free) when
 //! DISPLAY is unset and Xvfb is installed
 //! (packages: xvfb libxcursor1 libxrandr2 libxi6 libxkbcommon-x11-0 and a Vulkan or GL
-//! driver, e.g. mesa-vulkan-drivers); it is skipped, loudly, only when Xvfb is missing.
+//! driver, e.g. mesa-vulkan-drivers); it is skipped, loudly, only when Xvfb is missing and
+//! CI is not `true` (under CI=true a missing Xvfb fails the test).
 
 #[allow(dead_code, unused_imports)]
 #[path = "../ui/explorer/mod.rs"]
@@ -292,7 +293,18 @@ fn display() -> Option<Display> {
     let mut child = match spawned {
         Ok(c) => c,
         Err(e) => {
-            eprintln!("\n*** SKIPPED the explorer window test: cannot start Xvfb ({e}); install xvfb ***\n");
+            // CI installs Xvfb (.ci/run): there a missing one is a failure, not a skip.
+            assert!(
+                std::env::var("CI").map_or(true, |v| v != "true"),
+                "CI=true but Xvfb cannot be started ({e}): the explorer window test must run in CI"
+            );
+            // Written to the process's stderr, not through eprintln!, which the test
+            // harness captures: the skip shows in the test output.
+            use std::io::Write;
+            let _ = writeln!(
+                std::io::stderr(),
+                "\n*** SKIPPED the explorer window test: cannot start Xvfb ({e}); install xvfb ***\n"
+            );
             return None;
         }
     };

@@ -253,6 +253,13 @@ fn run_cmd(
     save_state: Option<&Path>,
     from_state: Option<&Path>,
 ) -> Result<i32> {
+    if out.exists() && !out.is_dir() {
+        return Err(SimError::invalid(
+            "--out",
+            format!("{} is a file; --out names a directory (new or existing)", out.display()),
+        )
+        .into());
+    }
     let start = std::time::Instant::now();
     let mut run = match from_state {
         Some(p) => SpreadRun::from_state(scene, PileState::load(p)?, threads)?,
@@ -464,7 +471,7 @@ fn render_cmd(
     time: Option<f64>,
     threads: usize,
 ) -> Result<i32> {
-    use spreadscope::render::{render_to_image, save_png, ColorMode, RenderError, ViewOptions, ViewPreset};
+    use spreadscope::render::{save_png, ColorMode, RenderError, RenderFrame, ViewOptions, ViewPreset};
     let view_p = ViewPreset::from_name(view)
         .ok_or_else(|| SimError::invalid("--view", format!("`{view}` is not one of side, top, gap, iso")))?;
     let mode = ColorMode::from_name(color).ok_or_else(|| {
@@ -479,6 +486,38 @@ fn render_cmd(
             return Err(SimError::invalid("--time", format!("{t} must be a finite number of seconds ≥ 0")).into());
         }
     }
+    if out.is_dir() {
+        return Err(SimError::invalid(
+            "--out",
+            format!("{} is a directory; --out names the PNG to write", out.display()),
+        )
+        .into());
+    }
+    // The adapter and the size first: a machine that cannot draw, or a size no device
+    // takes, is told so before the scene is simulated.
+    let too_large = |e: RenderError| -> anyhow::Error {
+        match e {
+            e @ (RenderError::SizeTooLarge { .. }
+            | RenderError::EmptySize { .. }
+            | RenderError::ReadbackTooLarge { .. }
+            | RenderError::BufferTooLarge { .. }) => SimError::invalid("--size", e.to_string()).into(),
+            e => anyhow::anyhow!("rendering failed: {e}"),
+        }
+    };
+    let mut off = spreadscope::render::Offscreen::new().map_err(|e| anyhow::anyhow!("rendering failed: {e}"))?;
+    let side = off.max_image_side();
+    if w > side || h > side {
+        return Err(SimError::invalid(
+            "--size",
+            format!(
+                "{w}x{h}: this device ({}) draws at most {side} pixels a side",
+                off.adapter_info().name
+            ),
+        )
+        .into());
+    }
+    off.render_image(&RenderFrame::default(), &ViewOptions::preset(view_p, mode), w, h)
+        .map_err(too_large)?;
     let mut run = match state {
         Some(p) => {
             let pile = PileState::load(p)?;
@@ -506,16 +545,7 @@ fn render_cmd(
     opts.show_forces = forces;
     // Seen from above, the roller would hide the bed under it (Fig. 4 shows the bed alone).
     opts.show_roller = view_p != ViewPreset::Top;
-    let img = match render_to_image(&frame, &opts, w, h) {
-        Ok(i) => i,
-        Err(
-            e @ (RenderError::SizeTooLarge { .. }
-            | RenderError::EmptySize { .. }
-            | RenderError::ReadbackTooLarge { .. }
-            | RenderError::BufferTooLarge { .. }),
-        ) => return Err(SimError::invalid("--size", e.to_string()).into()),
-        Err(e) => return Err(anyhow::anyhow!("rendering failed: {e}")),
-    };
+    let img = off.render_image(&frame, &opts, w, h).map_err(too_large)?;
     save_png(&img, out).map_err(|e| anyhow::anyhow!("{e}"))?;
     println!(
         "wrote {} ({}x{}, t = {:.4} ms, {} elements)",
@@ -678,6 +708,16 @@ fn dispatch(cli: Cli) -> Result<i32> {
 }
 
 fn validate_cmd(json: bool, only: Option<String>) -> Result<i32> {
+    if let Some(o) = only.as_deref() {
+        let names: Vec<&str> = validate::all_cases().iter().map(|c| c.name).collect();
+        if !names.iter().any(|n| n.contains(o)) {
+            return Err(SimError::invalid(
+                "--only",
+                format!("no case name contains `{o}`; the cases are: {}", names.join(", ")),
+            )
+            .into());
+        }
+    }
     let mut rows = Vec::new();
     for case in validate::all_cases() {
         if only.as_deref().is_some_and(|o| !case.name.contains(o)) {

@@ -549,6 +549,22 @@ impl Scene {
             ));
         }
         check_positive("roller.radius_mm", r.radius_mm, "mm")?;
+        // No body passes under a gap narrower than the smallest one: refuse it up front
+        // rather than run a pass that lays nothing.
+        let smallest_um = if self.powder.fibres {
+            self.powder.fibre_diameter_um.min(self.powder.pa12_diameter_min_um)
+        } else {
+            self.powder.pa12_diameter_min_um
+        };
+        if r.gap_um.is_finite() && r.gap_um < smallest_um {
+            return Err(SimError::invalid(
+                "roller.gap_um",
+                format!(
+                    "{} µm is narrower than the smallest body ({smallest_um} µm across): nothing could pass under the roller; allowed [{smallest_um}, 100000] µm",
+                    r.gap_um
+                ),
+            ));
+        }
         check_range("roller.gap_um", r.gap_um, 0.0, 1e5, "µm")?;
         check_range("roller.friction_factor", r.friction_factor, 0.0, 100.0, "")?;
         let s = &self.substrate;
@@ -572,6 +588,7 @@ impl Scene {
         let o = &self.output;
         check_positive("output.interval_ms", o.interval_ms, "ms")?;
         check_range("output.heightmap_cell_um", o.heightmap_cell_um, 0.5, 1000.0, "µm")?;
+        check_range("output.roi_x_min_mm", o.roi_x_min_mm, -100.0, 100.0, "mm")?;
         check_range("output.roi_x_max_mm", o.roi_x_max_mm, o.roi_x_min_mm, 100.0, "mm")?;
         check_range("output.ux_bin_um", o.ux_bin_um, 1.0, 1000.0, "µm")?;
         check_positive("output.rest_speed_mm_s", o.rest_speed_mm_s, "mm/s")?;

@@ -58,7 +58,7 @@ fn set_unchecked(scene: &Scene, assignment: &str) -> Result<Scene, SimError> {
     if !fits {
         return Err(SimError::invalid(
             key,
-            format!("`{raw}` is not a {} like the field's", type_name(node)),
+            format!("`{raw}` is not {} like the field's", type_name(node)),
         ));
     }
     *node = match (&*node, value) {
@@ -94,10 +94,10 @@ fn parse_value(raw: &str) -> toml::Value {
 
 fn type_name(v: &toml::Value) -> &'static str {
     match v {
-        toml::Value::Float(_) => "number",
-        toml::Value::Integer(_) => "integer",
-        toml::Value::Boolean(_) => "true/false",
-        toml::Value::String(_) => "string",
-        _ => "table",
+        toml::Value::Float(_) => "a number",
+        toml::Value::Integer(_) => "an integer",
+        toml::Value::Boolean(_) => "true or false",
+        toml::Value::String(_) => "a string",
+        _ => "a table",
     }
 }
