@@ -20,6 +20,7 @@ pub mod rng;
 pub mod scene;
 pub mod sim;
 pub mod spread;
+pub mod study;
 pub mod validate;
 pub mod walls;
 

@@ -75,6 +75,33 @@ enum Command {
         #[arg(long)]
         from_state: Option<PathBuf>,
     },
+    /// The paper's sweeps (fig3, fig5) or a sweep file's axes over seeds, one settled pile
+    /// per seed shared by every case of that seed; resumable into the same --out.
+    Sweep {
+        /// fig3, fig5, or a sweep file (TOML with one [axes] table of dotted scene paths).
+        which: String,
+        /// Scene file (TOML) the cases start from.
+        scene: Option<PathBuf>,
+        /// A built-in scene instead of a file.
+        #[arg(long)]
+        preset: Option<String>,
+        /// Seeds (piles): the scene's seed, +1, …
+        #[arg(long, default_value_t = 4)]
+        seeds: usize,
+        /// Cases run at once, each on its own pool (default: 1 on up to 2 cores, else
+        /// cores / 2); threads per worker = cores / workers.
+        #[arg(long)]
+        workers: Option<usize>,
+        /// Override a scene field of every case, as for `run`.
+        #[arg(long = "set", value_name = "KEY=VALUE")]
+        sets: Vec<String>,
+        /// Sweep directory.
+        #[arg(long)]
+        out: PathBuf,
+        /// Stop after running this many cases (the rest are left for a re-run).
+        #[arg(long, hide = true)]
+        stop_after: Option<usize>,
+    },
     /// Simulates a scene up to a time and draws that frame offscreen to PNG.
     Render {
         /// Scene file (TOML).
@@ -578,6 +605,25 @@ fn dispatch(cli: Cli) -> Result<i32> {
                 from_state.as_deref(),
             )
         }
+        Some(Command::Sweep {
+            which,
+            scene,
+            preset,
+            seeds,
+            workers,
+            sets,
+            out,
+            stop_after,
+        }) => sweep_cmd(
+            &which,
+            scene.as_deref(),
+            preset.as_deref(),
+            seeds,
+            workers,
+            &sets,
+            &out,
+            stop_after,
+        ),
         Some(Command::Render {
             scene,
             preset,
@@ -705,6 +751,153 @@ fn dispatch(cli: Cli) -> Result<i32> {
             Ok(0)
         }
     }
+}
+
+#[allow(clippy::too_many_arguments)]
+fn sweep_cmd(
+    which: &str,
+    scene_file: Option<&Path>,
+    preset: Option<&str>,
+    seeds: usize,
+    workers: Option<usize>,
+    sets: &[String],
+    out: &Path,
+    stop_after: Option<usize>,
+) -> Result<i32> {
+    use spreadscope::study::{run_sweep, write_results, Event, SweepDef, SweepOptions};
+    if out.exists() && !out.is_dir() {
+        return Err(SimError::invalid("--out", format!("{} is a file; --out names a directory", out.display())).into());
+    }
+    let file_text = match which {
+        "fig3" | "fig5" => None,
+        f if f.ends_with(".toml") => {
+            Some(std::fs::read_to_string(f).map_err(|e| SimError::invalid("sweep", format!("{f}: {e}")))?)
+        }
+        other => {
+            return Err(SimError::invalid(
+                "sweep",
+                format!("`{other}` is not fig3, fig5 or a sweep file (FILE.toml)"),
+            )
+            .into())
+        }
+    };
+    let preset = if scene_file.is_none() && preset.is_none() {
+        Some("quick")
+    } else {
+        preset
+    };
+    let scene = load_scene(scene_file, preset, sets)?;
+    let def = SweepDef::new(which, file_text.as_deref(), &scene, sets, seeds)?;
+    let cores = std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1);
+    let workers = workers.unwrap_or(if cores <= 2 { 1 } else { cores / 2 });
+    if workers == 0 || workers > 1024 {
+        return Err(SimError::invalid("--workers", format!("{workers} must be in 1..=1024")).into());
+    }
+    let opts = SweepOptions {
+        out: out.to_path_buf(),
+        workers,
+        threads_per_worker: (cores / workers).max(1),
+        stop_after,
+    };
+    let total = def.cases().len() * def.seeds;
+    let tty = std::io::stderr().is_terminal();
+    let bar = if tty {
+        indicatif::ProgressBar::with_draw_target(Some(total as u64), indicatif::ProgressDrawTarget::stderr())
+    } else {
+        indicatif::ProgressBar::hidden()
+    };
+    bar.set_style(
+        indicatif::ProgressStyle::with_template(
+            "{spinner} [{elapsed_precise}] {bar:30} {pos}/{len} cases {msg} (ETA {eta})",
+        )
+        .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
+    );
+    let start = std::time::Instant::now();
+    eprintln!(
+        "sweep {}: {} cases × {} seeds on {} worker(s) × {} thread(s), into {}",
+        def.name,
+        def.cases().len(),
+        def.seeds,
+        opts.workers,
+        opts.threads_per_worker,
+        out.display()
+    );
+    let report = |e: Event| match e {
+        Event::Pile { seed, made, wall_s } => {
+            let line = if made {
+                format!("pile of seed {} settled in {wall_s:.1} s", seed + 1)
+            } else {
+                format!("pile of seed {} found", seed + 1)
+            };
+            if tty {
+                bar.println(line);
+            } else {
+                eprintln!("{line}");
+            }
+        }
+        Event::Case {
+            case,
+            seed,
+            ran,
+            packing_density,
+            wall_s,
+            done,
+            total,
+        } => {
+            bar.set_position(done as u64);
+            let line = format!(
+                "[{done}/{total}] {case} seed {}: ρ_d {packing_density:.4}{}",
+                seed + 1,
+                if ran {
+                    format!(" ({wall_s:.1} s)")
+                } else {
+                    " (done before)".into()
+                }
+            );
+            if tty {
+                bar.set_message(line);
+            } else {
+                eprintln!("{line}");
+            }
+        }
+    };
+    let ran = run_sweep(&def, &opts, &report)?;
+    bar.finish_and_clear();
+    let runtime = start.elapsed().as_secs_f64();
+    let cmdline: Vec<String> = std::env::args().collect();
+    let shortcuts = spreadscope::accuracy::shortcut_costs(&def.base_scene()?, crate::live_spread::ACCURACY_CSV);
+    let base = def.base_scene()?;
+    let mut header = format!(
+        "# Claims of SPEC §7: sweep `{}`\n\n- scene: `{}` ({}); substrate: {}\n- seeds: {} (scene seeds {} … {}), one shared pile per seed\n- command: `{}`\n- runtime of this invocation: {:.1} s ({} cases run now, {} in all)\n",
+        def.name,
+        base.name,
+        base.description,
+        base.substrate.kind,
+        def.seeds,
+        base.seed,
+        base.seed + def.seeds as u64 - 1,
+        cmdline.join(" "),
+        runtime,
+        ran,
+        total
+    );
+    if shortcuts.is_empty() {
+        header += "- shortcuts: none priced (see `spreadscope accuracy`)\n";
+    } else {
+        header += "- shortcuts and their priced errors (ui/assets/accuracy.csv):\n";
+        for s in shortcuts {
+            header += &format!("  - {s}\n");
+        }
+    }
+    let written = write_results(&def, out, &header)?;
+    for p in &written {
+        println!("wrote {}", p.display());
+    }
+    let finished = spreadscope::study::collect(&def, out)?.len();
+    if finished < total {
+        println!("{finished} of {total} cases finished; run the same command again to go on");
+    }
+    Ok(0)
 }
 
 fn validate_cmd(json: bool, only: Option<String>) -> Result<i32> {

@@ -1,0 +1,459 @@
+//! The paper's claims (SPEC §7), each judged from paired differences on shared piles with a
+//! two-sided paired t-test: `confirmed` when p < 0.05 and the mean has the claimed sign,
+//! `refuted` when p < 0.05 and it has the other sign, `not resolved` otherwise, with the
+//! seeds that would resolve the observed mean at the observed spread.
+
+use super::stats::{paired, slope, Paired};
+use super::{CaseRun, SweepDef};
+
+/// Significance level of every test.
+pub const ALPHA: f64 = 0.05;
+
+/// The margin within which two packing densities count as "about the same" (claim 7): a
+/// 90 % interval of the paired difference (mean ± 2 SE) inside ±0.02.
+pub const SAME_MARGIN: f64 = 0.02;
+
+/// A claim's verdict.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Verdict {
+    /// The data support it at α.
+    Confirmed,
+    /// The data contradict it at α.
+    Refuted,
+    /// Neither, at this number of seeds.
+    NotResolved,
+}
+
+impl Verdict {
+    /// As written in `claims.md`.
+    pub fn name(self) -> &'static str {
+        match self {
+            Verdict::Confirmed => "confirmed",
+            Verdict::Refuted => "refuted",
+            Verdict::NotResolved => "not resolved",
+        }
+    }
+}
+
+/// The verdict of a one-signed claim (`positive`: the claim is mean > 0).
+pub fn verdict(t: &Paired, positive: bool) -> Verdict {
+    if t.diff.n < 2 || !(t.p < ALPHA) {
+        Verdict::NotResolved
+    } else if (t.diff.mean > 0.0) == positive {
+        Verdict::Confirmed
+    } else {
+        Verdict::Refuted
+    }
+}
+
+/// The verdict of "about the same": confirmed when mean ± 2 SE lies inside ±margin, refuted
+/// when the difference is significant and its mean is outside the margin.
+pub fn same_verdict(t: &Paired, margin: f64) -> Verdict {
+    if t.diff.n < 2 || !t.diff.se.is_finite() {
+        Verdict::NotResolved
+    } else if t.diff.mean.abs() + 2.0 * t.diff.se <= margin {
+        Verdict::Confirmed
+    } else if t.p < ALPHA && t.diff.mean.abs() > margin {
+        Verdict::Refuted
+    } else {
+        Verdict::NotResolved
+    }
+}
+
+/// One row of `claims.md`.
+#[derive(Clone, Debug)]
+pub struct ClaimRow {
+    /// The claim, with its case.
+    pub claim: String,
+    /// What was differenced.
+    pub statistic: String,
+    /// The paired test.
+    pub test: Paired,
+    /// Its verdict.
+    pub verdict: Verdict,
+}
+
+/// The overall verdict of a claim made "at every" value: confirmed if every row is, refuted
+/// if any row is, not resolved otherwise.
+pub fn all_of(rows: &[ClaimRow]) -> Verdict {
+    if rows.iter().any(|r| r.verdict == Verdict::Refuted) {
+        Verdict::Refuted
+    } else if !rows.is_empty() && rows.iter().all(|r| r.verdict == Verdict::Confirmed) {
+        Verdict::Confirmed
+    } else {
+        Verdict::NotResolved
+    }
+}
+
+/// ρ_d (or `key`) of the case whose axes match every (path, value) of `want`, for a seed.
+struct Lookup<'a> {
+    def: &'a SweepDef,
+    cases: Vec<super::Case>,
+    runs: &'a [CaseRun],
+}
+
+impl Lookup<'_> {
+    fn axis(&self, path: &str) -> Option<&super::Axis> {
+        self.def.axes.iter().find(|a| a.path == path)
+    }
+
+    fn value(&self, want: &[(&str, &str)], seed: usize, key: &str) -> f64 {
+        let Some(c) = self.cases.iter().position(|c| {
+            want.iter()
+                .all(|(p, v)| c.values.iter().any(|(cp, cv)| cp == p && cv == v))
+        }) else {
+            return f64::NAN;
+        };
+        self.runs
+            .iter()
+            .find(|r| r.case == c && r.seed == seed)
+            .map(|r| r.get(key))
+            .unwrap_or(f64::NAN)
+    }
+
+    /// Per seed, f over the seed's values; seeds with a missing value are left out.
+    fn per_seed(&self, f: impl Fn(usize) -> f64) -> Vec<f64> {
+        (0..self.def.seeds).map(f).filter(|v| v.is_finite()).collect()
+    }
+}
+
+fn parse(v: &str) -> f64 {
+    v.parse().unwrap_or(f64::NAN)
+}
+
+const RHO: &str = "packing_density";
+
+/// Every claim the sweep's axes allow.
+pub fn evaluate(def: &SweepDef, runs: &[CaseRun]) -> Vec<(String, Verdict, Vec<ClaimRow>)> {
+    let l = Lookup {
+        def,
+        cases: def.cases(),
+        runs,
+    };
+    let mut out = Vec::new();
+    let patterns: Vec<String> = l.axis("roller.pattern").map(|a| a.values.clone()).unwrap_or_default();
+    let has = |p: &str| patterns.iter().any(|x| x == p);
+    let speeds: Vec<String> = l
+        .axis("roller.speed_mm_s")
+        .map(|a| a.values.clone())
+        .unwrap_or_default();
+    let omegas: Vec<String> = l
+        .axis("roller.omega_rad_s")
+        .map(|a| a.values.clone())
+        .unwrap_or_default();
+    // With an |ω| axis the v-claims are judged at each |ω|; fig3 has none.
+    let omega_sets: Vec<Option<&str>> = if omegas.is_empty() {
+        vec![None]
+    } else {
+        omegas.iter().map(|o| Some(o.as_str())).collect()
+    };
+    let at = |pattern: &str, v: &str, o: Option<&str>| -> Vec<(String, String)> {
+        let mut w = vec![("roller.pattern".to_string(), pattern.to_string())];
+        if !v.is_empty() {
+            w.push(("roller.speed_mm_s".to_string(), v.to_string()));
+        }
+        if let Some(o) = o {
+            w.push(("roller.omega_rad_s".to_string(), o.to_string()));
+        }
+        w
+    };
+    let get = |w: &[(String, String)], seed: usize| -> f64 {
+        let refs: Vec<(&str, &str)> = w.iter().map(|(a, b)| (a.as_str(), b.as_str())).collect();
+        l.value(&refs, seed, RHO)
+    };
+    let v_list: Vec<String> = if speeds.is_empty() {
+        vec![String::new()]
+    } else {
+        speeds.clone()
+    };
+    let omega_label = |o: Option<&str>| {
+        o.map(|o| format!(", |ω| = {:.1}π", parse(o) / std::f64::consts::PI))
+            .unwrap_or_default()
+    };
+    let v_label = |v: &str| {
+        if v.is_empty() {
+            String::new()
+        } else {
+            format!("v = {v} mm/s")
+        }
+    };
+
+    // Claims 1–2: forward > counter, forward > none, at every v.
+    for other in ["counter", "none"] {
+        if !(has("forward") && has(other)) || omegas.len() > 1 {
+            continue;
+        }
+        let o = omega_sets[0];
+        let rows: Vec<ClaimRow> = v_list
+            .iter()
+            .map(|v| {
+                let d = l.per_seed(|k| get(&at("forward", v, o), k) - get(&at(other, v, o), k));
+                let t = paired(&d);
+                ClaimRow {
+                    claim: format!("forward > {other} at {}", v_label(v)),
+                    statistic: format!("ρ_d(forward) − ρ_d({other})"),
+                    verdict: verdict(&t, true),
+                    test: t,
+                }
+            })
+            .collect();
+        out.push((format!("forward > {other} at every v"), all_of(&rows), rows));
+    }
+
+    // Claim 3: ρ_d falls with v, for each pattern (per-seed least-squares slope).
+    if speeds.len() >= 2 {
+        for o in &omega_sets {
+            let rows: Vec<ClaimRow> = patterns
+                .iter()
+                .map(|p| {
+                    let x: Vec<f64> = speeds.iter().map(|v| parse(v)).collect();
+                    let d = l.per_seed(|k| {
+                        let y: Vec<f64> = speeds.iter().map(|v| get(&at(p, v, *o), k)).collect();
+                        if y.iter().all(|v| v.is_finite()) {
+                            slope(&x, &y) * 100.0
+                        } else {
+                            f64::NAN
+                        }
+                    });
+                    let t = paired(&d);
+                    ClaimRow {
+                        claim: format!("ρ_d falls with v, {p}{}", omega_label(*o)),
+                        statistic: "per-seed slope dρ_d/dv (per 100 mm/s)".into(),
+                        verdict: verdict(&t, false),
+                        test: t,
+                    }
+                })
+                .collect();
+            out.push((format!("ρ_d falls with v{}", omega_label(*o)), all_of(&rows), rows));
+        }
+    }
+
+    if omegas.len() >= 3 {
+        let x: Vec<f64> = omegas.iter().map(|o| parse(o)).collect();
+        // Claim 4: counter falls monotonically with |ω| (per-seed slope, and each step).
+        if has("counter") {
+            let rows: Vec<ClaimRow> = v_list
+                .iter()
+                .flat_map(|v| {
+                    let mut rows = Vec::new();
+                    let d = l.per_seed(|k| {
+                        let y: Vec<f64> = omegas.iter().map(|o| get(&at("counter", v, Some(o)), k)).collect();
+                        if y.iter().all(|v| v.is_finite()) {
+                            slope(&x, &y) * std::f64::consts::PI
+                        } else {
+                            f64::NAN
+                        }
+                    });
+                    let t = paired(&d);
+                    rows.push(ClaimRow {
+                        claim: format!("counter falls with |ω| at {}", v_label(v)),
+                        statistic: "per-seed slope dρ_d/d|ω| (per π rad/s)".into(),
+                        verdict: verdict(&t, false),
+                        test: t,
+                    });
+                    for w in omegas.windows(2) {
+                        let d = l.per_seed(|k| {
+                            get(&at("counter", v, Some(&w[1])), k) - get(&at("counter", v, Some(&w[0])), k)
+                        });
+                        let t = paired(&d);
+                        // Monotone: no step may rise significantly.
+                        let step = if verdict(&t, false) == Verdict::Refuted {
+                            Verdict::Refuted
+                        } else {
+                            Verdict::Confirmed
+                        };
+                        rows.push(ClaimRow {
+                            claim: format!(
+                                "counter does not rise from {:.1}π to {:.1}π at {}",
+                                parse(&w[0]) / std::f64::consts::PI,
+                                parse(&w[1]) / std::f64::consts::PI,
+                                v_label(v)
+                            ),
+                            statistic: "ρ_d(next |ω|) − ρ_d(|ω|)".into(),
+                            verdict: step,
+                            test: t,
+                        });
+                    }
+                    rows
+                })
+                .collect();
+            out.push(("counter falls monotonically with |ω|".into(), all_of(&rows), rows));
+        }
+        if has("forward") {
+            // Claim 5: an interior optimum: best interior |ω| against the better end.
+            let mean_at = |v: &str, o: &str| -> f64 {
+                let y = l.per_seed(|k| get(&at("forward", v, Some(o)), k));
+                super::stats::summary(&y).mean
+            };
+            let argmax = |vals: &[f64]| -> usize {
+                let mut best = 0;
+                for (i, &x) in vals.iter().enumerate() {
+                    if x > vals[best] || !vals[best].is_finite() {
+                        best = i;
+                    }
+                }
+                best
+            };
+            let last = omegas.len() - 1;
+            let rows5: Vec<ClaimRow> = v_list
+                .iter()
+                .map(|v| {
+                    let means: Vec<f64> = omegas.iter().map(|o| mean_at(v, o)).collect();
+                    let interior = 1 + argmax(&means[1..last]);
+                    let end = if means[0] >= means[last] { 0 } else { last };
+                    let d = l.per_seed(|k| {
+                        get(&at("forward", v, Some(&omegas[interior])), k)
+                            - get(&at("forward", v, Some(&omegas[end])), k)
+                    });
+                    let t = paired(&d);
+                    ClaimRow {
+                        claim: format!(
+                            "forward has an interior optimum in |ω| at {} (best interior {:.1}π)",
+                            v_label(v),
+                            x[interior] / std::f64::consts::PI
+                        ),
+                        statistic: format!(
+                            "ρ_d(best interior) − ρ_d(better end, {:.1}π)",
+                            x[end] / std::f64::consts::PI
+                        ),
+                        verdict: verdict(&t, true),
+                        test: t,
+                    }
+                })
+                .collect();
+            out.push(("forward has an interior optimum in |ω|".into(), all_of(&rows5), rows5));
+            if speeds.len() >= 2 {
+                // Claim 6: the optimum grows with v (per-seed argmax, its slope against v).
+                let vx: Vec<f64> = speeds.iter().map(|v| parse(v)).collect();
+                let d = l.per_seed(|k| {
+                    let best: Vec<f64> = speeds
+                        .iter()
+                        .map(|v| {
+                            let y: Vec<f64> = omegas.iter().map(|o| get(&at("forward", v, Some(o)), k)).collect();
+                            if y.iter().all(|v| v.is_finite()) {
+                                x[argmax(&y)] / std::f64::consts::PI
+                            } else {
+                                f64::NAN
+                            }
+                        })
+                        .collect();
+                    if best.iter().all(|b| b.is_finite()) {
+                        slope(&vx, &best) * 100.0
+                    } else {
+                        f64::NAN
+                    }
+                });
+                let t = paired(&d);
+                let row = ClaimRow {
+                    claim: "the forward optimum grows with v".into(),
+                    statistic: "per-seed slope of argmax |ω| (π) against v (per 100 mm/s)".into(),
+                    verdict: verdict(&t, true),
+                    test: t,
+                };
+                out.push(("the forward optimum grows with v".into(), row.verdict, vec![row]));
+                // Claim 7: the optimum's ρ_d about the same at every v (highest v − lowest).
+                let (lo, hi) = (&speeds[0], &speeds[speeds.len() - 1]);
+                let best_rho = |v: &str, k: usize| -> f64 {
+                    omegas
+                        .iter()
+                        .map(|o| get(&at("forward", v, Some(o)), k))
+                        .fold(f64::NEG_INFINITY, f64::max)
+                };
+                let d = l.per_seed(|k| best_rho(hi, k) - best_rho(lo, k));
+                let t = paired(&d);
+                let row = ClaimRow {
+                    claim: format!("the forward optimum's ρ_d is about the same at every v (within ±{SAME_MARGIN})"),
+                    statistic: format!("max_|ω| ρ_d at {hi} − at {lo} mm/s"),
+                    verdict: same_verdict(&t, SAME_MARGIN),
+                    test: t,
+                };
+                out.push((
+                    "the forward optimum's ρ_d is about the same at every v".into(),
+                    row.verdict,
+                    vec![row],
+                ));
+            }
+        }
+    }
+    out
+}
+
+fn fmt(x: f64) -> String {
+    if x.is_finite() {
+        format!("{x:.4}")
+    } else {
+        "–".into()
+    }
+}
+
+/// `claims.md`: the header, then one section per claim with its rows.
+pub fn markdown(def: &SweepDef, runs: &[CaseRun], header: &str) -> String {
+    let claims = evaluate(def, runs);
+    let mut s = String::new();
+    s += header;
+    s += &format!(
+        "\nTest: two-sided paired t-test on the per-seed differences (shared piles), α = {ALPHA}; seeds needed: n = ((z₀.₉₇₅ + z₀.₈)·SD/|mean|)² (power 0.8). \"About the same\": mean ± 2 SE inside ±{SAME_MARGIN}.\n\n"
+    );
+    if claims.is_empty() {
+        s += "No claim of SPEC §7 applies to these axes (the claims need roller.pattern with roller.speed_mm_s or roller.omega_rad_s).\n";
+        return s;
+    }
+    s += "| claim | verdict |\n|---|---|\n";
+    for (name, v, _) in &claims {
+        s += &format!("| {name} | **{}** |\n", v.name());
+    }
+    for (name, v, rows) in &claims {
+        s += &format!("\n## {name}: {}\n\n| case | statistic | mean ± SE (n) | t | p | verdict | seeds needed |\n|---|---|---|---|---|---|---|\n", v.name());
+        for r in rows {
+            s += &format!(
+                "| {} | {} | {} ± {} ({}) | {} | {} | {} | {} |\n",
+                r.claim,
+                r.statistic,
+                fmt(r.test.diff.mean),
+                fmt(r.test.diff.se),
+                r.test.diff.n,
+                fmt(r.test.t),
+                fmt(r.test.p),
+                r.verdict.name(),
+                r.test.seeds_needed.map(|n| n.to_string()).unwrap_or_else(|| "–".into())
+            );
+        }
+    }
+    s
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::study::stats::paired;
+
+    #[test]
+    fn verdicts_of_constructed_differences() {
+        // A clear difference: confirmed; its reverse: refuted; noise: not resolved.
+        let clear = paired(&[0.05, 0.06, 0.055, 0.052]);
+        assert_eq!(verdict(&clear, true), Verdict::Confirmed);
+        assert_eq!(verdict(&clear, false), Verdict::Refuted);
+        let noise = paired(&[0.03, -0.02, 0.01, -0.015]);
+        assert_eq!(verdict(&noise, true), Verdict::NotResolved);
+        // Seeds needed at that spread: mean 0.00125, SD 0.0222 → ((2.80·0.0222)/0.00125)² ≈ 2478.
+        let n = noise.seeds_needed.expect("a nonzero mean");
+        assert!(n > 2000 && n < 3000, "{n}");
+        assert_eq!(verdict(&paired(&[0.1]), true), Verdict::NotResolved);
+    }
+
+    #[test]
+    fn about_the_same() {
+        assert_eq!(
+            same_verdict(&paired(&[0.001, -0.002, 0.0015, 0.0]), 0.02),
+            Verdict::Confirmed
+        );
+        assert_eq!(
+            same_verdict(&paired(&[0.05, 0.06, 0.055, 0.052]), 0.02),
+            Verdict::Refuted
+        );
+        assert_eq!(
+            same_verdict(&paired(&[0.03, -0.02, 0.01, -0.015]), 0.02),
+            Verdict::NotResolved
+        );
+    }
+}

@@ -1,0 +1,267 @@
+//! A sweep's figures in the paper's layout, error bars = SE over seeds: `fig3.png` (ρ_d
+//! against v, one line per pattern), `fig5a.png` (counter) and `fig5b.png` (forward), ρ_d
+//! against |ω|, one line per v; a sweep of other axes gets `sweep.png`, ρ_d against its
+//! last axis, one line per combination of the others.
+
+use super::stats::summary;
+use super::{CaseRun, SweepDef};
+use crate::error::SimError;
+use crate::spread::output::{plot_err, register_fonts, save_rgb};
+use plotters::prelude::*;
+use std::path::{Path, PathBuf};
+
+/// Line colours, in series order (forward, counter, none in the paper's figures).
+const COLOURS: [RGBColor; 6] = [
+    RGBColor(200, 30, 30),
+    RGBColor(30, 80, 200),
+    RGBColor(40, 40, 40),
+    RGBColor(30, 150, 60),
+    RGBColor(200, 120, 0),
+    RGBColor(140, 40, 160),
+];
+
+/// One line of a plot: its label and (x, mean, SE) points.
+pub type Series = (String, Vec<(f64, f64, f64)>);
+
+/// Lines with SE error bars and a legend, saved as PNG.
+pub fn series_plot(path: &Path, title: &str, x_label: &str, y_label: &str, series: &[Series]) -> Result<(), SimError> {
+    register_fonts();
+    let (w, h) = (800u32, 500u32);
+    let mut buf = vec![255u8; (w * h * 3) as usize];
+    let err = |e: String| plot_err(path)(e);
+    let pts: Vec<(f64, f64, f64)> = series
+        .iter()
+        .flat_map(|(_, p)| p.iter().copied())
+        .filter(|(x, y, _)| x.is_finite() && y.is_finite())
+        .collect();
+    {
+        let root = BitMapBackend::with_buffer(&mut buf, (w, h)).into_drawing_area();
+        root.fill(&WHITE).map_err(|e| err(e.to_string()))?;
+        let se = |s: f64| if s.is_finite() { s } else { 0.0 };
+        let (mut x0, mut x1) = pts
+            .iter()
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), p| (a.min(p.0), b.max(p.0)));
+        let (mut y0, mut y1) = pts.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), p| {
+            (a.min(p.1 - se(p.2)), b.max(p.1 + se(p.2)))
+        });
+        if !(x1 > x0) {
+            (x0, x1) = (x0.min(0.0).min(x1), x0.max(1.0) + 1.0);
+        }
+        if !(y1 > y0) {
+            (y0, y1) = (0.0, 1.0);
+        }
+        let (px, py) = (0.05 * (x1 - x0), 0.1 * (y1 - y0));
+        let mut chart = ChartBuilder::on(&root)
+            .caption(title, ("sans-serif", 22))
+            .margin(12)
+            .x_label_area_size(45)
+            .y_label_area_size(70)
+            .build_cartesian_2d((x0 - px)..(x1 + px), (y0 - py)..(y1 + py))
+            .map_err(|e| err(e.to_string()))?;
+        chart
+            .configure_mesh()
+            .x_desc(x_label)
+            .y_desc(y_label)
+            .label_style(("sans-serif", 15))
+            .draw()
+            .map_err(|e| err(e.to_string()))?;
+        for (i, (label, p)) in series.iter().enumerate() {
+            let colour = COLOURS[i % COLOURS.len()];
+            let fin: Vec<(f64, f64, f64)> = p
+                .iter()
+                .copied()
+                .filter(|(x, y, _)| x.is_finite() && y.is_finite())
+                .collect();
+            chart
+                .draw_series(LineSeries::new(
+                    fin.iter().map(|&(x, y, _)| (x, y)),
+                    colour.stroke_width(2),
+                ))
+                .map_err(|e| err(e.to_string()))?
+                .label(label.clone())
+                .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], colour.stroke_width(2)));
+            chart
+                .draw_series(fin.iter().map(|&(x, y, _)| Circle::new((x, y), 3, colour.filled())))
+                .map_err(|e| err(e.to_string()))?;
+            chart
+                .draw_series(
+                    fin.iter()
+                        .filter(|p| p.2.is_finite() && p.2 > 0.0)
+                        .map(|&(x, y, s)| PathElement::new(vec![(x, y - s), (x, y + s)], colour.stroke_width(1))),
+                )
+                .map_err(|e| err(e.to_string()))?;
+        }
+        chart
+            .configure_series_labels()
+            .background_style(WHITE.mix(0.8))
+            .border_style(BLACK)
+            .label_font(("sans-serif", 15))
+            .draw()
+            .map_err(|e| err(e.to_string()))?;
+        root.present().map_err(|e| err(e.to_string()))?;
+    }
+    save_rgb(path, w, h, buf)
+}
+
+/// Mean and SE of ρ_d over seeds of the case whose axes match `want`.
+fn point(def: &SweepDef, runs: &[CaseRun], want: &[(&str, &str)]) -> (f64, f64) {
+    let cases = def.cases();
+    let Some(c) = cases.iter().position(|c| {
+        want.iter()
+            .all(|(p, v)| c.values.iter().any(|(cp, cv)| cp == p && cv == v))
+    }) else {
+        return (f64::NAN, f64::NAN);
+    };
+    let s = summary(
+        &runs
+            .iter()
+            .filter(|r| r.case == c)
+            .map(|r| r.get("packing_density"))
+            .collect::<Vec<_>>(),
+    );
+    (s.mean, s.se)
+}
+
+fn axis<'a>(def: &'a SweepDef, path: &str) -> Option<&'a [String]> {
+    def.axes.iter().find(|a| a.path == path).map(|a| a.values.as_slice())
+}
+
+fn parse(v: &str) -> f64 {
+    v.parse().unwrap_or(f64::NAN)
+}
+
+const PI: f64 = std::f64::consts::PI;
+
+/// Writes the sweep's figures into `out`; returns their paths.
+pub fn write(def: &SweepDef, runs: &[CaseRun], out: &Path) -> Result<Vec<PathBuf>, SimError> {
+    let mut written = Vec::new();
+    let ylab = "relative packing density ρ_d";
+    let patterns = axis(def, "roller.pattern");
+    let speeds = axis(def, "roller.speed_mm_s");
+    let omegas = axis(def, "roller.omega_rad_s");
+    if let (Some(pats), Some(vs), None) = (patterns, speeds, omegas) {
+        if def.axes.len() == 2 {
+            let series: Vec<Series> = pats
+                .iter()
+                .map(|p| {
+                    let pts = vs
+                        .iter()
+                        .map(|v| {
+                            let (m, s) = point(def, runs, &[("roller.pattern", p), ("roller.speed_mm_s", v)]);
+                            (parse(v), m, s)
+                        })
+                        .collect();
+                    (p.clone(), pts)
+                })
+                .collect();
+            let path = out.join("fig3.png");
+            series_plot(
+                &path,
+                &format!("Fig. 3: ρ_d against v ({} seeds, ± SE)", def.seeds),
+                "roller speed v (mm/s)",
+                ylab,
+                &series,
+            )?;
+            written.push(path);
+            return Ok(written);
+        }
+    }
+    if let (Some(pats), Some(os)) = (patterns, omegas) {
+        if def.axes.len() <= 3 {
+            let vs: Vec<String> = speeds.map(|v| v.to_vec()).unwrap_or_else(|| vec![String::new()]);
+            for (p, file, label) in [
+                ("counter", "fig5a.png", "Fig. 5a: counter"),
+                ("forward", "fig5b.png", "Fig. 5b: forward"),
+            ] {
+                if !pats.iter().any(|x| x == p) {
+                    continue;
+                }
+                let series: Vec<Series> = vs
+                    .iter()
+                    .map(|v| {
+                        let pts = os
+                            .iter()
+                            .map(|o| {
+                                let mut want = vec![("roller.pattern", p), ("roller.omega_rad_s", o.as_str())];
+                                if !v.is_empty() {
+                                    want.push(("roller.speed_mm_s", v.as_str()));
+                                }
+                                let (m, s) = point(def, runs, &want);
+                                (parse(o) / PI, m, s)
+                            })
+                            .collect();
+                        (
+                            if v.is_empty() {
+                                p.to_string()
+                            } else {
+                                format!("v = {v} mm/s")
+                            },
+                            pts,
+                        )
+                    })
+                    .collect();
+                let path = out.join(file);
+                series_plot(
+                    &path,
+                    &format!("{label}, ρ_d against |ω| ({} seeds, ± SE)", def.seeds),
+                    "|ω| (π rad/s)",
+                    ylab,
+                    &series,
+                )?;
+                written.push(path);
+            }
+            return Ok(written);
+        }
+    }
+    // Any other sweep: ρ_d against the last axis (numeric, or by index), one line per
+    // combination of the others.
+    let last = def.axes.len() - 1;
+    let xs = &def.axes[last].values;
+    let numeric = xs.iter().all(|v| v.parse::<f64>().is_ok());
+    let mut groups: Vec<Vec<(String, String)>> = Vec::new();
+    for c in def.cases() {
+        let g = c.values[..last].to_vec();
+        if !groups.contains(&g) {
+            groups.push(g);
+        }
+    }
+    let series: Vec<Series> = groups
+        .iter()
+        .map(|g| {
+            let pts = xs
+                .iter()
+                .enumerate()
+                .map(|(i, x)| {
+                    let mut want: Vec<(&str, &str)> = g.iter().map(|(a, b)| (a.as_str(), b.as_str())).collect();
+                    want.push((def.axes[last].path.as_str(), x.as_str()));
+                    let (m, s) = point(def, runs, &want);
+                    (if numeric { parse(x) } else { i as f64 }, m, s)
+                })
+                .collect();
+            let label = if g.is_empty() {
+                "ρ_d".to_string()
+            } else {
+                g.iter()
+                    .map(|(a, b)| format!("{}={b}", a.rsplit('.').next().unwrap_or(a)))
+                    .collect::<Vec<_>>()
+                    .join(", ")
+            };
+            (label, pts)
+        })
+        .collect();
+    let path = out.join("sweep.png");
+    let xlab = if numeric {
+        def.axes[last].path.clone()
+    } else {
+        format!("{} (index: {})", def.axes[last].path, xs.join(", "))
+    };
+    series_plot(
+        &path,
+        &format!("{}: ρ_d ({} seeds, ± SE)", def.name, def.seeds),
+        &xlab,
+        ylab,
+        &series,
+    )?;
+    written.push(path);
+    Ok(written)
+}

@@ -1,0 +1,698 @@
+//! The paper's study (SPEC §7): sweeps of cases over seeds, one settled pile per seed shared
+//! by every case of that seed (a paired design), run resumably in worker threads; then
+//! `cases.csv`, `aggregate.csv`, the figures and `claims.md` with paired tests.
+//!
+//! Layout of a sweep directory (INTERFACE.md): `sweep.json` (the definition: a re-run into
+//! the same directory must match it), `piles/seed_<k>.state`, `cases/<case>/seed_<k>/` (each
+//! case's `run` outputs, written under a `.partial` name and renamed when complete, so a
+//! killed sweep loses only the cases in flight), then the tables, figures and claims.
+
+pub mod claims;
+pub mod figures;
+pub mod stats;
+
+use crate::error::SimError;
+use crate::scene::overrides::apply_sets;
+use crate::scene::Scene;
+use crate::spread::state::PileState;
+use crate::spread::{SpreadRun, Stage};
+use serde::{Deserialize, Serialize};
+use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicUsize, Ordering};
+use std::sync::Mutex;
+
+/// One swept scene field: a dotted path and the values it takes (as `--set` takes them).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Axis {
+    /// Dotted scene path, e.g. `roller.speed_mm_s`.
+    pub path: String,
+    /// Values, in order.
+    pub values: Vec<String>,
+}
+
+/// Everything a sweep's results depend on. A re-run into the same directory must give the
+/// same definition.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct SweepDef {
+    /// `fig3`, `fig5`, or the sweep file's name.
+    pub name: String,
+    /// The swept axes; the cases are their product, the first axis slowest.
+    pub axes: Vec<Axis>,
+    /// Seeds: the scene's seed, +1, … (one pile each).
+    pub seeds: usize,
+    /// The resolved base scene (every `--set` applied), as TOML.
+    pub scene_toml: String,
+    /// The `--set` list that made it.
+    pub sets: Vec<String>,
+}
+
+/// SPEC §7's |ω| for Fig. 3 (2.4π rad/s).
+pub const FIG3_OMEGA_RAD_S: f64 = 2.4 * std::f64::consts::PI;
+
+/// The speeds of Fig. 3 (mm/s).
+pub const FIG3_SPEEDS: [f64; 5] = [50.0, 75.0, 100.0, 125.0, 150.0];
+
+/// The |ω| of Fig. 5, in multiples of π.
+pub const FIG5_OMEGA_PI: [f64; 7] = [0.0, 0.8, 1.6, 2.4, 3.2, 4.0, 4.8];
+
+/// The speeds of Fig. 5 (mm/s).
+pub const FIG5_SPEEDS: [f64; 3] = [50.0, 100.0, 150.0];
+
+fn num(v: f64) -> String {
+    format!("{v}")
+}
+
+impl SweepDef {
+    /// A built-in sweep (`fig3`, `fig5`) or a sweep file's `[axes]` table, on `scene`.
+    pub fn new(
+        which: &str,
+        file_text: Option<&str>,
+        scene: &Scene,
+        sets: &[String],
+        seeds: usize,
+    ) -> Result<SweepDef, SimError> {
+        if seeds == 0 {
+            return Err(SimError::invalid("--seeds", "must be at least 1"));
+        }
+        let (name, axes) = match (which, file_text) {
+            ("fig3", None) => (
+                "fig3".to_string(),
+                vec![
+                    Axis {
+                        path: "roller.pattern".into(),
+                        values: vec!["forward".into(), "counter".into(), "none".into()],
+                    },
+                    Axis {
+                        path: "roller.speed_mm_s".into(),
+                        values: FIG3_SPEEDS.iter().map(|&v| num(v)).collect(),
+                    },
+                ],
+            ),
+            ("fig5", None) => (
+                "fig5".to_string(),
+                vec![
+                    Axis {
+                        path: "roller.pattern".into(),
+                        values: vec!["forward".into(), "counter".into()],
+                    },
+                    Axis {
+                        path: "roller.omega_rad_s".into(),
+                        values: FIG5_OMEGA_PI.iter().map(|&k| num(k * std::f64::consts::PI)).collect(),
+                    },
+                    Axis {
+                        path: "roller.speed_mm_s".into(),
+                        values: FIG5_SPEEDS.iter().map(|&v| num(v)).collect(),
+                    },
+                ],
+            ),
+            (file, Some(text)) => (
+                Path::new(file)
+                    .file_stem()
+                    .map(|s| s.to_string_lossy().into_owned())
+                    .unwrap_or_else(|| file.to_string()),
+                parse_axes(file, text)?,
+            ),
+            (other, None) => {
+                return Err(SimError::invalid(
+                    "sweep",
+                    format!("`{other}` is not fig3, fig5 or a sweep file (FILE.toml)"),
+                ))
+            }
+        };
+        let mut scene = scene.clone();
+        if name == "fig3" {
+            scene = apply_sets(&scene, &[format!("roller.omega_rad_s={}", num(FIG3_OMEGA_RAD_S))])?;
+        }
+        let def = SweepDef {
+            name,
+            axes,
+            seeds,
+            scene_toml: scene.to_toml(),
+            sets: sets.to_vec(),
+        };
+        // Every case must be a valid scene: refuse a bad axis before any work.
+        let base = def.base_scene()?;
+        for case in def.cases() {
+            case.scene(&base, &def, 0)?;
+        }
+        Ok(def)
+    }
+
+    /// The base scene.
+    pub fn base_scene(&self) -> Result<Scene, SimError> {
+        Scene::from_toml(&self.scene_toml)
+    }
+
+    /// The cases: the product of the axes, the first axis slowest.
+    pub fn cases(&self) -> Vec<Case> {
+        let mut cases = vec![Vec::<(String, String)>::new()];
+        for a in &self.axes {
+            cases = cases
+                .into_iter()
+                .flat_map(|c| {
+                    a.values.iter().map(move |v| {
+                        let mut c = c.clone();
+                        c.push((a.path.clone(), v.clone()));
+                        c
+                    })
+                })
+                .collect();
+        }
+        cases.into_iter().map(|values| Case { values }).collect()
+    }
+
+    /// What differs between two definitions, in words (None when equal).
+    pub fn difference(&self, other: &SweepDef) -> Option<String> {
+        if self.name != other.name {
+            return Some(format!("the sweep was `{}`, now `{}`", self.name, other.name));
+        }
+        if self.axes != other.axes {
+            let show = |d: &SweepDef| {
+                d.axes
+                    .iter()
+                    .map(|a| format!("{} = [{}]", a.path, a.values.join(", ")))
+                    .collect::<Vec<_>>()
+                    .join("; ")
+            };
+            return Some(format!("the axes were {}, now {}", show(self), show(other)));
+        }
+        if self.seeds != other.seeds {
+            return Some(format!("--seeds was {}, now {}", self.seeds, other.seeds));
+        }
+        if self.scene_toml != other.scene_toml {
+            let line = self
+                .scene_toml
+                .lines()
+                .zip(other.scene_toml.lines())
+                .find(|(a, b)| a != b)
+                .map(|(a, b)| format!("`{a}` is now `{b}`"))
+                .unwrap_or_else(|| "its length changed".into());
+            return Some(format!("the scene differs: {line}"));
+        }
+        if self.sets != other.sets {
+            return Some(format!("the --set list was {:?}, now {:?}", self.sets, other.sets));
+        }
+        None
+    }
+}
+
+/// Reads a sweep file: one `[axes]` table of dotted scene paths to non-empty lists.
+fn parse_axes(file: &str, text: &str) -> Result<Vec<Axis>, SimError> {
+    let doc: toml::Table = text
+        .parse()
+        .map_err(|e: toml::de::Error| SimError::invalid(file, e.to_string()))?;
+    for key in doc.keys() {
+        if key != "axes" {
+            return Err(SimError::invalid(
+                format!("{file}: {key}"),
+                "unknown table; a sweep file has one table, [axes]",
+            ));
+        }
+    }
+    let axes = doc
+        .get("axes")
+        .and_then(|a| a.as_table())
+        .ok_or_else(|| SimError::invalid(format!("{file}: axes"), "missing: a sweep file needs an [axes] table"))?;
+    if axes.is_empty() {
+        return Err(SimError::invalid(
+            format!("{file}: axes"),
+            "is empty: name at least one scene path",
+        ));
+    }
+    let mut out = Vec::new();
+    for (path, v) in axes {
+        let list = v.as_array().ok_or_else(|| {
+            SimError::invalid(
+                format!("{file}: axes.\"{path}\""),
+                "must be a list of values, e.g. [50, 100]",
+            )
+        })?;
+        if list.is_empty() {
+            return Err(SimError::invalid(
+                format!("{file}: axes.\"{path}\""),
+                "is an empty list",
+            ));
+        }
+        let values = list
+            .iter()
+            .map(|x| match x {
+                toml::Value::String(s) => s.clone(),
+                other => other.to_string(),
+            })
+            .collect();
+        out.push(Axis {
+            path: path.clone(),
+            values,
+        });
+    }
+    Ok(out)
+}
+
+/// One case of a sweep: a value for every axis.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Case {
+    /// (dotted path, value), in axis order.
+    pub values: Vec<(String, String)>,
+}
+
+impl Case {
+    /// The directory name: `field-value` per axis (the path's last part), joined by `__`.
+    pub fn dir_name(&self) -> String {
+        self.values
+            .iter()
+            .map(|(p, v)| {
+                let field = p.rsplit('.').next().unwrap_or(p);
+                let clean = |s: &str| -> String {
+                    s.chars()
+                        .map(|c| {
+                            if c.is_ascii_alphanumeric() || c == '.' || c == '-' {
+                                c
+                            } else {
+                                '_'
+                            }
+                        })
+                        .collect()
+                };
+                format!("{}-{}", clean(field), clean(v))
+            })
+            .collect::<Vec<_>>()
+            .join("__")
+    }
+
+    /// The `--set`s of this case for seed index `k` (0-based): the axes, |ω| = 0 for a
+    /// `none` roller unless an axis sets it, and the seed.
+    pub fn sets(&self, base: &Scene, k: usize) -> Vec<String> {
+        let mut sets: Vec<String> = self.values.iter().map(|(p, v)| format!("{p}={v}")).collect();
+        let none = self.values.iter().any(|(p, v)| p == "roller.pattern" && v == "none");
+        if none && !self.values.iter().any(|(p, _)| p == "roller.omega_rad_s") {
+            sets.push("roller.omega_rad_s=0".into());
+        }
+        sets.push(format!("seed={}", base.seed + k as u64));
+        sets
+    }
+
+    /// The case's scene for seed index `k`.
+    pub fn scene(&self, base: &Scene, def: &SweepDef, k: usize) -> Result<Scene, SimError> {
+        let sets = self.sets(base, k);
+        let s = apply_sets(base, &sets).map_err(|e| match e {
+            SimError::InvalidParameter { field, message } => {
+                let axis = def.axes.iter().any(|a| a.path == field);
+                SimError::invalid(if axis { format!("axis {field}") } else { field }, message)
+            }
+            other => other,
+        })?;
+        s.validate()?;
+        Ok(s)
+    }
+}
+
+/// How a sweep runs.
+#[derive(Clone, Debug)]
+pub struct SweepOptions {
+    /// The sweep directory.
+    pub out: PathBuf,
+    /// Worker threads, each running one case (or pile) at a time.
+    pub workers: usize,
+    /// Threads of each worker's simulation pool (W × threads ≤ cores).
+    pub threads_per_worker: usize,
+    /// Stop after this many cases have run (for tests of resuming; None: all).
+    pub stop_after: Option<usize>,
+}
+
+/// What a sweep reports while it runs.
+#[derive(Clone, Debug)]
+pub enum Event {
+    /// A seed's pile is ready (made now, or found).
+    Pile {
+        /// Seed index, 0-based.
+        seed: usize,
+        /// Made now (false: it was there).
+        made: bool,
+        /// Wall time spent (s).
+        wall_s: f64,
+    },
+    /// A case finished (or was found finished).
+    Case {
+        /// Directory name.
+        case: String,
+        /// Seed index, 0-based.
+        seed: usize,
+        /// Run now (false: skipped as done).
+        ran: bool,
+        /// ρ_d of the case.
+        packing_density: f64,
+        /// Wall time of the run (s).
+        wall_s: f64,
+        /// Cases done so far (run or skipped) and in all.
+        done: usize,
+        /// Cases in all.
+        total: usize,
+    },
+}
+
+/// The path of seed `k`'s pile.
+pub fn pile_path(out: &Path, k: usize) -> PathBuf {
+    out.join("piles").join(format!("seed_{}.state", k + 1))
+}
+
+/// The output directory of a case and seed.
+pub fn case_dir(out: &Path, case: &Case, k: usize) -> PathBuf {
+    out.join("cases").join(case.dir_name()).join(format!("seed_{}", k + 1))
+}
+
+fn io(p: &Path) -> impl Fn(std::io::Error) -> SimError + '_ {
+    move |source| SimError::Io {
+        path: p.display().to_string(),
+        source,
+    }
+}
+
+/// Checks or writes `sweep.json`: a directory made by another definition is refused,
+/// naming the difference.
+pub fn claim_directory(def: &SweepDef, out: &Path) -> Result<(), SimError> {
+    std::fs::create_dir_all(out).map_err(io(out))?;
+    let path = out.join("sweep.json");
+    if path.exists() {
+        let text = std::fs::read_to_string(&path).map_err(io(&path))?;
+        let old: SweepDef = serde_json::from_str(&text)
+            .map_err(|e| SimError::invalid("--out", format!("{}: not a sweep definition ({e})", path.display())))?;
+        if let Some(d) = old.difference(def) {
+            return Err(SimError::invalid(
+                "--out",
+                format!(
+                    "{} holds another sweep: {d}; resume it with its own definition or choose a new --out",
+                    out.display()
+                ),
+            ));
+        }
+        return Ok(());
+    }
+    let text = serde_json::to_string_pretty(def).map_err(|e| SimError::invalid("sweep", e.to_string()))?;
+    write_atomic(&path, text.as_bytes())
+}
+
+/// Writes `bytes` to `path` through a temporary file and a rename.
+fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), SimError> {
+    let tmp = path.with_extension("partial");
+    std::fs::write(&tmp, bytes).map_err(io(&tmp))?;
+    std::fs::rename(&tmp, path).map_err(io(path))
+}
+
+/// Runs jobs 0..n on `workers` threads, in order of index as each worker frees up; the
+/// first error stops the hand-out and is returned.
+fn on_workers(workers: usize, n: usize, job: impl Fn(usize) -> Result<(), SimError> + Sync) -> Result<(), SimError> {
+    let next = AtomicUsize::new(0);
+    let failed: Mutex<Option<SimError>> = Mutex::new(None);
+    std::thread::scope(|s| {
+        for _ in 0..workers.max(1).min(n.max(1)) {
+            s.spawn(|| loop {
+                if failed.lock().map(|f| f.is_some()).unwrap_or(true) {
+                    return;
+                }
+                let k = next.fetch_add(1, Ordering::Relaxed);
+                if k >= n {
+                    return;
+                }
+                if let Err(e) = job(k) {
+                    if let Ok(mut f) = failed.lock() {
+                        f.get_or_insert(e);
+                    }
+                    return;
+                }
+            });
+        }
+    });
+    match failed.into_inner() {
+        Ok(Some(e)) => Err(e),
+        Ok(None) => Ok(()),
+        Err(_) => Err(SimError::invalid("sweep", "a worker panicked")),
+    }
+}
+
+/// Makes (or finds) every seed's pile, then runs every case not yet done. Returns the
+/// number of cases run now.
+pub fn run_sweep(def: &SweepDef, opts: &SweepOptions, report: &(dyn Fn(Event) + Sync)) -> Result<usize, SimError> {
+    claim_directory(def, &opts.out)?;
+    let base = def.base_scene()?;
+    std::fs::create_dir_all(opts.out.join("piles")).map_err(io(&opts.out))?;
+    on_workers(opts.workers, def.seeds, |k| {
+        let path = pile_path(&opts.out, k);
+        if path.exists() {
+            report(Event::Pile {
+                seed: k,
+                made: false,
+                wall_s: 0.0,
+            });
+            return Ok(());
+        }
+        let start = std::time::Instant::now();
+        let scene = apply_sets(&base, &[format!("seed={}", base.seed + k as u64)])?;
+        let mut run = SpreadRun::generate(scene, opts.threads_per_worker)?;
+        while run.stage == Stage::Settling {
+            run.advance(2000)?;
+        }
+        let pile = run
+            .pile
+            .as_ref()
+            .ok_or_else(|| SimError::invalid("sweep", "the settled run holds no pile"))?;
+        let tmp = path.with_extension("partial");
+        pile.save(&tmp)?;
+        std::fs::rename(&tmp, &path).map_err(io(&path))?;
+        report(Event::Pile {
+            seed: k,
+            made: true,
+            wall_s: start.elapsed().as_secs_f64(),
+        });
+        Ok(())
+    })?;
+    let cases = def.cases();
+    let jobs: Vec<(usize, usize)> = (0..def.seeds)
+        .flat_map(|k| (0..cases.len()).map(move |c| (c, k)))
+        .collect();
+    let total = jobs.len();
+    let done = AtomicUsize::new(0);
+    let ran = AtomicUsize::new(0);
+    on_workers(opts.workers, total, |j| {
+        let (c, k) = jobs[j];
+        let case = &cases[c];
+        let dir = case_dir(&opts.out, case, k);
+        if dir.join("summary.json").exists() {
+            let rho = read_summary(&dir).map(|s| s["packing_density"].as_f64().unwrap_or(f64::NAN))?;
+            let d = done.fetch_add(1, Ordering::Relaxed) + 1;
+            report(Event::Case {
+                case: case.dir_name(),
+                seed: k,
+                ran: false,
+                packing_density: rho,
+                wall_s: 0.0,
+                done: d,
+                total,
+            });
+            return Ok(());
+        }
+        if opts.stop_after.is_some_and(|m| ran.load(Ordering::Relaxed) >= m) {
+            return Ok(());
+        }
+        ran.fetch_add(1, Ordering::Relaxed);
+        let start = std::time::Instant::now();
+        let scene = case.scene(&base, def, k)?;
+        let pile = PileState::load(&pile_path(&opts.out, k))?;
+        let mut run = SpreadRun::from_state(scene, pile, opts.threads_per_worker)?;
+        while run.stage != Stage::Done {
+            run.advance(2000)?;
+        }
+        let partial = dir.with_extension("partial");
+        if partial.exists() {
+            std::fs::remove_dir_all(&partial).map_err(io(&partial))?;
+        }
+        let wall_s = start.elapsed().as_secs_f64();
+        let fin = run.write_outputs(&partial, wall_s)?;
+        if let Some(parent) = dir.parent() {
+            std::fs::create_dir_all(parent).map_err(io(parent))?;
+        }
+        std::fs::rename(&partial, &dir).map_err(io(&dir))?;
+        let d = done.fetch_add(1, Ordering::Relaxed) + 1;
+        report(Event::Case {
+            case: case.dir_name(),
+            seed: k,
+            ran: true,
+            packing_density: fin.packing_density,
+            wall_s,
+            done: d,
+            total,
+        });
+        Ok(())
+    })?;
+    Ok(ran.load(Ordering::Relaxed))
+}
+
+/// A case's `summary.json`.
+pub fn read_summary(dir: &Path) -> Result<serde_json::Value, SimError> {
+    let p = dir.join("summary.json");
+    let text = std::fs::read_to_string(&p).map_err(io(&p))?;
+    serde_json::from_str(&text).map_err(|e| SimError::invalid(p.display().to_string(), e.to_string()))
+}
+
+/// Every numeric entry of a summary, nested objects flattened with `.` (sorted by key).
+pub fn numeric_entries(v: &serde_json::Value) -> Vec<(String, f64)> {
+    fn walk(prefix: &str, v: &serde_json::Value, out: &mut Vec<(String, f64)>) {
+        match v {
+            serde_json::Value::Number(n) => {
+                if let Some(x) = n.as_f64() {
+                    out.push((prefix.to_string(), x));
+                }
+            }
+            serde_json::Value::Null => out.push((prefix.to_string(), f64::NAN)),
+            serde_json::Value::Object(m) => {
+                for (k, x) in m {
+                    let key = if prefix.is_empty() {
+                        k.clone()
+                    } else {
+                        format!("{prefix}.{k}")
+                    };
+                    walk(&key, x, out);
+                }
+            }
+            _ => {}
+        }
+    }
+    let mut out = Vec::new();
+    walk("", v, &mut out);
+    out.sort_by(|a, b| a.0.cmp(&b.0));
+    out
+}
+
+/// The metrics `aggregate.csv` summarises (INTERFACE.md).
+pub const AGGREGATED: [&str; 7] = [
+    "packing_density",
+    "solid_fraction",
+    "roughness_um",
+    "empty_fraction",
+    "coordination_number_mean",
+    "mass_flow_mg_s",
+    "deposition_time_ms",
+];
+
+/// One finished run of a case.
+#[derive(Clone, Debug)]
+pub struct CaseRun {
+    /// Index of the case in [`SweepDef::cases`].
+    pub case: usize,
+    /// Seed index, 0-based.
+    pub seed: usize,
+    /// Numeric summary entries.
+    pub values: Vec<(String, f64)>,
+}
+
+impl CaseRun {
+    /// The value of `key` (NaN if absent or null).
+    pub fn get(&self, key: &str) -> f64 {
+        self.values
+            .iter()
+            .find(|(k, _)| k == key)
+            .map(|(_, v)| *v)
+            .unwrap_or(f64::NAN)
+    }
+}
+
+/// Reads every finished case of the sweep.
+pub fn collect(def: &SweepDef, out: &Path) -> Result<Vec<CaseRun>, SimError> {
+    let mut runs = Vec::new();
+    for (c, case) in def.cases().iter().enumerate() {
+        for k in 0..def.seeds {
+            let dir = case_dir(out, case, k);
+            if dir.join("summary.json").exists() {
+                runs.push(CaseRun {
+                    case: c,
+                    seed: k,
+                    values: numeric_entries(&read_summary(&dir)?),
+                });
+            }
+        }
+    }
+    Ok(runs)
+}
+
+fn csv_field(s: &str) -> String {
+    if s.contains([',', '"', '\n']) {
+        format!("\"{}\"", s.replace('"', "\"\""))
+    } else {
+        s.to_string()
+    }
+}
+
+fn csv_num(v: f64) -> String {
+    if v.is_finite() {
+        format!("{v}")
+    } else {
+        String::new()
+    }
+}
+
+/// `cases.csv`: one row per case and seed: the axes, `seed` (the scene's), every numeric
+/// summary key.
+pub fn cases_csv(def: &SweepDef, runs: &[CaseRun]) -> Result<String, SimError> {
+    let cases = def.cases();
+    let base = def.base_scene()?;
+    let keys: Vec<String> = runs
+        .first()
+        .map(|r| {
+            r.values
+                .iter()
+                .map(|(k, _)| k.clone())
+                .filter(|k| k != "seed")
+                .collect()
+        })
+        .unwrap_or_default();
+    let mut s: Vec<String> = def.axes.iter().map(|a| csv_field(&a.path)).collect();
+    s.push("seed".into());
+    s.extend(keys.iter().map(|k| csv_field(k)));
+    let mut out = s.join(",") + "\n";
+    for r in runs {
+        let mut row: Vec<String> = cases[r.case].values.iter().map(|(_, v)| csv_field(v)).collect();
+        row.push(format!("{}", base.seed + r.seed as u64));
+        row.extend(keys.iter().map(|k| csv_num(r.get(k))));
+        out += &(row.join(",") + "\n");
+    }
+    Ok(out)
+}
+
+/// `aggregate.csv`: one row per case: the axes, `n`, and mean, SD, SE over seeds of each
+/// [`AGGREGATED`] metric.
+pub fn aggregate_csv(def: &SweepDef, runs: &[CaseRun]) -> String {
+    let mut head: Vec<String> = def.axes.iter().map(|a| csv_field(&a.path)).collect();
+    head.push("n".into());
+    for m in AGGREGATED {
+        head.extend([format!("mean_{m}"), format!("sd_{m}"), format!("se_{m}")]);
+    }
+    let mut out = head.join(",") + "\n";
+    for (c, case) in def.cases().iter().enumerate() {
+        let mine: Vec<&CaseRun> = runs.iter().filter(|r| r.case == c).collect();
+        let mut row: Vec<String> = case.values.iter().map(|(_, v)| csv_field(v)).collect();
+        row.push(mine.len().to_string());
+        for m in AGGREGATED {
+            let s = stats::summary(&mine.iter().map(|r| r.get(m)).collect::<Vec<_>>());
+            row.extend([csv_num(s.mean), csv_num(s.sd), csv_num(s.se)]);
+        }
+        out += &(row.join(",") + "\n");
+    }
+    out
+}
+
+/// Writes `cases.csv`, `aggregate.csv`, the figures and `claims.md` from the finished cases.
+/// `header` is the claims' header (scene, shortcuts, substrate, command, runtime).
+pub fn write_results(def: &SweepDef, out: &Path, header: &str) -> Result<Vec<PathBuf>, SimError> {
+    let runs = collect(def, out)?;
+    let mut written = Vec::new();
+    let p = out.join("cases.csv");
+    write_atomic(&p, cases_csv(def, &runs)?.as_bytes())?;
+    written.push(p);
+    let p = out.join("aggregate.csv");
+    write_atomic(&p, aggregate_csv(def, &runs).as_bytes())?;
+    written.push(p);
+    written.extend(figures::write(def, &runs, out)?);
+    let p = out.join("claims.md");
+    write_atomic(&p, claims::markdown(def, &runs, header).as_bytes())?;
+    written.push(p);
+    Ok(written)
+}

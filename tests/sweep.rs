@@ -1,0 +1,237 @@
+//! `spreadscope sweep` (INTERFACE.md): a 2 × 2 sweep (2 cases, 2 seeds) on a scene small
+//! enough for CI — shared piles, resuming after a stop, refusing a changed definition, the
+//! tables — and its bad input.
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+fn bin() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_spreadscope"))
+}
+
+/// `quick` cut down to seconds per case: spheres only (Δt from PA12, ×10), a 0.4 mm domain.
+const TINY: [&str; 9] = [
+    "powder.fibres=false",
+    "powder.pa12_mass_fraction=1",
+    "domain.length_mm=0.4",
+    "domain.bed_margin_mm=0.05",
+    "powder.pile_length_mm=0.25",
+    "powder.settle_max_time_ms=4",
+    "output.interval_ms=0.5",
+    "physics.dt_fraction=0.3",
+    "roller.speed_mm_s=150",
+];
+
+fn tmp(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("spreadscope-sweep-{name}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    d
+}
+
+fn sweep_file(dir: &Path) -> PathBuf {
+    std::fs::create_dir_all(dir).expect("dir");
+    let f = dir.join("patterns.toml");
+    std::fs::write(&f, "[axes]\n\"roller.pattern\" = [\"forward\", \"counter\"]\n").expect("write");
+    f
+}
+
+fn sweep(file: &Path, out: &Path, extra: &[&str]) -> std::process::Output {
+    let mut c = bin();
+    c.args([
+        "sweep",
+        file.to_str().expect("utf-8"),
+        "--preset",
+        "quick",
+        "--seeds",
+        "2",
+        "--workers",
+        "1",
+    ]);
+    for s in TINY {
+        c.args(["--set", s]);
+    }
+    c.args(["--out", out.to_str().expect("utf-8")]);
+    c.args(extra);
+    c.output().expect("runs")
+}
+
+/// cases.csv without the wall-clock columns (they differ run to run).
+fn without_wall_clock(csv: &str) -> Vec<Vec<String>> {
+    let rows: Vec<Vec<String>> = csv
+        .lines()
+        .map(|l| l.split(',').map(str::to_string).collect())
+        .collect();
+    let keep: Vec<bool> = rows[0]
+        .iter()
+        .map(|h| !(h == "wall_s" || h == "element_steps_per_s" || h.starts_with("time_breakdown_s")))
+        .collect();
+    rows.iter()
+        .map(|r| {
+            r.iter()
+                .zip(&keep)
+                .filter(|(_, k)| **k)
+                .map(|(v, _)| v.clone())
+                .collect()
+        })
+        .collect()
+}
+
+#[test]
+fn a_two_by_two_sweep_shares_piles_resumes_and_refuses_a_changed_definition() {
+    let work = tmp("2x2");
+    let file = sweep_file(&work);
+    let full = work.join("full");
+    let out = sweep(&file, &full, &[]);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let log = String::from_utf8_lossy(&out.stderr);
+    // Off a terminal: one line per finished case.
+    assert_eq!(log.lines().filter(|l| l.starts_with('[')).count(), 4, "{log}");
+
+    // The two cases of a seed start from that seed's pile: the pile run alone through
+    // `run --from-state` gives the sweep's case, bit for bit.
+    let pile = full.join("piles").join("seed_1.state");
+    assert!(pile.exists() && full.join("piles").join("seed_2.state").exists());
+    let again = work.join("again");
+    let mut c = bin();
+    c.args(["run", "--preset", "quick"]);
+    for s in TINY {
+        c.args(["--set", s]);
+    }
+    c.args([
+        "--set",
+        "roller.pattern=counter",
+        "--from-state",
+        pile.to_str().expect("utf-8"),
+        "--out",
+    ])
+    .arg(&again)
+    .args(["--threads", "1"]);
+    let r = c.output().expect("runs");
+    assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+    let read = |p: PathBuf| -> serde_json::Value {
+        serde_json::from_str(&std::fs::read_to_string(p).expect("summary")).expect("json")
+    };
+    let lone = read(again.join("summary.json"));
+    let case = read(
+        full.join("cases")
+            .join("pattern-counter")
+            .join("seed_1")
+            .join("summary.json"),
+    );
+    for k in [
+        "packing_density",
+        "coordination_number_mean",
+        "steps",
+        "removed_mass_mg",
+    ] {
+        assert_eq!(lone[k], case[k], "{k}");
+    }
+    // Different patterns on one pile give different beds.
+    let fwd = read(
+        full.join("cases")
+            .join("pattern-forward")
+            .join("seed_1")
+            .join("summary.json"),
+    );
+    assert_ne!(fwd["packing_density"], case["packing_density"]);
+
+    // cases.csv: one row per case and seed; aggregate.csv: n = 2 per case.
+    let cases = std::fs::read_to_string(full.join("cases.csv")).expect("cases.csv");
+    assert_eq!(cases.lines().count(), 5, "{cases}");
+    assert!(cases.starts_with("roller.pattern,seed,"));
+    let agg = std::fs::read_to_string(full.join("aggregate.csv")).expect("aggregate.csv");
+    let head: Vec<&str> = agg.lines().next().expect("header").split(',').collect();
+    let n = head.iter().position(|h| *h == "n").expect("n column");
+    let mean = head
+        .iter()
+        .position(|h| *h == "mean_packing_density")
+        .expect("mean column");
+    for line in agg.lines().skip(1) {
+        let f: Vec<&str> = line.split(',').collect();
+        assert_eq!(f[n], "2", "{line}");
+        // The mean is the mean of that case's two rows in cases.csv.
+        let table = without_wall_clock(&cases);
+        let col = table[0].iter().position(|h| h == "packing_density").expect("column");
+        let rho: Vec<f64> = table
+            .iter()
+            .skip(1)
+            .filter(|r| r[0] == f[0])
+            .map(|r| r[col].parse::<f64>().expect("number"))
+            .collect();
+        let want = 0.5 * (rho[0] + rho[1]);
+        let got: f64 = f[mean].parse().expect("number");
+        assert!((got - want).abs() <= 1e-15 * want.abs().max(1.0), "{got} vs {want}");
+    }
+    let claims = std::fs::read_to_string(full.join("claims.md")).expect("claims.md");
+    assert!(claims.contains("forward > counter"), "{claims}");
+    assert!(full.join("sweep.png").exists());
+
+    // Stopped after its first case and run again: the same cases.csv.
+    let part = work.join("part");
+    let out = sweep(&file, &part, &["--stop-after", "1"]);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    assert_eq!(std::fs::read_dir(part.join("cases")).expect("cases").count(), 1);
+    let out = sweep(&file, &part, &[]);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let log = String::from_utf8_lossy(&out.stderr);
+    assert!(log.contains("(done before)"), "{log}");
+    let resumed = std::fs::read_to_string(part.join("cases.csv")).expect("cases.csv");
+    assert_eq!(without_wall_clock(&resumed), without_wall_clock(&cases));
+
+    // A changed definition into the same directory: refused, naming what changed.
+    let out = bin()
+        .args([
+            "sweep",
+            file.to_str().expect("utf-8"),
+            "--preset",
+            "quick",
+            "--seeds",
+            "3",
+            "--out",
+        ])
+        .arg(&part)
+        .args(TINY.iter().flat_map(|s| ["--set", s]))
+        .output()
+        .expect("runs");
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{err}");
+    assert!(err.contains("--seeds was 2, now 3"), "{err}");
+    let _ = std::fs::remove_dir_all(&work);
+}
+
+#[test]
+fn bad_sweep_input_exits_2_naming_it() {
+    let work = tmp("bad");
+    std::fs::create_dir_all(&work).expect("dir");
+    let write = |name: &str, text: &str| -> String {
+        let p = work.join(name);
+        std::fs::write(&p, text).expect("write");
+        p.to_str().expect("utf-8").to_string()
+    };
+    let not_a_field = write("nofield.toml", "[axes]\n\"roller.colour\" = [1, 2]\n");
+    let empty = write("empty.toml", "[axes]\n\"roller.speed_mm_s\" = []\n");
+    let bad_value = write(
+        "badvalue.toml",
+        "[axes]\n\"roller.pattern\" = [\"forward\", \"sideways\"]\n",
+    );
+    let no_axes = write("noaxes.toml", "[cases]\nx = 1\n");
+    let out = work.join("out");
+    let o = out.to_str().expect("utf-8");
+    for (args, needle) in [
+        (vec!["sweep", "fig9", "--out", o], "fig9"),
+        (vec!["sweep", not_a_field.as_str(), "--out", o], "roller.colour"),
+        (vec!["sweep", empty.as_str(), "--out", o], "empty"),
+        (vec!["sweep", bad_value.as_str(), "--out", o], "roller.pattern"),
+        (vec!["sweep", no_axes.as_str(), "--out", o], "cases"),
+        (vec!["sweep", "fig3", "--seeds", "0", "--out", o], "--seeds"),
+        (vec!["sweep", "fig3", "--workers", "0", "--out", o], "--workers"),
+    ] {
+        let r = bin().args(&args).output().expect("runs");
+        let err = String::from_utf8_lossy(&r.stderr);
+        assert_eq!(r.status.code(), Some(2), "{args:?}: {err}");
+        assert!(err.contains(needle), "{args:?}: {err}");
+        assert!(!err.contains("panicked"), "{args:?}: {err}");
+    }
+    assert!(!out.exists(), "a refused sweep made its directory");
+    let _ = std::fs::remove_dir_all(&work);
+}
