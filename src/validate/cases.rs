@@ -282,6 +282,89 @@ pub fn sliding_checks() -> Vec<Check> {
     ]
 }
 
+/// A sphere held to the substrate by JKR adhesion, launched sliding: the Coulomb limit is
+/// μ F_n,el (SPEC §4), the *elastic* normal force, which at the JKR equilibrium under the
+/// weight P is P + √(8πW E* a³) with a from 4E*a³/(3R) − √(8πW E* a³) = P. With W set so
+/// that the pull-off is about the weight, the deceleration μ F_n,el/m is ~3 μg: a limit on
+/// the net normal force (P, so μg) is off by a factor 3.
+pub fn cohesive_sliding_checks() -> Vec<Check> {
+    let mut m = pa12();
+    m.restitution = 0.5;
+    let r = 25e-6;
+    let weight = mass(&m, r) * G;
+    let mut wall = steel_wall(2.0);
+    // Pull-off (3/2)πWR equal to the weight.
+    wall.work_of_adhesion_j_m2 = weight / (1.5 * PI * r);
+    let w = wall.work_of_adhesion_j_m2;
+    let e_star = effective_youngs_modulus(&m, &wall.material);
+    let net = |a: f64| 4.0 * e_star * a.powi(3) / (3.0 * r) - (8.0 * PI * w * e_star * a.powi(3)).sqrt();
+    // Bisection for the loaded branch (net rises through P above its minimum).
+    let (mut lo, mut hi) = (0.0, 1e-5);
+    for _ in 0..200 {
+        let mid = 0.5 * (lo + hi);
+        if net(mid) < weight || mid < (9.0 * PI * w * r * r / (8.0 * e_star)).cbrt() {
+            lo = mid;
+        } else {
+            hi = mid;
+        }
+    }
+    let a = 0.5 * (lo + hi);
+    let f_el = weight + (8.0 * PI * w * e_star * a.powi(3)).sqrt();
+    let delta = a * a / r - (2.0 * PI * w * a / e_star).sqrt();
+    let model = ContactModel {
+        cohesion: true,
+        rolling: false,
+        clip_normal: false,
+    };
+    let cfg = SimConfig {
+        dt_s: 0.2 * rayleigh_time_step(r, &m),
+        gravity_m_s2: DVec3::new(0.0, 0.0, -G),
+        model,
+        skin_m: 0.05 * r,
+        ..SimConfig::default()
+    };
+    let mut sim = Simulation::new(cfg, vec![m], &[]).expect("valid test scene");
+    sim.add_wall(WallShape::Substrate, wall).expect("wall");
+    // Placed at the equilibrium overlap (δ ≥ 0 there, which makes the bond at once).
+    let tag = sim
+        .add_sphere(DVec3::new(0.0, 0.0, r - delta.max(0.0)), DVec3::ZERO, DVec3::ZERO, r, 0)
+        .expect("sphere");
+    sim.prepare().expect("prepare");
+    sim.run(5000).expect("settle");
+    let i = sim.tag_index_of(tag);
+    let settled_overlap = r - sim.elements().pos[i].z;
+    let v0 = 0.01;
+    sim.elements_mut().vel[i].x = v0;
+    let mu = 2.0 * m.friction;
+    let decel = mu * f_el / mass(&m, r);
+    let dt = sim.cfg.dt_s;
+    let t_roll = 2.0 * v0 / (7.0 * decel);
+    let (mut ts, mut vs) = (Vec::new(), Vec::new());
+    for k in 0..(0.8 * t_roll / dt) as usize {
+        sim.step().expect("step");
+        let t = (k + 1) as f64 * dt;
+        if t > 0.1 * t_roll {
+            let i = sim.tag_index_of(tag);
+            ts.push(t);
+            vs.push(sim.elements.vel[i].x);
+        }
+    }
+    vec![
+        Check::rel(
+            "cohesive sliding: JKR equilibrium overlap (m)",
+            settled_overlap,
+            delta,
+            0.01,
+        ),
+        Check::rel(
+            "cohesive sliding: deceleration = μ F_n,el/m, F_n,el = P + √(8πWE*a³) (m/s²)",
+            -fit_slope(&ts, &vs),
+            decel,
+            0.01,
+        ),
+    ]
+}
+
 /// Item 8: a frictionless elastic gas of 1000 spheres in a periodic box: total energy
 /// (elastic counted) drifts by < 1e-4 over ≥ 20 collisions per sphere at Δt = 0.1 Δt_R.
 /// The Hertz force is not smooth at contact start (F ∝ δ^{3/2}), so each collision leaves

@@ -133,6 +133,10 @@ pub fn all_cases() -> Vec<Case> {
             run: cases::sliding_checks,
         },
         Case {
+            name: "sliding-cohesive",
+            run: cases::cohesive_sliding_checks,
+        },
+        Case {
             name: "energy",
             run: cases::energy_checks,
         },
