@@ -126,6 +126,34 @@ fn bad_values_are_refused_before_any_work() {
     let _ = std::fs::remove_dir_all(&dir);
 }
 
+/// A scene file with a syntax or type error: the message names the file, line and column
+/// and the field by its dotted path.
+#[test]
+fn scene_file_errors_name_file_line_and_dotted_path() {
+    let quick = bin().args(["presets", "--show", "quick"]).output().expect("runs");
+    let text = String::from_utf8(quick.stdout).expect("utf-8");
+    let dir = std::env::temp_dir().join(format!("spreadscope-cli-toml-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).expect("dir");
+    let line_of = |needle: &str| text.lines().position(|l| l.starts_with(needle)).expect("line") + 1;
+    for (from, to, field) in [
+        ("seed = 1", "seed = nan", "`seed`"),
+        ("speed_mm_s = 100.0", "speed_mm_s = = 100", "`roller.speed_mm_s`"),
+        ("gap_um = 100.0", "gap_um = \"wide\"", "`roller.gap_um`"),
+        ("gap_um = 100.0", "gap_um = 100.0\nsped = 3", "`roller.sped`"),
+    ] {
+        let line = line_of(from) + usize::from(field == "`roller.sped`");
+        let bad = text.replacen(from, to, 1);
+        let f = dir.join("bad.toml");
+        std::fs::write(&f, &bad).expect("write");
+        let out = bin().args(["run"]).arg(&f).args(["--out"]).arg(dir.join("out")).output().expect("runs");
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{to}: {err}");
+        assert!(err.contains(field), "{to}: {err}");
+        assert!(err.contains(&format!("bad.toml:{line}:")), "{to}: line {line}: {err}");
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
 #[test]
 fn validate_json_rows_have_the_contract_keys() {
     let out = bin()

@@ -262,7 +262,7 @@ fn load_scene(file: Option<&Path>, preset: Option<&str>, sets: &[String]) -> Res
         (Some(f), None) => {
             let text =
                 std::fs::read_to_string(f).map_err(|e| SimError::invalid("SCENE", format!("{}: {e}", f.display())))?;
-            Scene::from_toml(&text)?
+            Scene::from_toml_named(&text, &f.display().to_string())?
         }
         (None, Some(p)) => presets::preset(p)?,
         (None, None) => return Err(SimError::invalid("SCENE", "give a scene file or --preset NAME").into()),

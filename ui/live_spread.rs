@@ -106,7 +106,7 @@ pub fn opener(threads: usize) -> Opener {
             SceneSource::Preset(name) => presets::preset(name).and_then(|s| SpreadRun::generate(s, threads)),
             SceneSource::File(path) => {
                 let text = std::fs::read_to_string(path).map_err(|e| format!("{}: {e}", path.display()))?;
-                Scene::from_toml(&text).and_then(|s| SpreadRun::generate(s, threads))
+                Scene::from_toml_named(&text, &path.display().to_string()).and_then(|s| SpreadRun::generate(s, threads))
             }
             SceneSource::State(path) => {
                 let pile = PileState::load(path).map_err(|e| e.to_string())?;

@@ -374,7 +374,13 @@ impl Scene {
 
     /// Parses a scene file's text; unknown fields and bad values are refused with the field.
     pub fn from_toml(text: &str) -> Result<Scene, SimError> {
-        let scene: Scene = toml::from_str(text).map_err(|e| toml_error(&e))?;
+        Scene::from_toml_named(text, "scene")
+    }
+
+    /// [`Scene::from_toml`] for a file: a syntax or type error names the file, the line and
+    /// column, and the field by its dotted path.
+    pub fn from_toml_named(text: &str, source: &str) -> Result<Scene, SimError> {
+        let scene: Scene = toml::from_str(text).map_err(|e| toml_error(&e, text, source))?;
         scene.validate()?;
         Ok(scene)
     }
@@ -725,12 +731,31 @@ impl Scene {
 }
 
 /// Maps a TOML error to the field it names (unknown field, wrong type).
-fn toml_error(e: &toml::de::Error) -> SimError {
-    let msg = e.message().to_string();
-    let field = msg
-        .split('`')
-        .nth(1)
-        .map(|s| s.to_string())
-        .unwrap_or_else(|| "scene".to_string());
-    SimError::invalid(field, msg.replace('\n', " "))
+fn toml_error(e: &toml::de::Error, text: &str, source: &str) -> SimError {
+    let msg = e.message().replace('\n', " ");
+    let Some(span) = e.span() else {
+        let field = msg.split('`').nth(1).map(str::to_string).unwrap_or_else(|| "scene".into());
+        return SimError::invalid(field, format!("{source}: {msg}"));
+    };
+    let start = span.start.min(text.len());
+    let before = &text[..start];
+    let line_no = before.matches('\n').count() + 1;
+    let line_start = before.rfind('\n').map_or(0, |i| i + 1);
+    let col = before[line_start..].chars().count() + 1;
+    let line = text[line_start..].lines().next().unwrap_or("");
+    // The dotted path: the table header above the line, and the key on it.
+    let section = before[..line_start]
+        .lines()
+        .rev()
+        .map(str::trim)
+        .find(|l| l.starts_with('['))
+        .map(|l| l.trim_matches(|c| c == '[' || c == ']').trim().to_string());
+    let key = line.split('=').next().map(str::trim).filter(|k| !k.is_empty() && !k.starts_with('['));
+    let field = match (section, key) {
+        (Some(s), Some(k)) => format!("{s}.{k}"),
+        (None, Some(k)) => k.to_string(),
+        (Some(s), None) => s,
+        (None, None) => "scene".to_string(),
+    };
+    SimError::invalid(field, format!("{source}:{line_no}:{col}: {msg}"))
 }
