@@ -145,7 +145,13 @@ fn scene_file_errors_name_file_line_and_dotted_path() {
         let bad = text.replacen(from, to, 1);
         let f = dir.join("bad.toml");
         std::fs::write(&f, &bad).expect("write");
-        let out = bin().args(["run"]).arg(&f).args(["--out"]).arg(dir.join("out")).output().expect("runs");
+        let out = bin()
+            .args(["run"])
+            .arg(&f)
+            .args(["--out"])
+            .arg(dir.join("out"))
+            .output()
+            .expect("runs");
         let err = String::from_utf8_lossy(&out.stderr);
         assert_eq!(out.status.code(), Some(2), "{to}: {err}");
         assert!(err.contains(field), "{to}: {err}");

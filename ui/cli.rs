@@ -39,9 +39,9 @@ enum Command {
         /// Save the last frame as drawn (egui included) to this PNG when closing.
         #[arg(long, value_name = "PNG")]
         screenshot: Option<PathBuf>,
-        /// Starting camera: side, top, gap, iso.
-        #[arg(long, default_value = "gap")]
-        view: String,
+        /// Starting camera.
+        #[arg(long, value_enum, default_value_t = ViewArg::Gap)]
+        view: ViewArg,
         /// Window size WxH in logical pixels.
         #[arg(long, default_value = "960x540")]
         size: String,
@@ -115,12 +115,12 @@ enum Command {
         /// Output PNG.
         #[arg(long)]
         out: PathBuf,
-        /// Camera: side, top, gap, iso.
-        #[arg(long, default_value = "iso")]
-        view: String,
-        /// Colouring: species, speed, ux, height, coordination.
-        #[arg(long, default_value = "species")]
-        color: String,
+        /// Camera.
+        #[arg(long, value_enum, default_value_t = ViewArg::Iso)]
+        view: ViewArg,
+        /// Colouring.
+        #[arg(long, value_enum, default_value_t = ColorArg::Species)]
+        color: ColorArg,
         /// Draw the contact force network.
         #[arg(long)]
         forces: bool,
@@ -241,6 +241,57 @@ pub fn main() -> i32 {
             }
             eprintln!("error: {err:#}");
             1
+        }
+    }
+}
+
+/// The cameras `--view` takes (clap lists them in `--help` and suggests near misses).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+enum ViewArg {
+    /// Along y, the roller and the bed side by side.
+    Side,
+    /// From above, the bed's surface.
+    Top,
+    /// Close on the gap under the roller.
+    Gap,
+    /// Oblique.
+    Iso,
+}
+
+impl ViewArg {
+    fn name(self) -> &'static str {
+        match self {
+            ViewArg::Side => "side",
+            ViewArg::Top => "top",
+            ViewArg::Gap => "gap",
+            ViewArg::Iso => "iso",
+        }
+    }
+}
+
+/// The colourings `--color` takes.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+enum ColorArg {
+    /// PA12 and carbon fibre.
+    Species,
+    /// |v|.
+    Speed,
+    /// u_x, the velocity along the spreading direction.
+    Ux,
+    /// Height above the substrate.
+    Height,
+    /// Contacts per body.
+    Coordination,
+}
+
+impl ColorArg {
+    fn name(self) -> &'static str {
+        match self {
+            ColorArg::Species => "species",
+            ColorArg::Speed => "speed",
+            ColorArg::Ux => "ux",
+            ColorArg::Height => "height",
+            ColorArg::Coordination => "coordination",
         }
     }
 }
@@ -642,8 +693,8 @@ fn dispatch(cli: Cli) -> Result<i32> {
             state.as_deref(),
             &sets,
             &out,
-            &view,
-            &color,
+            view.name(),
+            color.name(),
             forces,
             &size,
             time,
@@ -672,7 +723,15 @@ fn dispatch(cli: Cli) -> Result<i32> {
             threads,
             verbose,
         }) => explore_cmd(
-            scene, preset, state, exit_after, screenshot, &view, &size, threads, verbose,
+            scene,
+            preset,
+            state,
+            exit_after,
+            screenshot,
+            view.name(),
+            &size,
+            threads,
+            verbose,
         ),
         Some(Command::Validate { json, only }) => validate_cmd(json, only),
         Some(Command::Accuracy {

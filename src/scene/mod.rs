@@ -734,7 +734,11 @@ impl Scene {
 fn toml_error(e: &toml::de::Error, text: &str, source: &str) -> SimError {
     let msg = e.message().replace('\n', " ");
     let Some(span) = e.span() else {
-        let field = msg.split('`').nth(1).map(str::to_string).unwrap_or_else(|| "scene".into());
+        let field = msg
+            .split('`')
+            .nth(1)
+            .map(str::to_string)
+            .unwrap_or_else(|| "scene".into());
         return SimError::invalid(field, format!("{source}: {msg}"));
     };
     let start = span.start.min(text.len());
@@ -750,7 +754,11 @@ fn toml_error(e: &toml::de::Error, text: &str, source: &str) -> SimError {
         .map(str::trim)
         .find(|l| l.starts_with('['))
         .map(|l| l.trim_matches(|c| c == '[' || c == ']').trim().to_string());
-    let key = line.split('=').next().map(str::trim).filter(|k| !k.is_empty() && !k.starts_with('['));
+    let key = line
+        .split('=')
+        .next()
+        .map(str::trim)
+        .filter(|k| !k.is_empty() && !k.starts_with('['));
     let field = match (section, key) {
         (Some(s), Some(k)) => format!("{s}.{k}"),
         (None, Some(k)) => k.to_string(),
