@@ -202,6 +202,112 @@ fn on_substrate(m: Material, model: ContactModel) -> Simulation {
     sim
 }
 
+/// One tipping run of [`tipping`]: |ω| and the time when the axis' tilt first falls to
+/// `theta_at`, interpolated between steps, and the largest slip speed of the pivot element
+/// on the way (m/s).
+fn tip(dt_fraction: f64, theta0: f64, theta_at: f64) -> (f64, f64, f64, Simulation, usize) {
+    let mut m = capped_cf();
+    m.restitution = 0.99;
+    m.friction = 1.0;
+    let cfg = SimConfig {
+        dt_s: dt_fraction * rayleigh_time_step(R, &m),
+        gravity_m_s2: DVec3::new(0.0, 0.0, -G),
+        model: ContactModel::PLAIN,
+        skin_m: 1e-6,
+        ..SimConfig::default()
+    };
+    let mut sim = Simulation::new(cfg, vec![m], &[]).expect("valid");
+    sim.add_wall(WallShape::Substrate, steel_wall(2.0)).expect("wall");
+    let n = 17;
+    let half = 0.5 * (n as f64 - 1.0) * R;
+    let a = DVec3::new(theta0.cos(), 0.0, theta0.sin());
+    // The lower end element just touching the plane.
+    let b = sim
+        .add_fibre(
+            DVec3::new(0.0, 0.0, R + half * theta0.sin()),
+            a,
+            DVec3::ZERO,
+            DVec3::ZERO,
+            n,
+            R,
+            R,
+            0,
+        )
+        .expect("fibre") as usize;
+    sim.prepare().expect("prepare");
+    let tilt = |sim: &Simulation| axis(sim.fibres.quat[b]).z.asin();
+    let (mut prev_t, mut prev_th, mut prev_w) = (0.0, tilt(&sim), 0.0);
+    let mut slip: f64 = 0.0;
+    let dt = sim.cfg.dt_s;
+    for k in 1..5_000_000u64 {
+        sim.step().expect("step");
+        let (t, th, w) = (k as f64 * dt, tilt(&sim), sim.fibres.omega[b].length());
+        let first = sim.fibres.first[b] as usize;
+        let e = sim.elements();
+        let v_contact = e.vel[first] + sim.fibres.omega[b].cross(DVec3::new(0.0, 0.0, -R));
+        slip = slip.max(v_contact.x.abs());
+        if th <= theta_at {
+            let f = (prev_th - theta_at) / (prev_th - th);
+            return (prev_w + f * (w - prev_w), prev_t + f * (t - prev_t), slip, sim, b);
+        }
+        (prev_t, prev_th, prev_w) = (t, th, w);
+    }
+    (f64::NAN, f64::NAN, slip, sim, b)
+}
+
+/// A fibre standing tilted at 30° on one end tips over under gravity, its end element
+/// rolling without slip on the plane: rotation under a torque, where the integrator is not
+/// exact (the torque-free rows are). |ω| when the tilt reaches 15° against the converged
+/// solution (the same engine at Δt/8) at the step the presets use (0.2 Δt_R) and 0.1
+/// Δt_R, and against the rigid-body closed form from energy, ½(I_cm + m d²)ω² =
+/// m g h (sin θ₀ − sin θ), with d the distance from the contact point to the centre of mass
+/// (the end element rolls, so the contact point is the instantaneous centre).
+pub fn tipping() -> Vec<Check> {
+    let (theta0, theta) = (30f64.to_radians(), 15f64.to_radians());
+    let (w_ref, t_ref, _, sim, b) = tip(0.2 / 8.0, theta0, theta);
+    let (w_02, t_02, slip, _, _) = tip(0.2, theta0, theta);
+    let (w_01, _, _, _, _) = tip(0.1, theta0, theta);
+    let f = &sim.fibres;
+    let (mass, h, i_cm) = (f.mass[b], f.half_extent_m[b], f.inertia_transverse[b]);
+    let d2 = (h * theta.cos()).powi(2) + (R + h * theta.sin()).powi(2);
+    let closed = (2.0 * mass * G * h * (theta0.sin() - theta.sin()) / (i_cm + mass * d2)).sqrt();
+    vec![
+        // Measured: 5e-7 at both steps (the tipping takes ~4e4 steps of 0.2 Δt_R).
+        Check::rel(
+            "fibre tipping: |ω| at 15° at 0.2 Δt_R vs converged (Δt/8)",
+            w_02,
+            w_ref,
+            1e-5,
+        ),
+        Check::rel(
+            "fibre tipping: |ω| at 15° at 0.1 Δt_R vs converged (Δt/8)",
+            w_01,
+            w_ref,
+            1e-5,
+        ),
+        Check::rel(
+            "fibre tipping: time to 15° at 0.2 Δt_R vs converged (Δt/8)",
+            t_02,
+            t_ref,
+            1e-5,
+        ),
+        // The contact is compliant and damped (e = 0.99): the rigid closed form is the model
+        // limit, not the same equations (measured 1.9e-4).
+        Check::rel(
+            "fibre tipping: converged |ω| at 15° vs rigid-body energy closed form",
+            w_ref,
+            closed,
+            2e-3,
+        ),
+        // Measured 2.3e-3 (the contact's tangential compliance).
+        Check::bound(
+            "fibre tipping: pivot slip speed / |ω|h (rolls without slip)",
+            slip / (closed * h),
+            0.01,
+        ),
+    ]
+}
+
 /// A tilted fibre dropped on the substrate comes to rest flat; its energy never rises.
 pub fn resting() -> Vec<Check> {
     let m = capped_cf();

@@ -153,6 +153,10 @@ pub fn all_cases() -> Vec<Case> {
             run: fibres::tumbling,
         },
         Case {
+            name: "fibre-tipping",
+            run: fibres::tipping,
+        },
+        Case {
             name: "fibre-resting",
             run: fibres::resting,
         },
