@@ -362,6 +362,19 @@ fn quick_is_deterministic_and_state_round_trips() {
     assert_eq!(a.sim.threads(), 2);
     assert_eq!(a.sim.active_threads(), 2, "the 2-thread run splits its steps");
     assert_eq!(summary(&a), summary(&b), "1 and 2 threads differ");
+    // The zero-contact samples: a sample at which a body left the domain counted no
+    // contacts (stale lists). In the dense pile and bed every sample has contacts.
+    assert!(
+        a.removed.spheres + a.removed.fibres > 0,
+        "the case removes bodies, so the path is run"
+    );
+    let zero: Vec<f64> = a
+        .timeseries
+        .iter()
+        .filter(|r| r.contacts == 0)
+        .map(|r| r.time_s)
+        .collect();
+    assert!(zero.is_empty(), "samples with no contacts at t = {zero:?} s");
     let pile = a.pile.clone().expect("pile");
     let dir = std::env::temp_dir().join(format!("spreadscope-state-{}", std::process::id()));
     std::fs::create_dir_all(&dir).expect("tmp");

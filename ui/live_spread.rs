@@ -61,7 +61,12 @@ impl LiveSim for LiveSpread {
             roller_x_m: r.centre_x_m,
             roller_v_m_s: r.velocity_m_s.x,
             roller_omega_y_rad_s: r.omega_y_rad_s,
-            packing_density: row.packing_density,
+            // Not yet reported (the bed is too short): drawn as 0 in the live plot.
+            packing_density: if row.packing_density.is_finite() {
+                row.packing_density
+            } else {
+                0.0
+            },
             coordination: row.coordination,
             mass_flow_mg_s: row.mass_flow_kg_s * 1e6,
             kinetic_energy_j: row.kinetic_energy_j,

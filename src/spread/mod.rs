@@ -52,6 +52,10 @@ impl Stage {
     }
 }
 
+/// The bed laid so far must be this many of the largest PA12 diameters long before its
+/// packing density is reported in `timeseries.csv`.
+pub const MIN_BED_DIAMETERS: f64 = 2.0;
+
 /// One row of `timeseries.csv`.
 #[derive(Clone, Copy, Debug, Default, serde::Serialize)]
 pub struct TimeRow {
@@ -59,7 +63,8 @@ pub struct TimeRow {
     pub time_s: f64,
     /// Roller lowest-line x (m).
     pub roller_x_m: f64,
-    /// Packing density of the bed laid so far.
+    /// Packing density of the bed laid so far (NaN while it is shorter than
+    /// [`MIN_BED_DIAMETERS`] large diameters).
     pub packing_density: f64,
     /// Coordination number in the region of interest.
     pub coordination: f64,
@@ -440,17 +445,27 @@ impl SpreadRun {
         })
     }
 
-    fn remove_escaped(&mut self) {
+    /// Removes the bodies that left the domain in x and counts them. A removal leaves the
+    /// neighbour lists stale until the next step rebuilds them; they are rebuilt here
+    /// instead (`prepare` mid-run rebuilds the lists and computes no forces), so that the
+    /// sample taken now sees the contacts: before, every sample at a removal counted none.
+    /// Where a freeze change follows in the same sample the lists are built once more at
+    /// the next step, so runs differ from earlier builds in the last bits from there on.
+    fn remove_escaped(&mut self) -> Result<(), SimError> {
         let r = self
             .sim
             .remove_outside_x(self.layout.roller_x0_m - 0.5e-3, self.layout.length_m);
         self.removed.spheres += r.spheres;
         self.removed.fibres += r.fibres;
         self.removed.mass_kg += r.mass_kg;
+        if r.spheres + r.fibres > 0 {
+            self.sim.prepare()?;
+        }
+        Ok(())
     }
 
     fn settle_check(&mut self) -> Result<(), SimError> {
-        self.remove_escaped();
+        self.remove_escaped()?;
         let bodies = self.body_samples();
         let ke: f64 = bodies
             .iter()
@@ -502,7 +517,7 @@ impl SpreadRun {
     }
 
     fn sample(&mut self) -> Result<(), SimError> {
-        self.remove_escaped();
+        self.remove_escaped()?;
         let t = self.sim.time_s;
         let roller = self.roller();
         let xr = roller.centre_x_m;
@@ -573,7 +588,15 @@ impl SpreadRun {
         self.timeseries.push(TimeRow {
             time_s: t,
             roller_x_m: xr,
-            packing_density: if x_end > l.bed_x0_m + l.bed_margin_m { rho } else { 0.0 },
+            // Only over a bed at least two large diameters long: over a sliver the ratio
+            // means nothing (the first sample of `quick` read 1.08). NaN: written empty.
+            packing_density: if x_end - (l.bed_x0_m + l.bed_margin_m)
+                >= MIN_BED_DIAMETERS * self.scene.powder.pa12_diameter_max_um * 1e-6
+            {
+                rho
+            } else {
+                f64::NAN
+            },
             coordination: coord,
             mass_flow_kg_s: self.crossed_in_row / dt,
             kinetic_energy_j: ke,

@@ -231,12 +231,17 @@ impl SpreadRun {
         )
         .map_err(io(&p))?;
         for r in &self.timeseries {
+            let rho = if r.packing_density.is_finite() {
+                format!("{:.6}", r.packing_density)
+            } else {
+                String::new()
+            };
             writeln!(
                 w,
-                "{:.6},{:.6},{:.6},{:.6},{:.6},{:.6e},{}",
+                "{:.6},{:.6},{},{:.6},{:.6},{:.6e},{}",
                 r.time_s * 1e3,
                 r.roller_x_m * 1e3,
-                r.packing_density,
+                rho,
                 r.coordination,
                 r.mass_flow_kg_s * 1e6,
                 r.kinetic_energy_j,
@@ -298,28 +303,29 @@ impl SpreadRun {
 
     fn plots(&self, dir: &Path) -> Result<(), SimError> {
         register_fonts();
-        let t0 = self.spread_start_s;
+        // Against the roller's position, as the paper's Fig. 6b–c: patterns and speeds then
+        // compare at the same place in the pass.
         let rows = &self.timeseries;
         let series =
-            |f: &dyn Fn(&super::TimeRow) -> f64| rows.iter().map(|r| ((r.time_s - t0) * 1e3, f(r))).collect::<Vec<_>>();
+            |f: &dyn Fn(&super::TimeRow) -> f64| rows.iter().map(|r| (r.roller_x_m * 1e3, f(r))).collect::<Vec<_>>();
         line_plot(
             &dir.join("coordination.png"),
             "Coordination number in the region of interest",
-            "time since spreading started (ms)",
+            "roller position x (lowest line, mm)",
             "contacts per body",
             &series(&|r| r.coordination),
         )?;
         line_plot(
             &dir.join("mass_flow.png"),
             "Mass flow into the bed under the roller",
-            "time since spreading started (ms)",
+            "roller position x (lowest line, mm)",
             "mass flow (mg/s)",
             &series(&|r| r.mass_flow_kg_s * 1e6),
         )?;
         line_plot(
             &dir.join("packing_density.png"),
             "Packing density of the bed laid so far (Eq. 8)",
-            "time since spreading started (ms)",
+            "roller position x (lowest line, mm)",
             "packing density",
             &series(&|r| r.packing_density),
         )?;
