@@ -134,6 +134,34 @@ fn a_two_by_two_sweep_shares_piles_resumes_and_refuses_a_changed_definition() {
             .join("summary.json"),
     );
     assert_ne!(fwd["packing_density"], case["packing_density"]);
+    // Provenance: both cases name the pile and its hash, which is the file's.
+    let hash = spreadscope::spread::state::sha256_hex(&std::fs::read(&pile).expect("pile"));
+    for s in [&fwd, &case, &lone] {
+        assert_eq!(s["from_state_sha256"], serde_json::json!(hash));
+        assert!(s["command"].as_str().is_some_and(|c| !c.is_empty()));
+        assert!(s["sets"].as_array().is_some_and(|v| v
+            .iter()
+            .any(|x| x == "roller.pattern=counter" || x == "roller.pattern=forward")));
+    }
+    // The resolved scene a run writes runs again to the same result.
+    let third = work.join("third");
+    let r = bin()
+        .arg("run")
+        .arg(again.join("scene.toml"))
+        .args(["--from-state", pile.to_str().expect("utf-8"), "--threads", "1", "--out"])
+        .arg(&third)
+        .output()
+        .expect("runs");
+    assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+    let rerun = read(third.join("summary.json"));
+    for k in [
+        "packing_density",
+        "coordination_number_mean",
+        "steps",
+        "removed_mass_mg",
+    ] {
+        assert_eq!(rerun[k], lone[k], "{k}");
+    }
 
     // cases.csv: one row per case and seed; aggregate.csv: n = 2 per case.
     let cases = std::fs::read_to_string(full.join("cases.csv")).expect("cases.csv");

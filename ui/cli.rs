@@ -330,6 +330,7 @@ fn run_cmd(
     threads: usize,
     save_state: Option<&Path>,
     from_state: Option<&Path>,
+    sets: &[String],
 ) -> Result<i32> {
     if out.exists() && !out.is_dir() {
         return Err(SimError::invalid(
@@ -343,6 +344,11 @@ fn run_cmd(
         Some(p) => SpreadRun::from_state(scene, PileState::load(p)?, threads)?,
         None => SpreadRun::generate(scene, threads)?,
     };
+    run.provenance = spreadscope::spread::Provenance::from_file(
+        std::env::args().collect::<Vec<_>>().join(" "),
+        sets.to_vec(),
+        from_state,
+    )?;
     let bar = indicatif::ProgressBar::with_draw_target(Some(1000), indicatif::ProgressDrawTarget::stderr());
     bar.set_style(
         indicatif::ProgressStyle::with_template(
@@ -654,6 +660,7 @@ fn dispatch(cli: Cli) -> Result<i32> {
                 default_threads(threads)?,
                 save_state.as_deref(),
                 from_state.as_deref(),
+                &sets,
             )
         }
         Some(Command::Sweep {

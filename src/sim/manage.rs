@@ -46,6 +46,8 @@ pub struct Removed {
     pub fibres: usize,
     /// Their mass (kg).
     pub mass_kg: f64,
+    /// The part of it removed at the low-x (rear) end (kg); the rest left at the far end.
+    pub rear_mass_kg: f64,
 }
 
 impl Simulation {
@@ -142,6 +144,9 @@ impl Simulation {
                     keep[i] = false;
                     removed.spheres += 1;
                     removed.mass_kg += e.mass[i];
+                    if e.pos[i].x < x_min {
+                        removed.rear_mass_kg += e.mass[i];
+                    }
                 }
             } else if !keep_fibre[e.body[i] as usize] {
                 keep[i] = false;
@@ -151,6 +156,9 @@ impl Simulation {
             if !k {
                 removed.fibres += 1;
                 removed.mass_kg += f.mass[b];
+                if f.com[b].x < x_min {
+                    removed.rear_mass_kg += f.mass[b];
+                }
             }
         }
         if removed.spheres == 0 && removed.fibres == 0 {

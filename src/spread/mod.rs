@@ -115,6 +115,47 @@ pub struct SpreadRun {
     pub active_element_steps: f64,
     /// Steps taken.
     pub steps: u64,
+    /// Where the run came from, for `summary.json` (set by the caller).
+    pub provenance: Provenance,
+}
+
+/// Where a run came from: written into `summary.json` so that a set of runs can be traced.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Provenance {
+    /// The command line.
+    pub command: String,
+    /// The `--set` list, in order.
+    pub sets: Vec<String>,
+    /// The state file the run started from.
+    pub from_state: Option<String>,
+    /// Its SHA-256 (hex).
+    pub from_state_sha256: Option<String>,
+}
+
+impl Provenance {
+    /// The provenance of a run started from the state file `path` (read again to hash it).
+    pub fn from_file(
+        command: String,
+        sets: Vec<String>,
+        path: Option<&std::path::Path>,
+    ) -> Result<Provenance, SimError> {
+        let (from_state, from_state_sha256) = match path {
+            Some(p) => {
+                let bytes = std::fs::read(p).map_err(|source| SimError::Io {
+                    path: p.display().to_string(),
+                    source,
+                })?;
+                (Some(p.display().to_string()), Some(state::sha256_hex(&bytes)))
+            }
+            None => (None, None),
+        };
+        Ok(Provenance {
+            command,
+            sets,
+            from_state,
+            from_state_sha256,
+        })
+    }
 }
 
 impl SpreadRun {
@@ -163,6 +204,7 @@ impl SpreadRun {
             spheres: pile.removed.0,
             fibres: pile.removed.1,
             mass_kg: pile.removed.2,
+            rear_mass_kg: pile.removed_rear_mass_kg,
         };
         pile.restore(&mut run.sim)?;
         run.sim.time_s = pile.time_s;
@@ -274,6 +316,7 @@ impl SpreadRun {
             element_steps: 0.0,
             active_element_steps: 0.0,
             steps: 0,
+            provenance: Provenance::default(),
         })
     }
 
@@ -458,6 +501,7 @@ impl SpreadRun {
         self.removed.spheres += r.spheres;
         self.removed.fibres += r.fibres;
         self.removed.mass_kg += r.mass_kg;
+        self.removed.rear_mass_kg += r.rear_mass_kg;
         if r.spheres + r.fibres > 0 {
             self.sim.prepare()?;
         }
@@ -487,13 +531,21 @@ impl SpreadRun {
                 ));
             }
             let removed = (self.removed.spheres, self.removed.fibres, self.removed.mass_kg);
-            let pile = PileState::capture(&self.sim, &self.scene.name, self.scene.seed, self.generated, removed);
+            let pile = PileState::capture(
+                &self.sim,
+                &self.scene.name,
+                self.scene.seed,
+                self.generated,
+                removed,
+                self.removed.rear_mass_kg,
+            );
             let warnings = std::mem::take(&mut self.warnings);
             let mut fresh = SpreadRun::from_state(self.scene.clone(), pile, self.threads)?;
             fresh.warnings = warnings;
             fresh.element_steps = self.element_steps;
             fresh.active_element_steps = self.active_element_steps;
             fresh.steps = self.steps;
+            fresh.provenance = std::mem::take(&mut self.provenance);
             fresh.sim.timings = self.sim.timings;
             *self = fresh;
         }

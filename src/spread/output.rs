@@ -132,6 +132,9 @@ impl SpreadRun {
         std::fs::create_dir_all(dir.join("plots")).map_err(io(dir))?;
         let fin = self.measure();
         self.write_summary(dir, &fin, wall_s)?;
+        // The resolved scene that ran: `run` accepts it back.
+        let scene = dir.join("scene.toml");
+        std::fs::write(&scene, self.scene.to_toml()).map_err(io(&scene))?;
         self.write_timeseries(dir)?;
         self.write_contacts(dir)?;
         self.write_ux(dir)?;
@@ -187,6 +190,16 @@ impl SpreadRun {
             "mass_split_pa12": if m_pa12 + m_cf > 0.0 { m_pa12 / (m_pa12 + m_cf) } else { 0.0 },
             "generated": {"pa12": self.generated.0, "fibres": self.generated.1, "mass_mg": self.generated.2 * 1e6},
             "removed_mass_mg": self.removed.mass_kg * 1e6,
+            "removed_mass_mg_by_end": {
+                "rear": self.removed.rear_mass_kg * 1e6,
+                "front": (self.removed.mass_kg - self.removed.rear_mass_kg) * 1e6,
+            },
+            "removed_fraction_rear": if self.generated.2 > 0.0 { self.removed.rear_mass_kg / self.generated.2 } else { 0.0 },
+            "command": self.provenance.command,
+            "version": env!("CARGO_PKG_VERSION"),
+            "sets": self.provenance.sets,
+            "from_state": self.provenance.from_state,
+            "from_state_sha256": self.provenance.from_state_sha256,
             "removed": {"pa12": self.removed.spheres, "fibres": self.removed.fibres},
             "bodies": {"bed": f.classes[0], "pile": f.classes[1], "in_flight": f.classes[2], "removed": f.classes[3]},
             "steps": self.steps,

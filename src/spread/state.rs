@@ -85,6 +85,10 @@ pub struct PileState {
     pub generated: (usize, usize, f64),
     /// Removed before saving.
     pub removed: (usize, usize, f64),
+    /// The part of the removed mass (kg) that left at the rear (low-x) end; absent in files
+    /// written before it was recorded (then counted as 0).
+    #[serde(default)]
+    pub removed_rear_mass_kg: f64,
 }
 
 /// The stick flags of `rows` history rows: as saved, or all stuck for a file written before
@@ -103,6 +107,12 @@ fn stuck_flags(flags: &Option<Vec<bool>>, rows: usize, field: &str) -> Result<Ve
     }
 }
 
+/// SHA-256 of a file's bytes, as lowercase hex (for provenance).
+pub fn sha256_hex(bytes: &[u8]) -> String {
+    use sha2::Digest;
+    sha2::Sha256::digest(bytes).iter().map(|b| format!("{b:02x}")).collect()
+}
+
 fn arr(v: DVec3) -> [f64; 3] {
     v.to_array()
 }
@@ -115,6 +125,7 @@ impl PileState {
         seed: u64,
         generated: (usize, usize, f64),
         removed: (usize, usize, f64),
+        removed_rear_mass_kg: f64,
     ) -> PileState {
         let e = &sim.elements;
         let mut spheres = Vec::new();
@@ -171,6 +182,7 @@ impl PileState {
             walls_stuck: Some(walls.iter().map(|(_, _, h)| h.stuck).collect()),
             generated,
             removed,
+            removed_rear_mass_kg,
         }
     }
 

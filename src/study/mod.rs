@@ -498,6 +498,13 @@ pub fn run_sweep(def: &SweepDef, opts: &SweepOptions, report: &(dyn Fn(Event) + 
         let scene = case.scene(&base, def, k)?;
         let pile = PileState::load(&pile_path(&opts.out, k))?;
         let mut run = SpreadRun::from_state(scene, pile, opts.threads_per_worker)?;
+        let mut sets = def.sets.clone();
+        sets.extend(case.sets(&base, k));
+        run.provenance = crate::spread::Provenance::from_file(
+            std::env::args().collect::<Vec<_>>().join(" "),
+            sets,
+            Some(&pile_path(&opts.out, k)),
+        )?;
         while run.stage != Stage::Done {
             run.advance(2000)?;
         }
