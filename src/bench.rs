@@ -299,3 +299,103 @@ pub fn write_lammps_data(sim: &Simulation, path: &std::path::Path) -> Result<(),
         source,
     })
 }
+
+/// What `bench spread` measured: `ms` of simulated roller pass from a settled pile.
+#[derive(Clone, Debug, Serialize)]
+pub struct SpreadBench {
+    /// Elements at the end.
+    pub elements: usize,
+    /// Steps timed.
+    pub steps: u64,
+    /// Threads of the pool.
+    pub threads: usize,
+    /// Threads the steps ran on at the end (see `physics.min_work_per_thread`).
+    pub threads_used: usize,
+    /// Wall time of the pass (s), measurements included.
+    pub wall_s: f64,
+    /// Simulated time (ms).
+    pub simulated_ms: f64,
+    /// Simulated ms per wall s.
+    pub sim_ms_per_wall_s: f64,
+    /// Element-steps of integrated (not frozen, not fixed) elements per wall s.
+    pub element_steps_per_s: f64,
+    /// Element-steps of every element per wall s (frozen ones included).
+    pub all_element_steps_per_s: f64,
+    /// 2 × particle–particle contacts / elements at the end.
+    pub contacts_per_element: f64,
+    /// Δt (s).
+    pub dt_s: f64,
+    /// Where the wall time went (s): neighbour builds, the force pass, the rest of the
+    /// integration, and measurements with everything else.
+    pub timings: SpreadTimings,
+    /// Wall time to generate and settle the pile, when it was not loaded (s).
+    pub settle_wall_s: Option<f64>,
+}
+
+/// The split of [`SpreadBench::wall_s`].
+#[derive(Clone, Copy, Debug, Serialize)]
+pub struct SpreadTimings {
+    /// Neighbour-list builds.
+    pub neighbour_builds_s: f64,
+    /// The force pass.
+    pub contact_forces_s: f64,
+    /// The rest of the integration.
+    pub integration_s: f64,
+    /// Sampling, freezing, removal and everything else.
+    pub measurements_and_rest_s: f64,
+}
+
+/// Times `ms` of the roller pass of `run` (which must have finished settling), or up to the
+/// end of the pass if that comes first.
+pub fn run_spread(
+    run: &mut crate::spread::SpreadRun,
+    ms: f64,
+    settle_wall_s: Option<f64>,
+    mut progress: impl FnMut(f64),
+) -> Result<SpreadBench, SimError> {
+    use crate::spread::Stage;
+    if !(ms.is_finite() && ms > 0.0) {
+        return Err(SimError::invalid(
+            "--ms",
+            format!("{ms} must be a positive number of ms"),
+        ));
+    }
+    let t_end = run.sim.time_s + ms * 1e-3;
+    let (steps0, es0, active0, sim_t0) = (run.steps, run.element_steps, run.active_element_steps, run.sim.time_s);
+    let timings0 = run.sim.timings;
+    let start = Instant::now();
+    while run.stage != Stage::Done && run.sim.time_s < t_end {
+        let left = ((t_end - run.sim.time_s) / run.sim.cfg.dt_s).ceil().max(1.0) as u64;
+        run.advance(left.min(2000))?;
+        progress((run.sim.time_s - sim_t0) / (ms * 1e-3));
+    }
+    let wall_s = start.elapsed().as_secs_f64();
+    let t = run.sim.timings;
+    let (rb, fo, it) = (
+        t.rebuild_s - timings0.rebuild_s,
+        t.forces_s - timings0.forces_s,
+        t.integrate_s - timings0.integrate_s,
+    );
+    let n = run.sim.elements().len();
+    let simulated_ms = (run.sim.time_s - sim_t0) * 1e3;
+    Ok(SpreadBench {
+        elements: n,
+        steps: run.steps - steps0,
+        threads: run.sim.threads(),
+        threads_used: run.sim.active_threads(),
+        wall_s,
+        simulated_ms,
+        sim_ms_per_wall_s: simulated_ms / wall_s.max(1e-12),
+        element_steps_per_s: (run.active_element_steps - active0) / wall_s.max(1e-12),
+        all_element_steps_per_s: (run.element_steps - es0) / wall_s.max(1e-12),
+        contacts_per_element: 2.0 * run.sim.contact_count() as f64 / n.max(1) as f64,
+        dt_s: run.sim.cfg.dt_s,
+        timings: SpreadTimings {
+            neighbour_builds_s: rb,
+            contact_forces_s: fo,
+            integration_s: it,
+            measurements_and_rest_s: (wall_s - rb - fo - it).max(0.0),
+        },
+        settle_wall_s,
+    })
+}

@@ -39,6 +39,70 @@ fn bench_settle_json_has_the_contract_keys() {
     assert_eq!(v["threads"], 1);
 }
 
+/// `bench spread --json` (INTERFACE.md keys) on a scene small enough to settle in a second:
+/// the pass is timed and its figures are consistent.
+#[test]
+fn bench_spread_json_has_the_contract_keys() {
+    let mut c = bin();
+    c.args([
+        "bench",
+        "spread",
+        "--preset",
+        "quick",
+        "--ms",
+        "2",
+        "--threads",
+        "1",
+        "--json",
+    ]);
+    for s in [
+        "powder.fibres=false",
+        "powder.pa12_mass_fraction=1",
+        "domain.length_mm=0.4",
+        "domain.bed_margin_mm=0.05",
+        "powder.pile_length_mm=0.25",
+        "powder.settle_max_time_ms=4",
+    ] {
+        c.args(["--set", s]);
+    }
+    let out = c.output().expect("runs");
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).expect("json");
+    for k in [
+        "elements",
+        "steps",
+        "threads",
+        "wall_s",
+        "simulated_ms",
+        "sim_ms_per_wall_s",
+        "element_steps_per_s",
+        "contacts_per_element",
+        "timings",
+    ] {
+        assert!(v.get(k).is_some(), "missing {k}");
+    }
+    let f = |k: &str| v[k].as_f64().expect("number");
+    assert!((f("simulated_ms") - 2.0).abs() < 0.01, "{v}");
+    assert!((f("sim_ms_per_wall_s") - f("simulated_ms") / f("wall_s")).abs() <= 1e-9 * f("sim_ms_per_wall_s"));
+    let t = &v["timings"];
+    let parts: f64 = [
+        "neighbour_builds_s",
+        "contact_forces_s",
+        "integration_s",
+        "measurements_and_rest_s",
+    ]
+    .iter()
+    .map(|k| t[*k].as_f64().expect("number"))
+    .sum();
+    assert!((parts - f("wall_s")).abs() <= 1e-6 * f("wall_s").max(1e-3), "{v}");
+    let bad = bin()
+        .args(["bench", "spread", "--preset", "quick", "--ms", "0"])
+        .output()
+        .expect("runs");
+    assert_eq!(bad.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&bad.stderr).contains("--ms"));
+}
+
 #[test]
 fn bad_flags_exit_2_with_a_message_naming_them() {
     for (args, needle) in [

@@ -227,6 +227,56 @@ fn a_two_by_two_sweep_shares_piles_resumes_and_refuses_a_changed_definition() {
     let _ = std::fs::remove_dir_all(&work);
 }
 
+/// A case whose run fails (here: the overlap watchdog set far below any real overlap) is
+/// recorded as `.failed` and the sweep goes on; it exits 1 naming it, the tables leave it
+/// out, and a re-run skips it.
+#[test]
+fn a_failed_case_is_recorded_and_the_sweep_goes_on() {
+    let work = tmp("fail");
+    std::fs::create_dir_all(&work).expect("dir");
+    let file = work.join("watchdog.toml");
+    std::fs::write(&file, "[axes]\n\"physics.max_overlap_fraction\" = [1.0, 0.0001]\n").expect("write");
+    let out_dir = work.join("out");
+    let run = || {
+        let mut c = bin();
+        c.args([
+            "sweep",
+            file.to_str().expect("utf-8"),
+            "--preset",
+            "quick",
+            "--seeds",
+            "1",
+            "--workers",
+            "1",
+        ]);
+        for s in TINY {
+            c.args(["--set", s]);
+        }
+        c.arg("--out").arg(&out_dir).output().expect("runs")
+    };
+    let out = run();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(1), "{err}");
+    assert!(
+        err.contains("FAILED") && err.contains("max_overlap_fraction-0.0001"),
+        "{err}"
+    );
+    let failed = out_dir
+        .join("cases")
+        .join("max_overlap_fraction-0.0001")
+        .join("seed_1.failed");
+    assert!(failed.exists(), "{err}");
+    let cases = std::fs::read_to_string(out_dir.join("cases.csv")).expect("cases.csv");
+    assert_eq!(cases.lines().count(), 2, "{cases}");
+    let claims = std::fs::read_to_string(out_dir.join("claims.md")).expect("claims.md");
+    assert!(claims.contains("runs that failed"), "{claims}");
+    let again = run();
+    let err = String::from_utf8_lossy(&again.stderr);
+    assert_eq!(again.status.code(), Some(1), "{err}");
+    assert!(err.contains("(before; delete"), "{err}");
+    let _ = std::fs::remove_dir_all(&work);
+}
+
 #[test]
 fn bad_sweep_input_exits_2_naming_it() {
     let work = tmp("bad");

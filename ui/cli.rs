@@ -179,6 +179,30 @@ enum Command {
 
 #[derive(Subcommand, Debug)]
 enum BenchCase {
+    /// The roller pass itself: T ms of simulated spreading from a settled pile.
+    Spread {
+        /// Scene file (TOML).
+        scene: Option<PathBuf>,
+        /// A built-in scene instead of a file (default: quick).
+        #[arg(long)]
+        preset: Option<String>,
+        /// Start from this settled pile (else the scene's powder is generated and settled
+        /// first, untimed but reported).
+        #[arg(long)]
+        from_state: Option<PathBuf>,
+        /// Simulated milliseconds of the pass to time.
+        #[arg(long)]
+        ms: f64,
+        /// Threads of the simulation pool (default: all cores).
+        #[arg(long)]
+        threads: Option<usize>,
+        /// Override a scene field, as for `run`.
+        #[arg(long = "set", value_name = "KEY=VALUE")]
+        sets: Vec<String>,
+        /// Print JSON.
+        #[arg(long)]
+        json: bool,
+    },
     /// N PA12 spheres settling in a periodic box (issue #2's case).
     Settle {
         /// Number of spheres.
@@ -753,6 +777,67 @@ fn dispatch(cli: Cli) -> Result<i32> {
         },
         Some(Command::Bench {
             case:
+                BenchCase::Spread {
+                    scene,
+                    preset,
+                    from_state,
+                    ms,
+                    threads,
+                    sets,
+                    json,
+                },
+        }) => {
+            let preset = if scene.is_none() && preset.is_none() {
+                Some("quick".to_string())
+            } else {
+                preset
+            };
+            if !(ms.is_finite() && ms > 0.0) {
+                return Err(SimError::invalid("--ms", format!("{ms} must be a positive number of ms")).into());
+            }
+            let scene = load_scene(scene.as_deref(), preset.as_deref(), &sets)?;
+            let threads = default_threads(threads)?;
+            let (mut run, settle_wall_s) = match from_state.as_deref() {
+                Some(p) => (SpreadRun::from_state(scene, PileState::load(p)?, threads)?, None),
+                None => {
+                    let t = std::time::Instant::now();
+                    let mut run = SpreadRun::generate(scene, threads)?;
+                    while run.stage == Stage::Settling {
+                        run.advance(2000)?;
+                    }
+                    (run, Some(t.elapsed().as_secs_f64()))
+                }
+            };
+            let tty = std::io::stderr().is_terminal();
+            let r = spreadscope::bench::run_spread(&mut run, ms, settle_wall_s, |f| {
+                if tty {
+                    eprint!("\rspread {:.0} %", 100.0 * f.min(1.0));
+                }
+            })?;
+            if tty {
+                eprintln!();
+            }
+            if json {
+                println!("{}", serde_json::to_string_pretty(&r)?);
+            } else {
+                let t = r.timings;
+                println!(
+                    "elements {}  steps {}  threads {} (used {})  wall {:.3} s  simulated {:.3} ms  {:.4} sim ms per wall s  {:.3e} integrated element-steps/s ({:.3e} all)  contacts/element {:.3}  dt {:.3e} s",
+                    r.elements, r.steps, r.threads, r.threads_used, r.wall_s, r.simulated_ms, r.sim_ms_per_wall_s, r.element_steps_per_s, r.all_element_steps_per_s, r.contacts_per_element, r.dt_s
+                );
+                println!(
+                    "time: neighbour builds {:.3} s, contact forces {:.3} s, integration {:.3} s, measurements and rest {:.3} s{}",
+                    t.neighbour_builds_s,
+                    t.contact_forces_s,
+                    t.integration_s,
+                    t.measurements_and_rest_s,
+                    settle_wall_s.map(|s| format!("; settling the pile took {s:.1} s (untimed)")).unwrap_or_default()
+                );
+            }
+            Ok(0)
+        }
+        Some(Command::Bench {
+            case:
                 BenchCase::Settle {
                     n,
                     steps,
@@ -901,6 +986,21 @@ fn sweep_cmd(
                 eprintln!("{line}");
             }
         }
+        Event::Failed {
+            case,
+            seed,
+            message,
+            done,
+            total,
+        } => {
+            bar.set_position(done as u64);
+            let line = format!("[{done}/{total}] {case} seed {}: FAILED: {message}", seed + 1);
+            if tty {
+                bar.println(line);
+            } else {
+                eprintln!("{line}");
+            }
+        }
         Event::Case {
             case,
             seed,
@@ -927,7 +1027,8 @@ fn sweep_cmd(
             }
         }
     };
-    let ran = run_sweep(&def, &opts, &report)?;
+    let outcome = run_sweep(&def, &opts, &report)?;
+    let ran = outcome.ran;
     bar.finish_and_clear();
     let runtime = start.elapsed().as_secs_f64();
     let cmdline: Vec<String> = std::env::args().collect();
@@ -955,13 +1056,29 @@ fn sweep_cmd(
             header += &format!("  - {s}\n");
         }
     }
+    if !outcome.failed.is_empty() {
+        header += "- runs that failed (left out of every comparison of their seed):\n";
+        for (case, k) in &outcome.failed {
+            header += &format!("  - {case}, seed {}\n", k + 1);
+        }
+    }
     let written = write_results(&def, out, &header)?;
     for p in &written {
         println!("wrote {}", p.display());
     }
     let finished = spreadscope::study::collect(&def, out)?.len();
-    if finished < total {
+    if finished + outcome.failed.len() < total {
         println!("{finished} of {total} cases finished; run the same command again to go on");
+    }
+    if !outcome.failed.is_empty() {
+        for (case, k) in &outcome.failed {
+            eprintln!("failed: {case} seed {} (see its .failed file)", k + 1);
+        }
+        eprintln!(
+            "{} of {total} cases failed; the tables and claims leave them out",
+            outcome.failed.len()
+        );
+        return Ok(1);
     }
     Ok(0)
 }

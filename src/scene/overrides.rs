@@ -29,6 +29,12 @@ fn set_unchecked(scene: &Scene, assignment: &str) -> Result<Scene, SimError> {
         .ok_or_else(|| SimError::invalid("--set", format!("`{assignment}` is not KEY=VALUE")))?;
     let key = key.trim();
     let raw = raw.trim();
+    if key.is_empty() || key.split('.').any(str::is_empty) {
+        return Err(SimError::invalid(
+            "--set",
+            format!("`{assignment}`: KEY must be a dotted scene path such as roller.speed_mm_s"),
+        ));
+    }
     let mut doc: toml::Value = toml::Value::try_from(scene).map_err(|e| SimError::invalid("--set", e.to_string()))?;
     let parts: Vec<&str> = key.split('.').collect();
     let mut node = &mut doc;

@@ -392,7 +392,7 @@ pub fn markdown(def: &SweepDef, runs: &[CaseRun], header: &str) -> String {
     let mut s = String::new();
     s += header;
     s += &format!(
-        "\nTest: two-sided paired t-test on the per-seed differences (shared piles), α = {ALPHA}; seeds needed: n = ((z₀.₉₇₅ + z₀.₈)·SD/|mean|)² (power 0.8). \"About the same\": mean ± 2 SE inside ±{SAME_MARGIN}.\n\n"
+        "\nTest: two-sided paired t-test on the per-seed differences (shared piles), α = {ALPHA}; seeds needed: n = ((z₀.₉₇₅ + z₀.₈)·SD/|mean|)² (power 0.8). \"About the same\": mean ± 2 SE inside ±{SAME_MARGIN}. Rows are tested one by one, without a correction for multiple comparisons: among k rows with no real difference, about {ALPHA}·k come out confirmed or refuted by chance, so a claim \"at every v\" is confirmed only when every row is.\n\n"
     );
     if claims.is_empty() {
         s += "No claim of SPEC §7 applies to these axes (the claims need roller.pattern with roller.speed_mm_s or roller.omega_rad_s).\n";

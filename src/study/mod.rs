@@ -348,6 +348,19 @@ pub enum Event {
         /// Cases in all.
         total: usize,
     },
+    /// A case's run failed (now, or in an earlier invocation).
+    Failed {
+        /// Directory name.
+        case: String,
+        /// Seed index, 0-based.
+        seed: usize,
+        /// The error.
+        message: String,
+        /// Cases done so far (run, skipped or failed).
+        done: usize,
+        /// Cases in all.
+        total: usize,
+    },
 }
 
 /// The path of seed `k`'s pile.
@@ -429,9 +442,13 @@ fn on_workers(workers: usize, n: usize, job: impl Fn(usize) -> Result<(), SimErr
     }
 }
 
-/// Makes (or finds) every seed's pile, then runs every case not yet done. Returns the
-/// number of cases run now.
-pub fn run_sweep(def: &SweepDef, opts: &SweepOptions, report: &(dyn Fn(Event) + Sync)) -> Result<usize, SimError> {
+/// Makes (or finds) every seed's pile, then runs every case not yet done. A case whose run
+/// fails (a numerical blow-up) is recorded as `<case>/seed_<k>.failed` and the rest go on.
+pub fn run_sweep(
+    def: &SweepDef,
+    opts: &SweepOptions,
+    report: &(dyn Fn(Event) + Sync),
+) -> Result<SweepOutcome, SimError> {
     claim_directory(def, &opts.out)?;
     let base = def.base_scene()?;
     std::fs::create_dir_all(opts.out.join("piles")).map_err(io(&opts.out))?;
@@ -472,10 +489,32 @@ pub fn run_sweep(def: &SweepDef, opts: &SweepOptions, report: &(dyn Fn(Event) + 
     let total = jobs.len();
     let done = AtomicUsize::new(0);
     let ran = AtomicUsize::new(0);
+    let failures: Mutex<Vec<(String, usize)>> = Mutex::new(Vec::new());
     on_workers(opts.workers, total, |j| {
         let (c, k) = jobs[j];
         let case = &cases[c];
         let dir = case_dir(&opts.out, case, k);
+        let failed_file = dir.with_extension("failed");
+        if failed_file.exists() {
+            let d = done.fetch_add(1, Ordering::Relaxed) + 1;
+            let message = std::fs::read_to_string(&failed_file).unwrap_or_default();
+            report(Event::Failed {
+                case: case.dir_name(),
+                seed: k,
+                message: format!(
+                    "{} (before; delete {} to run it again)",
+                    message.trim(),
+                    failed_file.display()
+                ),
+                done: d,
+                total,
+            });
+            failures
+                .lock()
+                .map_err(|_| SimError::invalid("sweep", "a worker panicked"))?
+                .push((case.dir_name(), k));
+            return Ok(());
+        }
         if dir.join("summary.json").exists() {
             let rho = read_summary(&dir).map(|s| s["packing_density"].as_f64().unwrap_or(f64::NAN))?;
             let d = done.fetch_add(1, Ordering::Relaxed) + 1;
@@ -506,7 +545,31 @@ pub fn run_sweep(def: &SweepDef, opts: &SweepOptions, report: &(dyn Fn(Event) + 
             Some(&pile_path(&opts.out, k)),
         )?;
         while run.stage != Stage::Done {
-            run.advance(2000)?;
+            match run.advance(2000) {
+                Ok(_) => {}
+                // A run that fails (a blow-up) is recorded and the sweep goes on: the case
+                // is left out of that seed's comparisons and the sweep exits 1 at the end.
+                Err(e @ SimError::Blowup { .. }) => {
+                    if let Some(parent) = dir.parent() {
+                        std::fs::create_dir_all(parent).map_err(io(parent))?;
+                    }
+                    write_atomic(&failed_file, format!("{e}\n").as_bytes())?;
+                    let d = done.fetch_add(1, Ordering::Relaxed) + 1;
+                    report(Event::Failed {
+                        case: case.dir_name(),
+                        seed: k,
+                        message: e.to_string(),
+                        done: d,
+                        total,
+                    });
+                    failures
+                        .lock()
+                        .map_err(|_| SimError::invalid("sweep", "a worker panicked"))?
+                        .push((case.dir_name(), k));
+                    return Ok(());
+                }
+                Err(e) => return Err(e),
+            }
         }
         let partial = dir.with_extension("partial");
         if partial.exists() {
@@ -530,7 +593,23 @@ pub fn run_sweep(def: &SweepDef, opts: &SweepOptions, report: &(dyn Fn(Event) + 
         });
         Ok(())
     })?;
-    Ok(ran.load(Ordering::Relaxed))
+    let mut failed = failures
+        .into_inner()
+        .map_err(|_| SimError::invalid("sweep", "a worker panicked"))?;
+    failed.sort();
+    Ok(SweepOutcome {
+        ran: ran.load(Ordering::Relaxed),
+        failed,
+    })
+}
+
+/// What [`run_sweep`] did.
+#[derive(Clone, Debug, Default)]
+pub struct SweepOutcome {
+    /// Cases run now.
+    pub ran: usize,
+    /// Cases whose run failed (now or before): (directory name, seed index).
+    pub failed: Vec<(String, usize)>,
 }
 
 /// A case's `summary.json`.
