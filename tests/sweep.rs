@@ -35,7 +35,7 @@ fn sweep_file(dir: &Path) -> PathBuf {
     f
 }
 
-fn sweep(file: &Path, out: &Path, extra: &[&str]) -> std::process::Output {
+fn sweep_seeds(file: &Path, out: &Path, seeds: &str, extra: &[&str]) -> std::process::Output {
     let mut c = bin();
     c.args([
         "sweep",
@@ -43,7 +43,7 @@ fn sweep(file: &Path, out: &Path, extra: &[&str]) -> std::process::Output {
         "--preset",
         "quick",
         "--seeds",
-        "2",
+        seeds,
         "--workers",
         "1",
     ]);
@@ -53,6 +53,10 @@ fn sweep(file: &Path, out: &Path, extra: &[&str]) -> std::process::Output {
     c.args(["--out", out.to_str().expect("utf-8")]);
     c.args(extra);
     c.output().expect("runs")
+}
+
+fn sweep(file: &Path, out: &Path, extra: &[&str]) -> std::process::Output {
+    sweep_seeds(file, out, "2", extra)
 }
 
 /// cases.csv without the wall-clock columns (they differ run to run).
@@ -207,20 +211,7 @@ fn a_two_by_two_sweep_shares_piles_resumes_and_refuses_a_changed_definition() {
     assert_eq!(without_wall_clock(&resumed), without_wall_clock(&cases));
 
     // A changed definition into the same directory: refused, naming what changed.
-    let out = bin()
-        .args([
-            "sweep",
-            file.to_str().expect("utf-8"),
-            "--preset",
-            "quick",
-            "--seeds",
-            "3",
-            "--out",
-        ])
-        .arg(&part)
-        .args(TINY.iter().flat_map(|s| ["--set", s]))
-        .output()
-        .expect("runs");
+    let out = sweep_seeds(&file, &part, "3", &[]);
     let err = String::from_utf8_lossy(&out.stderr);
     assert_eq!(out.status.code(), Some(2), "{err}");
     assert!(err.contains("--seeds was 2, now 3"), "{err}");
@@ -237,23 +228,7 @@ fn a_failed_case_is_recorded_and_the_sweep_goes_on() {
     let file = work.join("watchdog.toml");
     std::fs::write(&file, "[axes]\n\"physics.max_overlap_fraction\" = [1.0, 0.0001]\n").expect("write");
     let out_dir = work.join("out");
-    let run = || {
-        let mut c = bin();
-        c.args([
-            "sweep",
-            file.to_str().expect("utf-8"),
-            "--preset",
-            "quick",
-            "--seeds",
-            "1",
-            "--workers",
-            "1",
-        ]);
-        for s in TINY {
-            c.args(["--set", s]);
-        }
-        c.arg("--out").arg(&out_dir).output().expect("runs")
-    };
+    let run = || sweep_seeds(&file, &out_dir, "1", &[]);
     let out = run();
     let err = String::from_utf8_lossy(&out.stderr);
     assert_eq!(out.status.code(), Some(1), "{err}");

@@ -973,19 +973,20 @@ fn sweep_cmd(
         opts.threads_per_worker,
         out.display()
     );
-    let report = |e: Event| match e {
-        Event::Pile { seed, made, wall_s } => {
-            let line = if made {
-                format!("pile of seed {} settled in {wall_s:.1} s", seed + 1)
-            } else {
-                format!("pile of seed {} found", seed + 1)
-            };
-            if tty {
-                bar.println(line);
-            } else {
-                eprintln!("{line}");
-            }
+    // A line above the bar on a terminal, else on stderr.
+    let say = |line: String| {
+        if tty {
+            bar.println(line);
+        } else {
+            eprintln!("{line}");
         }
+    };
+    let report = |e: Event| match e {
+        Event::Pile { seed, made, wall_s } => say(if made {
+            format!("pile of seed {} settled in {wall_s:.1} s", seed + 1)
+        } else {
+            format!("pile of seed {} found", seed + 1)
+        }),
         Event::Failed {
             case,
             seed,
@@ -994,12 +995,7 @@ fn sweep_cmd(
             total,
         } => {
             bar.set_position(done as u64);
-            let line = format!("[{done}/{total}] {case} seed {}: FAILED: {message}", seed + 1);
-            if tty {
-                bar.println(line);
-            } else {
-                eprintln!("{line}");
-            }
+            say(format!("[{done}/{total}] {case} seed {}: FAILED: {message}", seed + 1));
         }
         Event::Case {
             case,

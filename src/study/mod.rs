@@ -490,30 +490,38 @@ pub fn run_sweep(
     let done = AtomicUsize::new(0);
     let ran = AtomicUsize::new(0);
     let failures: Mutex<Vec<(String, usize)>> = Mutex::new(Vec::new());
+    // A failed case: counted, reported and listed.
+    let failed = |case: &Case, k: usize, message: String| -> Result<(), SimError> {
+        let d = done.fetch_add(1, Ordering::Relaxed) + 1;
+        report(Event::Failed {
+            case: case.dir_name(),
+            seed: k,
+            message,
+            done: d,
+            total,
+        });
+        failures
+            .lock()
+            .map_err(|_| SimError::invalid("sweep", "a worker panicked"))?
+            .push((case.dir_name(), k));
+        Ok(())
+    };
     on_workers(opts.workers, total, |j| {
         let (c, k) = jobs[j];
         let case = &cases[c];
         let dir = case_dir(&opts.out, case, k);
         let failed_file = dir.with_extension("failed");
         if failed_file.exists() {
-            let d = done.fetch_add(1, Ordering::Relaxed) + 1;
             let message = std::fs::read_to_string(&failed_file).unwrap_or_default();
-            report(Event::Failed {
-                case: case.dir_name(),
-                seed: k,
-                message: format!(
+            return failed(
+                case,
+                k,
+                format!(
                     "{} (before; delete {} to run it again)",
                     message.trim(),
                     failed_file.display()
                 ),
-                done: d,
-                total,
-            });
-            failures
-                .lock()
-                .map_err(|_| SimError::invalid("sweep", "a worker panicked"))?
-                .push((case.dir_name(), k));
-            return Ok(());
+            );
         }
         if dir.join("summary.json").exists() {
             let rho = read_summary(&dir).map(|s| s["packing_density"].as_f64().unwrap_or(f64::NAN))?;
@@ -554,19 +562,7 @@ pub fn run_sweep(
                         std::fs::create_dir_all(parent).map_err(io(parent))?;
                     }
                     write_atomic(&failed_file, format!("{e}\n").as_bytes())?;
-                    let d = done.fetch_add(1, Ordering::Relaxed) + 1;
-                    report(Event::Failed {
-                        case: case.dir_name(),
-                        seed: k,
-                        message: e.to_string(),
-                        done: d,
-                        total,
-                    });
-                    failures
-                        .lock()
-                        .map_err(|_| SimError::invalid("sweep", "a worker panicked"))?
-                        .push((case.dir_name(), k));
-                    return Ok(());
+                    return failed(case, k, e.to_string());
                 }
                 Err(e) => return Err(e),
             }
