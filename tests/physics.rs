@@ -66,6 +66,16 @@ fn sliding_sphere_rolls_on_at_five_sevenths() {
 }
 
 #[test]
+fn cohesive_sphere_slides_at_the_elastic_coulomb_limit() {
+    case("sliding-cohesive");
+}
+
+#[test]
+fn fibre_tipping_under_gravity_matches_converged_and_closed_form() {
+    case("fibre-tipping");
+}
+
+#[test]
 fn elastic_gas_conserves_energy() {
     case("energy");
 }
@@ -82,7 +92,7 @@ fn the_suite_lists_every_case_once() {
     sorted.sort_unstable();
     sorted.dedup();
     assert_eq!(sorted.len(), names.len());
-    assert_eq!(names.len(), 18);
+    assert_eq!(names.len(), 20);
 }
 
 #[test]
