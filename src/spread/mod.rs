@@ -489,11 +489,7 @@ impl SpreadRun {
     }
 
     /// Removes the bodies that left the domain in x and counts them. A removal leaves the
-    /// neighbour lists stale until the next step rebuilds them; they are rebuilt here
-    /// instead (`prepare` mid-run rebuilds the lists and computes no forces), so that the
-    /// sample taken now sees the contacts: before, every sample at a removal counted none.
-    /// Where a freeze change follows in the same sample the lists are built once more at
-    /// the next step, so runs differ from earlier builds in the last bits from there on.
+    /// neighbour lists stale until the next step rebuilds them (see [`SpreadRun::sample`]).
     fn remove_escaped(&mut self) -> Result<(), SimError> {
         let r = self
             .sim
@@ -502,9 +498,6 @@ impl SpreadRun {
         self.removed.fibres += r.fibres;
         self.removed.mass_kg += r.mass_kg;
         self.removed.rear_mass_kg += r.rear_mass_kg;
-        if r.spheres + r.fibres > 0 {
-            self.sim.prepare()?;
-        }
         Ok(())
     }
 
@@ -594,10 +587,18 @@ impl SpreadRun {
             self.update_freezing(xr);
         }
         self.samples += 1;
+        let last = xr >= self.layout.bed_x1_m;
+        if (self.samples % 10 == 1 || last) && !self.sim.lists_current() {
+            // A removal left the lists stale, and a row counts contacts: before, every row
+            // at a removal read 0 contacts and 0 coordination. `prepare` mid-run rebuilds
+            // the lists (no forces) as the next step would have, at the same state, so the
+            // run is unchanged.
+            self.sim.prepare()?;
+        }
         if self.samples % 10 == 1 {
             self.record_row(&bodies, xr);
         }
-        if xr >= self.layout.bed_x1_m {
+        if last {
             self.record_row(&bodies, xr);
             self.stage = Stage::Done;
         }
