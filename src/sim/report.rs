@@ -138,8 +138,10 @@ impl Simulation {
         }
     }
 
-    /// The contacts in the neighbour list.
-    fn listed_contact_records(&self) -> Vec<ContactRecord> {
+    /// The contacts in the neighbour list: every contact the step evaluates (at least one
+    /// element not frozen), without the frozen–frozen ones [`Simulation::contact_records`]
+    /// adds by a search of its own. Empty while the lists are stale.
+    pub fn listed_contact_records(&self) -> Vec<ContactRecord> {
         let e = &self.elements;
         let shifts = self.space().shift_table();
         let nl = &self.nl;

@@ -696,7 +696,10 @@ impl SpreadRun {
             .filter(|&i| e.frozen[i] && e.body[i] == NO_BODY && !sphere_out(i))
             .collect();
         let mut wake_f: Vec<usize> = (0..f.len()).filter(|&b| f.frozen[b] && !fibre_out(b)).collect();
-        for c in self.sim.contact_records() {
+        // Only a contact with a moving element can wake: the list's contacts, not the
+        // frozen–frozen ones (a search over every frozen element, 34 % of `bench spread`'s
+        // wall time on `quick` when it ran at every sample).
+        for c in self.sim.listed_contact_records() {
             let (i, j) = c.elements;
             for (p, q) in [(i, j), (j, i)] {
                 if e.frozen[p]
