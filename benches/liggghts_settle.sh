@@ -4,6 +4,11 @@
 # torque rolling friction, cohesion off), and prints element-steps/s of both.
 # Usage: benches/liggghts_settle.sh N STEPS [THREADS]   (from the repository root, after
 # `cargo build --release`; `apt-get install liggghts` first).
+#
+# It also compares the state both codes end in: particle–particle contacts per element
+# (2 × contacts / N; LIGGGHTS' compute contact/atom, summed) and the centre-of-mass height,
+# and exits 1 when either differs by more than BOUND (default 0.05, i.e. 5 %). The
+# comparison means something once the bed is dense: `benches/liggghts_settle.sh 5000 60000`.
 set -euo pipefail
 n=${1:-20000}; steps=${2:-2000}; threads=${3:-1}
 bin=target/release/spreadscope
@@ -32,7 +37,11 @@ fix gravi all gravity 9.81 vector 0.0 0.0 -1.0
 fix zwall all wall/gran model hertz tangential history rolling_friction cdt primitive type 1 zplane 0.0
 fix integr all nve/sphere
 velocity all set 0 0 -0.2
-thermo 100000
+compute cc all contact/atom
+compute csum all reduce sum c_cc
+compute com all com
+thermo_style custom step atoms c_csum c_com[3]
+thermo $steps
 run $steps
 IN
 procs=$threads
@@ -42,11 +51,26 @@ else
   (cd "$d" && liggghts -in in.settle -log log.lammps > out.txt 2>&1)
 fi
 loop=$(grep "Loop time" "$d/out.txt" | tail -1)
-python3 - "$d/spreadscope.json" "$loop" "$n" "$steps" <<'PY'
+# The thermo row of the last step: step, atoms, Σ contacts per atom, centre-of-mass z.
+last=$(awk -v s="$steps" '$1 == s && NF == 4 {row = $0} END {print row}' "$d/out.txt")
+status=0
+python3 - "$d/spreadscope.json" "$loop" "$n" "$steps" "$last" "${BOUND:-0.05}" <<'PY' || status=$?
 import json, sys
 s = json.load(open(sys.argv[1])); loop = sys.argv[2].split()
 t = float(loop[3]); n = int(sys.argv[3]); steps = int(sys.argv[4])
 lig = n * steps / t
 print(f"N={n} steps={steps} threads/procs={s['threads']}: spreadscope {s['element_steps_per_s']:.3e} element-steps/s, LIGGGHTS {lig:.3e} element-steps/s, ratio {s['element_steps_per_s']/lig:.2f}")
+row, bound = sys.argv[5].split(), float(sys.argv[6])
+if len(row) != 4:
+    sys.exit(f"no thermo row for step {steps} in LIGGGHTS' output")
+z_lig, c_lig = float(row[3]), float(row[2]) / n
+z_us, c_us = s['centre_of_mass_z_m'], s['contacts_per_element']
+bad = False
+for name, us, them in [("contacts per element", c_us, c_lig), ("centre-of-mass z (m)", z_us, z_lig)]:
+    rel = (us - them) / them if them else float('inf')
+    bad |= not abs(rel) <= bound
+    print(f"{name}: spreadscope {us:.4g}, LIGGGHTS {them:.4g}, difference {100 * rel:+.2f} % (bound {100 * bound:.0f} %)")
+sys.exit(1 if bad else 0)
 PY
 [ -n "${KEEP:-}" ] && echo "kept $d" || rm -rf "$d"
+exit $status

@@ -343,6 +343,11 @@ pub struct SpreadTimings {
     pub integration_s: f64,
     /// Sampling, freezing, removal and everything else.
     pub measurements_and_rest_s: f64,
+    /// Of `measurements_and_rest_s`, the measurements alone: the watchdog, sampling,
+    /// freezing, removal (the rest is the step's own untimed work and the loop).
+    pub measurements_s: f64,
+    /// `measurements_s` / wall time.
+    pub measurements_fraction: f64,
 }
 
 /// Times `ms` of the roller pass of `run` (which must have finished settling), or up to the
@@ -363,6 +368,7 @@ pub fn run_spread(
     let t_end = run.sim.time_s + ms * 1e-3;
     let (steps0, es0, active0, sim_t0) = (run.steps, run.element_steps, run.active_element_steps, run.sim.time_s);
     let timings0 = run.sim.timings;
+    let measure0 = run.measure_s;
     let start = Instant::now();
     while run.stage != Stage::Done && run.sim.time_s < t_end {
         let left = ((t_end - run.sim.time_s) / run.sim.cfg.dt_s).ceil().max(1.0) as u64;
@@ -395,6 +401,8 @@ pub fn run_spread(
             contact_forces_s: fo,
             integration_s: it,
             measurements_and_rest_s: (wall_s - rb - fo - it).max(0.0),
+            measurements_s: run.measure_s - measure0,
+            measurements_fraction: (run.measure_s - measure0) / wall_s.max(1e-12),
         },
         settle_wall_s,
     })

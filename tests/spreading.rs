@@ -39,7 +39,7 @@ fn mass_bookkeeping_for_each_pattern() {
     let pile = base.pile.clone().expect("pile captured at the end of settling");
     for pattern in ["forward", "counter", "none"] {
         let mut scene = small_quick();
-        scene.roller.pattern = pattern.into();
+        scene.roller.pattern = spreadscope::scene::Pattern::parse(pattern).expect("pattern");
         if pattern == "none" {
             scene.roller.omega_rad_s = 0.0;
         }
@@ -510,7 +510,7 @@ fn active_region_agrees_and_does_less_work() {
 #[test]
 fn rough_substrate_layer_is_fixed_and_supports_the_powder() {
     let mut scene = small_quick();
-    scene.substrate.kind = "particles".into();
+    scene.substrate.kind = spreadscope::scene::SubstrateKind::Particles;
     let mut run = SpreadRun::generate(scene, 2).expect("generate");
     let fixed: Vec<(u32, DVec3)> = {
         let e = &run.sim.elements();

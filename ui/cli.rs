@@ -826,11 +826,13 @@ fn dispatch(cli: Cli) -> Result<i32> {
                     r.elements, r.steps, r.threads, r.threads_used, r.wall_s, r.simulated_ms, r.sim_ms_per_wall_s, r.element_steps_per_s, r.all_element_steps_per_s, r.contacts_per_element, r.dt_s
                 );
                 println!(
-                    "time: neighbour builds {:.3} s, contact forces {:.3} s, integration {:.3} s, measurements and rest {:.3} s{}",
+                    "time: neighbour builds {:.3} s, contact forces {:.3} s, integration {:.3} s, measurements and rest {:.3} s (measurements {:.3} s, {:.1} % of the wall time){}",
                     t.neighbour_builds_s,
                     t.contact_forces_s,
                     t.integration_s,
                     t.measurements_and_rest_s,
+                    t.measurements_s,
+                    100.0 * t.measurements_fraction,
                     settle_wall_s.map(|s| format!("; settling the pile took {s:.1} s (untimed)")).unwrap_or_default()
                 );
             }

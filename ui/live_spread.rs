@@ -76,7 +76,7 @@ impl LiveSim for LiveSpread {
 
     fn apply(&mut self, cmd: &SimCommand) -> Result<(), String> {
         let r = &self.run.scene.roller;
-        let mut pattern = ScenePattern::parse(&r.pattern).map_err(|e| e.to_string())?;
+        let mut pattern = r.pattern;
         let (mut speed, mut magnitude) = (r.speed_mm_s, r.omega_rad_s);
         match cmd {
             SimCommand::SetSpeedMmS(v) => speed = *v,

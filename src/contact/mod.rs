@@ -96,6 +96,18 @@ pub struct ContactOutput {
     pub damping: f64,
 }
 
+/// Whether [`resolve`] finds the pair in contact, without evaluating any law: δ > 0
+/// without cohesion; with it, δ ≥ 0 or a bonded contact (`bonded`: the history's flag)
+/// short of the pull-off distance δ_c. For measurements that count contacts.
+#[inline]
+pub fn touching(overlap: f64, r_eff: f64, p: &PairParams, model: ContactModel, bonded: bool) -> bool {
+    if model.cohesion && p.work_of_adhesion > 0.0 {
+        overlap >= 0.0 || (bonded && overlap >= cohesion::critical_overlap(r_eff, p.e_star, p.work_of_adhesion))
+    } else {
+        overlap > 0.0
+    }
+}
+
 /// Applies every law to one contact. Returns `None` (and clears `hist`) when the pair is
 /// not in contact: δ ≤ 0 without cohesion, or beyond δ_c / never touched with cohesion.
 #[inline]
@@ -180,4 +192,51 @@ pub fn resolve(
         normal: f_n,
         damping: c_n.max(c_t),
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// `touching` is `resolve`'s test of contact: the same answer for overlaps on both
+    /// sides of 0 and of the pull-off distance, bonded or not, with and without cohesion.
+    #[test]
+    fn touching_agrees_with_resolve() {
+        let r_eff = 1e-5;
+        for work in [0.0, 0.38e-3] {
+            let p = PairParams {
+                e_star: 1.4e7,
+                g_star: 5e6,
+                beta: -0.2,
+                friction: 0.3,
+                rolling_friction: 0.01,
+                work_of_adhesion: work,
+            };
+            let dc = if work > 0.0 { cohesion::critical_overlap(r_eff, p.e_star, work) } else { -1e-8 };
+            for cohesion in [false, true] {
+                let model = ContactModel { cohesion, rolling: true, clip_normal: false };
+                for overlap in [1e-7, 1e-12, 0.0, -1e-12, 0.5 * dc, dc * (1.0 - 1e-9), dc * (1.0 + 1e-9), 2.0 * dc] {
+                    for bonded in [false, true] {
+                        let input = ContactInput {
+                            normal: DVec3::Z,
+                            overlap,
+                            r_eff,
+                            m_eff: 1e-12,
+                            v_rel: DVec3::new(1e-3, 0.0, -1e-3),
+                            v_rel_half: DVec3::new(1e-3, 0.0, -1e-3),
+                            omega_rel: DVec3::ZERO,
+                            inv_inertia_sum: 1e18,
+                        };
+                        let mut h = ContactHistory { bonded, ..Default::default() };
+                        let want = resolve(&input, &p, model, 1e-8, &mut h).is_some();
+                        assert_eq!(
+                            touching(overlap, r_eff, &p, model, bonded),
+                            want,
+                            "W {work}, cohesion {cohesion}, δ {overlap:e}, bonded {bonded}"
+                        );
+                    }
+                }
+            }
+        }
+    }
 }

@@ -92,9 +92,9 @@ pub struct Physics {
     pub stiffness_scale: f64,
     /// How W follows the stiffness scale: `E` (W / scale, as the paper) or `E^2/5` (keeps the
     /// JKR separation energy).
-    pub work_rule: String,
+    pub work_rule: WorkRule,
     /// `table` (W = the table's value) or `2gamma` (W = twice it).
-    pub work_of_adhesion: String,
+    pub work_of_adhesion: WorkOfAdhesion,
     /// Cap on each species' real Young's modulus (GPa); 0 = no cap. E.g. 2.3 sets E_CF = E_PA12.
     pub modulus_cap_gpa: f64,
     /// Δt as a fraction of the Rayleigh step (≤ 1; above 0.4 is warned about).
@@ -180,7 +180,7 @@ pub struct Domain {
 #[serde(deny_unknown_fields)]
 pub struct RollerSpec {
     /// `forward`, `counter` or `none`.
-    pub pattern: String,
+    pub pattern: Pattern,
     /// Translation speed v (mm/s).
     pub speed_mm_s: f64,
     /// |ω| (rad/s); the pattern gives the sense.
@@ -198,7 +198,7 @@ pub struct RollerSpec {
 #[serde(deny_unknown_fields)]
 pub struct Substrate {
     /// `plane` (flat plate) or `particles` (a frozen layer of PA12 spheres on the plane).
-    pub kind: String,
+    pub kind: SubstrateKind,
     /// Friction with particles = factor × the species' μ_s.
     pub friction_factor: f64,
     /// Work of adhesion with particles, real (mJ/m²); 0 = none.
@@ -264,8 +264,66 @@ pub struct Layout {
     pub roller_x0_m: f64,
 }
 
-/// Roller rotation pattern (SPEC §1).
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+/// How W follows the stiffness scale (SPEC §2). A scene file names it `E` or `E^2/5`;
+/// anything else is refused by the parser with the allowed values.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub enum WorkRule {
+    /// W / scale, as the paper.
+    #[serde(rename = "E")]
+    E,
+    /// W · scale^{−2/5}: keeps the JKR separation energy.
+    #[serde(rename = "E^2/5")]
+    E25,
+}
+
+/// Which W a pair's surface energies give (SPEC §2): `table` or `2gamma`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub enum WorkOfAdhesion {
+    /// W = the table's value.
+    #[serde(rename = "table")]
+    Table,
+    /// W = twice it (2γ).
+    #[serde(rename = "2gamma")]
+    TwoGamma,
+}
+
+/// The substrate (SPEC §6): `plane` or `particles`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum SubstrateKind {
+    /// A flat plate.
+    Plane,
+    /// A frozen layer of PA12 spheres on the plate.
+    Particles,
+}
+
+/// The name a scene file uses, for output and messages.
+macro_rules! scene_names {
+    ($($t:ty { $($v:path => $n:literal),+ })+) => {$(
+        impl $t {
+            /// The name used in scene files.
+            pub fn name(self) -> &'static str {
+                match self { $($v => $n),+ }
+            }
+        }
+        impl std::fmt::Display for $t {
+            fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+                f.write_str(self.name())
+            }
+        }
+    )+};
+}
+
+scene_names! {
+    WorkRule { WorkRule::E => "E", WorkRule::E25 => "E^2/5" }
+    WorkOfAdhesion { WorkOfAdhesion::Table => "table", WorkOfAdhesion::TwoGamma => "2gamma" }
+    SubstrateKind { SubstrateKind::Plane => "plane", SubstrateKind::Particles => "particles" }
+    Pattern { Pattern::Forward => "forward", Pattern::Counter => "counter", Pattern::None => "none" }
+}
+
+/// Roller rotation pattern (SPEC §1): `forward`, `counter` or `none` in a scene file.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
 pub enum Pattern {
     /// ω_y > 0: the bottom surface moves against the travel direction.
     Forward,
@@ -289,14 +347,6 @@ impl Pattern {
         }
     }
 
-    /// The name used in scene files.
-    pub fn name(self) -> &'static str {
-        match self {
-            Pattern::Forward => "forward",
-            Pattern::Counter => "counter",
-            Pattern::None => "none",
-        }
-    }
 
     /// Signed ω_y for |ω|.
     pub fn omega_y(self, magnitude: f64) -> f64 {
@@ -415,18 +465,6 @@ impl Scene {
         )?;
         let p = &self.physics;
         check_range("physics.stiffness_scale", p.stiffness_scale, 1.0, 1e6, "")?;
-        if p.work_rule != "E" && p.work_rule != "E^2/5" {
-            return Err(SimError::invalid(
-                "physics.work_rule",
-                format!("`{}` is not one of E, E^2/5", p.work_rule),
-            ));
-        }
-        if p.work_of_adhesion != "table" && p.work_of_adhesion != "2gamma" {
-            return Err(SimError::invalid(
-                "physics.work_of_adhesion",
-                format!("`{}` is not one of table, 2gamma", p.work_of_adhesion),
-            ));
-        }
         check_range("physics.modulus_cap_gpa", p.modulus_cap_gpa, 0.0, 1e4, "GPa")?;
         if !(p.dt_fraction > 0.0 && p.dt_fraction <= 1.0) {
             return Err(SimError::invalid(
@@ -542,7 +580,7 @@ impl Scene {
             ));
         }
         let r = &self.roller;
-        let pattern = Pattern::parse(&r.pattern)?;
+        let pattern = r.pattern;
         check_range("roller.speed_mm_s", r.speed_mm_s, 0.0, 1e5, "mm/s")?;
         check_range("roller.omega_rad_s", r.omega_rad_s, 0.0, 1e5, "rad/s")?;
         if pattern == Pattern::None && r.omega_rad_s > 0.0 {
@@ -574,12 +612,6 @@ impl Scene {
         check_range("roller.gap_um", r.gap_um, 0.0, 1e5, "µm")?;
         check_range("roller.friction_factor", r.friction_factor, 0.0, 100.0, "")?;
         let s = &self.substrate;
-        if s.kind != "plane" && s.kind != "particles" {
-            return Err(SimError::invalid(
-                "substrate.kind",
-                format!("`{}` is not one of plane, particles", s.kind),
-            ));
-        }
         check_range("substrate.friction_factor", s.friction_factor, 0.0, 100.0, "")?;
         check_range(
             "substrate.work_of_adhesion_mj_m2",
@@ -680,9 +712,7 @@ impl Scene {
 
     /// Signed ω_y of the roller (rad/s).
     pub fn roller_omega_y(&self) -> f64 {
-        Pattern::parse(&self.roller.pattern)
-            .map(|p| p.omega_y(self.roller.omega_rad_s))
-            .unwrap_or(0.0)
+        self.roller.pattern.omega_y(self.roller.omega_rad_s)
     }
 
     /// Simulated species materials (SI): E and W scaled by the stiffness rule, E capped.
@@ -693,7 +723,7 @@ impl Scene {
             if p.modulus_cap_gpa > 0.0 {
                 e_real = e_real.min(p.modulus_cap_gpa * 1e9);
             }
-            let w_real = s.surface_energy_mj_m2 * 1e-3 * if p.work_of_adhesion == "2gamma" { 2.0 } else { 1.0 };
+            let w_real = s.surface_energy_mj_m2 * 1e-3 * if p.work_of_adhesion == WorkOfAdhesion::TwoGamma { 2.0 } else { 1.0 };
             Material {
                 density_kg_m3: s.density_kg_m3,
                 youngs_modulus_pa: e_real / p.stiffness_scale,
@@ -709,7 +739,7 @@ impl Scene {
 
     /// The factor applied to real W: 1/scale (rule E) or scale^{−2/5} (rule E^2/5).
     pub fn work_scale(&self) -> f64 {
-        if self.physics.work_rule == "E" {
+        if self.physics.work_rule == WorkRule::E {
             1.0 / self.physics.stiffness_scale
         } else {
             self.physics.stiffness_scale.powf(-0.4)

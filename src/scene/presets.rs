@@ -22,8 +22,8 @@ pub fn paper() -> Scene {
             rolling_resistance: true,
             clip_normal_force: false,
             stiffness_scale: 100.0,
-            work_rule: "E".into(),
-            work_of_adhesion: "table".into(),
+            work_rule: WorkRule::E,
+            work_of_adhesion: WorkOfAdhesion::Table,
             modulus_cap_gpa: 0.0,
             dt_fraction: 0.2,
             skin_um: 1.0,
@@ -54,7 +54,7 @@ pub fn paper() -> Scene {
             bed_margin_mm: 0.25,
         },
         roller: RollerSpec {
-            pattern: "forward".into(),
+            pattern: Pattern::Forward,
             speed_mm_s: 100.0,
             omega_rad_s: 2.4 * std::f64::consts::PI,
             radius_mm: 5.0,
@@ -62,7 +62,7 @@ pub fn paper() -> Scene {
             friction_factor: 0.5,
         },
         substrate: Substrate {
-            kind: "plane".into(),
+            kind: SubstrateKind::Plane,
             friction_factor: 2.0,
             work_of_adhesion_mj_m2: 0.0,
         },

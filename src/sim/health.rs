@@ -33,10 +33,19 @@ impl Default for HealthLimits {
     }
 }
 
-/// The deepest contact of one element: the overlap fraction and the partner's name.
+/// The partner of a contact: an element (its tag) or a wall (its index), named only when
+/// a finding is reported (the watchdog runs every few hundred steps).
+#[derive(Clone, Copy)]
+enum Partner {
+    Element(u32),
+    Wall(usize),
+}
+
+/// The deepest contact of one element: the overlap fraction and the partner.
+#[derive(Clone, Copy)]
 struct Deepest {
     fraction: f64,
-    partner: String,
+    partner: Partner,
 }
 
 impl Simulation {
@@ -46,6 +55,13 @@ impl Simulation {
             Some(WallShape::Substrate) => "the substrate".into(),
             Some(WallShape::Roller(_)) => "the roller".into(),
             None => format!("wall {w}"),
+        }
+    }
+
+    fn partner_name(&self, p: Partner) -> String {
+        match p {
+            Partner::Element(tag) => format!("element {tag}"),
+            Partner::Wall(w) => self.wall_name(w),
         }
     }
 
@@ -62,18 +78,15 @@ impl Simulation {
     fn deepest_contacts(&self) -> Vec<Option<Deepest>> {
         let e = &self.elements;
         let mut out: Vec<Option<Deepest>> = (0..e.len()).map(|_| None).collect();
-        let mut offer = |i: usize, fraction: f64, partner: &dyn Fn() -> String| {
+        let mut offer = |i: usize, fraction: f64, partner: Partner| {
             if fraction > 0.0 && out[i].as_ref().is_none_or(|d| fraction > d.fraction) {
-                out[i] = Some(Deepest {
-                    fraction,
-                    partner: partner(),
-                });
+                out[i] = Some(Deepest { fraction, partner });
             }
         };
         self.for_each_listed_overlap(|i, j, _, overlap| {
             let f = overlap / e.radius[i].min(e.radius[j]);
-            offer(i, f, &|| format!("element {}", e.tag[j]));
-            offer(j, f, &|| format!("element {}", e.tag[i]));
+            offer(i, f, Partner::Element(e.tag[j]));
+            offer(j, f, Partner::Element(e.tag[i]));
         });
         for i in 0..e.len() {
             if e.frozen[i] || (e.inv_mass[i] == 0.0 && e.body[i] == crate::particles::NO_BODY) {
@@ -81,7 +94,7 @@ impl Simulation {
             }
             for (w, (shape, _)) in self.walls.iter().enumerate() {
                 if let Some(c) = shape.contact(e.pos[i], e.radius[i], 0.0) {
-                    offer(i, c.overlap / e.radius[i], &|| self.wall_name(w));
+                    offer(i, c.overlap / e.radius[i], Partner::Wall(w));
                 }
             }
         }
@@ -109,7 +122,7 @@ impl Simulation {
             }
         }
         let deepest = self.deepest_contacts();
-        let partner = |i: usize| deepest[i].as_ref().map(|d| d.partner.clone());
+        let partner = |i: usize| deepest[i].as_ref().map(|d| self.partner_name(d.partner));
         for i in 0..e.len() {
             let v = e.vel[i].length();
             if v > limits.max_speed_m_s {
@@ -153,7 +166,7 @@ impl Simulation {
                 if d.fraction > limits.max_overlap_fraction {
                     return Err(self.blowup(
                         i,
-                        Some(d.partner.clone()),
+                        Some(self.partner_name(d.partner)),
                         format!(
                             "overlap {:.3} of the smaller radius is above the limit of {}",
                             d.fraction, limits.max_overlap_fraction
@@ -244,7 +257,7 @@ impl Simulation {
         let frac = d.as_ref().map(|d| d.fraction).unwrap_or(0.0);
         Err(self.blowup(
             i.min(self.elements.len().saturating_sub(1)),
-            d.map(|d| d.partner),
+            d.map(|d| self.partner_name(d.partner)),
             format!("inserted overlaps not resolved after {max_steps} steps (deepest {frac:.3} of the radius)"),
         ))
     }

@@ -500,7 +500,11 @@ impl Simulation {
             }
         }
         sync_fibre_elements(&mut self.elements, &self.fibres, true);
+        // Timed as a build: mid-run, every freeze or wake of the active region and every
+        // removal ends in one.
+        let t = std::time::Instant::now();
         self.rebuild();
+        self.timings.rebuild_s += t.elapsed().as_secs_f64();
         // Forces are computed here only before the first step: mid-run (after freezing or
         // removal) the last step's forces stand, since evaluating the laws again would add
         // a second Δt of slip to every tangential spring.
@@ -690,6 +694,8 @@ impl Simulation {
     /// `stored`: the predicted velocities are the stored ones (before the first step);
     /// otherwise a free sphere's are recomputed from `wrench_prev` as `advance` did.
     fn compute_forces(&mut self, stored: bool, drift: bool) {
+        // The whole of it is timed (its set-up clears per-element arrays too).
+        let t0 = std::time::Instant::now();
         let shifts = self.space().shift_table();
         let e = &mut self.elements;
         std::mem::swap(&mut e.wrench, &mut e.wrench_prev);
@@ -741,7 +747,6 @@ impl Simulation {
         } else {
             damping.fill(0.0);
         }
-        let t0 = std::time::Instant::now();
         // The marks described the buffer now in `wrench_prev`: clear them; the pass sets
         // those of the wrenches it writes.
         let mark = &mut self.wrench_mark;
@@ -764,9 +769,9 @@ impl Simulation {
             gravity_m_s2: self.cfg.gravity_m_s2,
         });
         self.wrench_nonzero = Some(written);
-        self.timings.forces_s += t0.elapsed().as_secs_f64();
         self.wall_force_n = loads.iter().map(|l| l.force).collect();
         self.wall_power_w = loads.iter().map(|l| l.power).collect();
+        self.timings.forces_s += t0.elapsed().as_secs_f64();
     }
 
     /// Advances one time step (all of it inside one hand-over to the simulation's pool).
@@ -990,8 +995,13 @@ fn keep_team_awake<R: Send>(
     }
     let before = BUSY.fetch_add(threads, Ordering::AcqRel);
     let _busy = Busy(threads);
-    let cores = std::thread::available_parallelism().map_or(1, |c| c.get());
-    if threads < 2 || before + threads > cores {
+    if threads < 2 {
+        return f();
+    }
+    // Read once: the query reads cgroup files, and this runs every few hundred steps.
+    static CORES: std::sync::OnceLock<usize> = std::sync::OnceLock::new();
+    let cores = *CORES.get_or_init(|| std::thread::available_parallelism().map_or(1, |c| c.get()));
+    if before + threads > cores {
         return f();
     }
     let done = AtomicBool::new(false);

@@ -6,7 +6,6 @@ use crate::contact::{resolve, ContactHistory, ContactInput};
 use crate::material::effective_mass;
 use crate::particles::NO_BODY;
 use glam::DVec3;
-use std::collections::HashMap;
 
 /// One particle–particle contact.
 #[derive(Clone, Copy, Debug)]
@@ -40,7 +39,14 @@ impl Simulation {
         e.frozen[i] && (e.inv_mass[i] > 0.0 || e.body[i] != NO_BODY)
     }
 
-    /// Contacts between two frozen (not fixed) elements of different bodies.
+    /// Contacts between two frozen (not fixed) elements of different bodies, in the order
+    /// of their element indices (i < j).
+    ///
+    /// A grid of cells two smallest radii wide, and each element looks for partners no
+    /// larger than itself within twice its own radius: a fibre element (the many small
+    /// ones) searches its 27 cells, a sphere a wider block. (With cells of the largest
+    /// diameter every fibre element scanned hundreds of candidates, 6 % of a `quick` pass's
+    /// wall time at one search per output row.)
     fn frozen_contact_records(&self, out: &mut Vec<ContactRecord>) {
         let e = &self.elements;
         let frozen: Vec<usize> = (0..e.len()).filter(|&i| self.frozen_body_element(i)).collect();
@@ -48,7 +54,7 @@ impl Simulation {
             return;
         }
         let space = self.space();
-        let cell = 2.0 * frozen.iter().map(|&i| e.radius[i]).fold(0.0, f64::max);
+        let cell = 2.0 * frozen.iter().map(|&i| e.radius[i]).fold(f64::INFINITY, f64::min);
         // Periodic axes: a whole number of cells per period (at least 1), indices wrapped.
         let mut per_axis = [0i64; 3];
         let mut size = [cell; 3];
@@ -70,72 +76,134 @@ impl Simulation {
             }
             k
         };
-        let mut cells: HashMap<[i64; 3], Vec<usize>> = HashMap::new();
-        for &i in &frozen {
-            cells.entry(key_of(e.pos[i])).or_default().push(i);
-        }
-        let same_body = |i: usize, j: usize| e.body[i] != NO_BODY && e.body[i] == e.body[j];
+        // The frozen elements sorted by cell: a run of cells along z is one slice, found
+        // by binary search.
+        let mut keyed: Vec<([i64; 3], usize)> = frozen.iter().map(|&i| (key_of(e.pos[i]), i)).collect();
+        keyed.sort_unstable();
+        let run = |x: i64, y: i64, z0: i64, z1: i64| {
+            let lo = keyed.partition_point(|k| k.0 < [x, y, z0]);
+            let len = keyed[lo..].partition_point(|k| k.0 <= [x, y, z1]);
+            keyed[lo..lo + len].iter().map(|k| k.1)
+        };
+        // The cells within m of c along axis a, each once, wrapped on a periodic axis.
+        let along = |a: usize, c: i64, m: i64| -> Vec<i64> {
+            if space.periodic[a] {
+                if 2 * m + 1 >= per_axis[a] {
+                    (0..per_axis[a]).collect()
+                } else {
+                    (c - m..=c + m).map(|x| x.rem_euclid(per_axis[a])).collect()
+                }
+            } else {
+                (c - m..=c + m).collect()
+            }
+        };
+        // Minimum image of a separation within one period (|d| < 3L/2 inside the box).
         let min_image = |mut d: DVec3| {
             for a in 0..3 {
                 if space.periodic[a] {
-                    d[a] -= space.len[a] * (d[a] / space.len[a]).round();
+                    let l = space.len[a];
+                    if d[a] >= 0.5 * l {
+                        d[a] -= l;
+                    } else if d[a] <= -0.5 * l {
+                        d[a] += l;
+                    }
                 }
             }
             d
         };
+        let same_body = |i: usize, j: usize| e.body[i] != NO_BODY && e.body[i] == e.body[j];
+        // Partner j of i is looked for from the larger of the two (ties: the lower index).
+        let searches = |i: usize, j: usize| e.radius[j] < e.radius[i] || (e.radius[j] == e.radius[i] && j > i);
+        let mut found: Vec<(usize, usize)> = Vec::new();
         for &i in &frozen {
             let k = key_of(e.pos[i]);
-            let mut seen: Vec<[i64; 3]> = Vec::with_capacity(27);
-            for dx in -1..=1 {
-                for dy in -1..=1 {
-                    for dz in -1..=1 {
-                        let mut n = [k[0] + dx, k[1] + dy, k[2] + dz];
-                        for a in 0..3 {
-                            if space.periodic[a] {
-                                n[a] = n[a].rem_euclid(per_axis[a]);
-                            }
-                        }
-                        if seen.contains(&n) {
-                            continue;
-                        }
-                        seen.push(n);
-                        let Some(list) = cells.get(&n) else { continue };
-                        for &j in list {
-                            if j <= i || same_body(i, j) {
+            let reach = 2.0 * e.radius[i];
+            let m = |a: usize| (reach / size[a]).ceil() as i64;
+            let (xs, ys) = (along(0, k[0], m(0)), along(1, k[1], m(1)));
+            let zs: Vec<(i64, i64)> = if space.periodic[2] {
+                along(2, k[2], m(2)).into_iter().map(|z| (z, z)).collect()
+            } else {
+                vec![(k[2] - m(2), k[2] + m(2))]
+            };
+            for &x in &xs {
+                for &y in &ys {
+                    for &(z0, z1) in &zs {
+                        for j in run(x, y, z0, z1) {
+                            if j == i || !searches(i, j) || same_body(i, j) {
                                 continue;
                             }
-                            let d = min_image(e.pos[j] - e.pos[i]);
-                            let dist = d.length();
                             let sum_r = e.radius[i] + e.radius[j];
-                            if dist >= sum_r || dist == 0.0 {
-                                continue;
-                            }
-                            let n = d / dist;
-                            let input = ContactInput {
-                                normal: n,
-                                overlap: sum_r - dist,
-                                r_eff: e.radius[i] * e.radius[j] / sum_r,
-                                m_eff: effective_mass(e.mass[i], e.mass[j]),
-                                v_rel: DVec3::ZERO,
-                                v_rel_half: DVec3::ZERO,
-                                omega_rel: DVec3::ZERO,
-                                inv_inertia_sum: e.inv_inertia[i] + e.inv_inertia[j],
-                            };
-                            let p = self.pairs.get(e.material[i], e.material[j]);
-                            let mut h = ContactHistory::default();
-                            if let Some(o) = resolve(&input, p, self.cfg.model, self.cfg.dt_s, &mut h) {
-                                out.push(ContactRecord {
-                                    elements: (i, j),
-                                    tags: (e.tag[i], e.tag[j]),
-                                    centres: (e.pos[i], e.pos[i] + d),
-                                    force_n: o.force.length(),
-                                });
+                            let d = min_image(e.pos[j] - e.pos[i]);
+                            // Far apart by a margin no rounding reaches: no square root.
+                            if d.length_squared() <= 1.0001 * sum_r * sum_r {
+                                found.push((i.min(j), i.max(j)));
                             }
                         }
                     }
                 }
             }
         }
+        found.sort_unstable();
+        for (i, j) in found {
+            let d = min_image(e.pos[j] - e.pos[i]);
+            let dist = d.length();
+            let sum_r = e.radius[i] + e.radius[j];
+            if dist >= sum_r || dist == 0.0 {
+                continue;
+            }
+            let input = ContactInput {
+                normal: d / dist,
+                overlap: sum_r - dist,
+                r_eff: e.radius[i] * e.radius[j] / sum_r,
+                m_eff: effective_mass(e.mass[i], e.mass[j]),
+                v_rel: DVec3::ZERO,
+                v_rel_half: DVec3::ZERO,
+                omega_rel: DVec3::ZERO,
+                inv_inertia_sum: e.inv_inertia[i] + e.inv_inertia[j],
+            };
+            let p = self.pairs.get(e.material[i], e.material[j]);
+            let mut h = ContactHistory::default();
+            if let Some(o) = resolve(&input, p, self.cfg.model, self.cfg.dt_s, &mut h) {
+                out.push(ContactRecord {
+                    elements: (i, j),
+                    tags: (e.tag[i], e.tag[j]),
+                    centres: (e.pos[i], e.pos[i] + d),
+                    force_n: o.force.length(),
+                });
+            }
+        }
+    }
+
+    /// The element pairs of [`Simulation::listed_contact_records`], without their forces
+    /// (the same pairs in the same order: [`crate::contact::touching`] is `resolve`'s test).
+    pub fn listed_touching_pairs(&self) -> Vec<(usize, usize)> {
+        let e = &self.elements;
+        let shifts = self.space().shift_table();
+        let nl = &self.nl;
+        let mut out = Vec::new();
+        if !self.lists_current() {
+            return out;
+        }
+        for i in 0..e.len() {
+            for k in nl.row_start[i] as usize..nl.row_start[i + 1] as usize {
+                let j = nl.other[k] as usize;
+                if self.frozen_body_element(i) && self.frozen_body_element(j) {
+                    continue;
+                }
+                let d = e.pos[j] + shifts[nl.shift[k] as usize] - e.pos[i];
+                let dist = d.length();
+                let sum_r = e.radius[i] + e.radius[j];
+                let bonded = nl.hist[k].bonded;
+                if (dist >= sum_r && !bonded) || dist == 0.0 {
+                    continue;
+                }
+                let p = self.pairs.get(e.material[i], e.material[j]);
+                if crate::contact::touching(sum_r - dist, e.radius[i] * e.radius[j] / sum_r, p, self.cfg.model, bonded) {
+                    out.push((i, j));
+                }
+            }
+        }
+        out
     }
 
     /// The contacts in the neighbour list: every contact the step evaluates (at least one

@@ -113,6 +113,9 @@ pub struct SpreadRun {
     /// Element-steps of integrated (not frozen, not fixed) elements: the work the active
     /// region saves, counted deterministically.
     pub active_element_steps: f64,
+    /// Wall time of the measurements between chunks of steps (s): the watchdog, sampling,
+    /// freezing, removal and settle checks.
+    pub measure_s: f64,
     /// Steps taken.
     pub steps: u64,
     /// Where the run came from, for `summary.json` (set by the caller).
@@ -262,7 +265,7 @@ impl SpreadRun {
         let r = scene.roller.radius_mm * 1e-3;
         let mut z_ref = 0.0;
         let mut pending_layer = Vec::new();
-        if scene.substrate.kind == "particles" {
+        if scene.substrate.kind == crate::scene::SubstrateKind::Particles {
             pending_layer = rough_layer(&scene, &layout);
             z_ref = pending_layer.iter().map(|(_, r)| 2.0 * r).sum::<f64>() / pending_layer.len().max(1) as f64;
         }
@@ -315,6 +318,7 @@ impl SpreadRun {
             crossed_in_row: 0.0,
             element_steps: 0.0,
             active_element_steps: 0.0,
+            measure_s: 0.0,
             steps: 0,
             provenance: Provenance::default(),
         })
@@ -357,7 +361,7 @@ impl SpreadRun {
         }
         self.scene.roller.speed_mm_s = speed_mm_s;
         self.scene.roller.omega_rad_s = omega_rad_s;
-        self.scene.roller.pattern = pattern.name().into();
+        self.scene.roller.pattern = pattern;
         if self.stage == Stage::Spreading {
             if let Some(WallShape::Roller(r)) = self.sim.wall_shape_mut(ROLLER) {
                 r.velocity_m_s = DVec3::new(speed_mm_s * 1e-3, 0.0, 0.0);
@@ -456,6 +460,7 @@ impl SpreadRun {
             self.active_element_steps += active * chunk as f64;
             self.steps += chunk;
             taken += chunk;
+            let (t0, builds0) = (std::time::Instant::now(), self.sim.timings.rebuild_s);
             self.check_health()?;
             if self.sim.steps % every == 0 {
                 match self.stage {
@@ -463,6 +468,8 @@ impl SpreadRun {
                     _ => self.sample()?,
                 }
             }
+            // (A build the measurements ask for counts as a build.)
+            self.measure_s += t0.elapsed().as_secs_f64() - (self.sim.timings.rebuild_s - builds0);
         }
         Ok(taken)
     }
@@ -536,6 +543,7 @@ impl SpreadRun {
             let mut fresh = SpreadRun::from_state(self.scene.clone(), pile, self.threads)?;
             fresh.warnings = warnings;
             fresh.element_steps = self.element_steps;
+            fresh.measure_s = self.measure_s;
             fresh.active_element_steps = self.active_element_steps;
             fresh.steps = self.steps;
             fresh.provenance = std::mem::take(&mut self.provenance);
@@ -699,8 +707,7 @@ impl SpreadRun {
         // Only a contact with a moving element can wake: the list's contacts, not the
         // frozen–frozen ones (a search over every frozen element, 34 % of `bench spread`'s
         // wall time on `quick` when it ran at every sample).
-        for c in self.sim.listed_contact_records() {
-            let (i, j) = c.elements;
+        for (i, j) in self.sim.listed_touching_pairs() {
             for (p, q) in [(i, j), (j, i)] {
                 if e.frozen[p]
                     && !e.frozen[q]

@@ -214,6 +214,7 @@ impl SpreadRun {
                 "contact_forces": self.sim.timings.forces_s,
                 "integration": self.sim.timings.integrate_s,
                 "measurements_and_rest": (wall_s - self.sim.timings.rebuild_s - self.sim.timings.forces_s - self.sim.timings.integrate_s).max(0.0),
+                "measurements": self.measure_s,
                 "neighbour_builds_count": self.sim.neighbours().builds,
             },
             "seed": s.seed,
