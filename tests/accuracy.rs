@@ -44,6 +44,17 @@ fn quick_report_writes_its_files_and_its_figures_match_the_closed_forms() {
         .expect("runs");
     let stderr = String::from_utf8_lossy(&out.stderr);
     assert!(out.status.success(), "{stderr}");
+    // Off a terminal (this pipe): a log line per finished task, the last one at total/total.
+    let done: Vec<&str> = stderr.lines().filter(|l| l.contains("] accuracy: ")).collect();
+    let last = done.last().unwrap_or_else(|| panic!("no log lines:\n{stderr}"));
+    let total = last
+        .split("accuracy: ")
+        .nth(1)
+        .and_then(|r| r.split(' ').next())
+        .expect("k/n");
+    let (k, n) = total.split_once('/').expect("k/n");
+    assert_eq!(k, n, "{last}");
+    assert_eq!(done.len(), n.parse::<usize>().expect("n"), "{stderr}");
     let csv = std::fs::read_to_string(dir.join("accuracy.csv")).expect("accuracy.csv");
     let md = std::fs::read_to_string(dir.join("accuracy.md")).expect("accuracy.md");
     let png = image::open(dir.join("pareto.png")).expect("pareto.png is an image");

@@ -96,8 +96,14 @@ fn bench_spread_json_has_the_contract_keys() {
     .sum();
     assert!((parts - f("wall_s")).abs() <= 1e-6 * f("wall_s").max(1e-3), "{v}");
     let m = t["measurements_s"].as_f64().expect("number");
-    assert!(m > 0.0 && m <= t["measurements_and_rest_s"].as_f64().unwrap() + 1e-9, "{v}");
-    assert!((t["measurements_fraction"].as_f64().unwrap() - m / f("wall_s")).abs() < 1e-9, "{v}");
+    assert!(
+        m > 0.0 && m <= t["measurements_and_rest_s"].as_f64().unwrap() + 1e-9,
+        "{v}"
+    );
+    assert!(
+        (t["measurements_fraction"].as_f64().unwrap() - m / f("wall_s")).abs() < 1e-9,
+        "{v}"
+    );
     let bad = bin()
         .args(["bench", "spread", "--preset", "quick", "--ms", "0"])
         .output()

@@ -288,3 +288,64 @@ fn bad_sweep_input_exits_2_naming_it() {
     assert!(!out.exists(), "a refused sweep made its directory");
     let _ = std::fs::remove_dir_all(&work);
 }
+
+/// Off a terminal (the test's pipe), `run` prints a thermo-like line every 1 % of the work
+/// (or ~10 s), and a sweep a heartbeat with the share of cases done every interval.
+#[test]
+fn off_a_terminal_run_and_sweep_print_log_lines() {
+    let dir = tmp("loglines");
+    let mut c = bin();
+    c.args(["run", "--preset", "quick", "--threads", "1"]);
+    for s in TINY {
+        c.args(["--set", s]);
+    }
+    let out = c
+        .args(["--out", dir.join("run").to_str().expect("utf-8")])
+        .output()
+        .expect("runs");
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "{err}");
+    let lines: Vec<&str> = err.lines().filter(|l| l.contains("% ETA")).collect();
+    // (This run takes ~20 chunks of 2 000 steps, each over 1 % of the work: a line each.)
+    assert!(lines.len() >= 15, "{} lines:\n{err}", lines.len());
+    for l in &lines {
+        assert!(
+            l.contains(" t=") && l.contains("roller x=") && l.contains("element-steps/s"),
+            "{l}"
+        );
+    }
+    assert!(
+        lines.iter().any(|l| l.contains("settling")) && lines.iter().any(|l| l.contains("spreading")),
+        "{err}"
+    );
+    assert!(lines.last().expect("a line").contains("100.0 %"), "{err}");
+
+    let file = sweep_file(&dir);
+    let mut c = bin();
+    c.env("SPREADSCOPE_LOG_INTERVAL_S", "0.5");
+    c.args([
+        "sweep",
+        file.to_str().expect("utf-8"),
+        "--preset",
+        "quick",
+        "--seeds",
+        "1",
+        "--workers",
+        "1",
+    ]);
+    for s in TINY {
+        c.args(["--set", s]);
+    }
+    let out = c
+        .args(["--out", dir.join("sweep").to_str().expect("utf-8")])
+        .output()
+        .expect("runs");
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "{err}");
+    assert!(
+        err.lines()
+            .any(|l| l.contains("% ETA") && l.contains("sweep patterns: cases running")),
+        "{err}"
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}

@@ -380,6 +380,7 @@ fn run_cmd(
         )
         .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
     );
+    let mut log = crate::loglines::LogLines::new();
     let mut saved = false;
     let mut report_save = |run: &SpreadRun| -> Result<()> {
         if let (Some(p), false, Some(pile)) = (save_state, saved, run.pile.as_ref()) {
@@ -401,14 +402,18 @@ fn run_cmd(
         }
         report_save(&run)?;
         let el = start.elapsed().as_secs_f64();
-        bar.set_position((run.progress() * 1000.0) as u64);
-        bar.set_message(format!(
+        let line = format!(
             "{} t={:.3} ms roller x={:.3} mm {:.2e} element-steps/s",
             run.stage.name(),
             run.sim.time_s * 1e3,
             run.roller().centre_x_m * 1e3,
             run.element_steps / el.max(1e-9)
-        ));
+        );
+        bar.set_position((run.progress() * 1000.0) as u64);
+        if log.due(run.progress()) {
+            eprintln!("{} {line}", log.head(run.progress()));
+        }
+        bar.set_message(line);
     }
     bar.finish_and_clear();
     let wall_s = start.elapsed().as_secs_f64();
@@ -467,11 +472,22 @@ fn accuracy_cmd(quick: bool, out: &Path, seeds: usize, workers: Option<usize>) -
         indicatif::ProgressStyle::with_template("{spinner} [{elapsed_precise}] {bar:30} {pos}/{len} {msg} (ETA {eta})")
             .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
     );
+    let tty = std::io::stderr().is_terminal();
+    let beat = crate::loglines::Heartbeat::start("accuracy: tasks running".into());
+    let started = std::time::Instant::now();
     let report = run_report(&opts, &|done, total, what| {
         bar.set_length(total as u64);
         bar.set_position(done as u64);
         bar.set_message(format!("done: {what}"));
+        beat.set(done, total);
+        if !tty {
+            eprintln!(
+                "[{:7.1} s] accuracy: {done}/{total} tasks done: {what}",
+                started.elapsed().as_secs_f64()
+            );
+        }
     })?;
+    drop(beat);
     bar.finish_and_clear();
     let command = format!(
         "spreadscope accuracy{} --seeds {seeds} --workers {workers} --out {}",
@@ -975,6 +991,7 @@ fn sweep_cmd(
         opts.threads_per_worker,
         out.display()
     );
+    let beat = crate::loglines::Heartbeat::start(format!("sweep {}: cases running", def.name));
     // A line above the bar on a terminal, else on stderr.
     let say = |line: String| {
         if tty {
@@ -997,6 +1014,7 @@ fn sweep_cmd(
             total,
         } => {
             bar.set_position(done as u64);
+            beat.set(done, total);
             say(format!("[{done}/{total}] {case} seed {}: FAILED: {message}", seed + 1));
         }
         Event::Case {
@@ -1009,6 +1027,7 @@ fn sweep_cmd(
             total,
         } => {
             bar.set_position(done as u64);
+            beat.set(done, total);
             let line = format!(
                 "[{done}/{total}] {case} seed {}: ρ_d {packing_density:.4}{}",
                 seed + 1,
@@ -1026,6 +1045,7 @@ fn sweep_cmd(
         }
     };
     let outcome = run_sweep(&def, &opts, &report)?;
+    drop(beat);
     let ran = outcome.ran;
     bar.finish_and_clear();
     let runtime = start.elapsed().as_secs_f64();

@@ -3,6 +3,7 @@
 mod cli;
 mod explorer;
 mod live_spread;
+mod loglines;
 
 fn main() {
     std::process::exit(cli::main());

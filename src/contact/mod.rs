@@ -212,10 +212,27 @@ mod tests {
                 rolling_friction: 0.01,
                 work_of_adhesion: work,
             };
-            let dc = if work > 0.0 { cohesion::critical_overlap(r_eff, p.e_star, work) } else { -1e-8 };
+            let dc = if work > 0.0 {
+                cohesion::critical_overlap(r_eff, p.e_star, work)
+            } else {
+                -1e-8
+            };
             for cohesion in [false, true] {
-                let model = ContactModel { cohesion, rolling: true, clip_normal: false };
-                for overlap in [1e-7, 1e-12, 0.0, -1e-12, 0.5 * dc, dc * (1.0 - 1e-9), dc * (1.0 + 1e-9), 2.0 * dc] {
+                let model = ContactModel {
+                    cohesion,
+                    rolling: true,
+                    clip_normal: false,
+                };
+                for overlap in [
+                    1e-7,
+                    1e-12,
+                    0.0,
+                    -1e-12,
+                    0.5 * dc,
+                    dc * (1.0 - 1e-9),
+                    dc * (1.0 + 1e-9),
+                    2.0 * dc,
+                ] {
                     for bonded in [false, true] {
                         let input = ContactInput {
                             normal: DVec3::Z,
@@ -227,7 +244,10 @@ mod tests {
                             omega_rel: DVec3::ZERO,
                             inv_inertia_sum: 1e18,
                         };
-                        let mut h = ContactHistory { bonded, ..Default::default() };
+                        let mut h = ContactHistory {
+                            bonded,
+                            ..Default::default()
+                        };
                         let want = resolve(&input, &p, model, 1e-8, &mut h).is_some();
                         assert_eq!(
                             touching(overlap, r_eff, &p, model, bonded),

@@ -347,7 +347,6 @@ impl Pattern {
         }
     }
 
-
     /// Signed ω_y for |ω|.
     pub fn omega_y(self, magnitude: f64) -> f64 {
         match self {
@@ -723,7 +722,13 @@ impl Scene {
             if p.modulus_cap_gpa > 0.0 {
                 e_real = e_real.min(p.modulus_cap_gpa * 1e9);
             }
-            let w_real = s.surface_energy_mj_m2 * 1e-3 * if p.work_of_adhesion == WorkOfAdhesion::TwoGamma { 2.0 } else { 1.0 };
+            let w_real = s.surface_energy_mj_m2
+                * 1e-3
+                * if p.work_of_adhesion == WorkOfAdhesion::TwoGamma {
+                    2.0
+                } else {
+                    1.0
+                };
             Material {
                 density_kg_m3: s.density_kg_m3,
                 youngs_modulus_pa: e_real / p.stiffness_scale,

@@ -198,7 +198,13 @@ impl Simulation {
                     continue;
                 }
                 let p = self.pairs.get(e.material[i], e.material[j]);
-                if crate::contact::touching(sum_r - dist, e.radius[i] * e.radius[j] / sum_r, p, self.cfg.model, bonded) {
+                if crate::contact::touching(
+                    sum_r - dist,
+                    e.radius[i] * e.radius[j] / sum_r,
+                    p,
+                    self.cfg.model,
+                    bonded,
+                ) {
                     out.push((i, j));
                 }
             }
