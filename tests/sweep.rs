@@ -35,7 +35,19 @@ fn sweep_file(dir: &Path) -> PathBuf {
     f
 }
 
+/// Adds TINY's `--set`s.
+fn tiny(c: &mut Command) -> &mut Command {
+    for s in TINY {
+        c.args(["--set", s]);
+    }
+    c
+}
+
 fn sweep_seeds(file: &Path, out: &Path, seeds: &str, extra: &[&str]) -> std::process::Output {
+    sweep_command(file, out, seeds, extra).output().expect("runs")
+}
+
+fn sweep_command(file: &Path, out: &Path, seeds: &str, extra: &[&str]) -> Command {
     let mut c = bin();
     c.args([
         "sweep",
@@ -47,12 +59,10 @@ fn sweep_seeds(file: &Path, out: &Path, seeds: &str, extra: &[&str]) -> std::pro
         "--workers",
         "1",
     ]);
-    for s in TINY {
-        c.args(["--set", s]);
-    }
+    tiny(&mut c);
     c.args(["--out", out.to_str().expect("utf-8")]);
     c.args(extra);
-    c.output().expect("runs")
+    c
 }
 
 fn sweep(file: &Path, out: &Path, extra: &[&str]) -> std::process::Output {
@@ -97,10 +107,7 @@ fn a_two_by_two_sweep_shares_piles_resumes_and_refuses_a_changed_definition() {
     assert!(pile.exists() && full.join("piles").join("seed_2.state").exists());
     let again = work.join("again");
     let mut c = bin();
-    c.args(["run", "--preset", "quick"]);
-    for s in TINY {
-        c.args(["--set", s]);
-    }
+    tiny(c.args(["run", "--preset", "quick"]));
     c.args([
         "--set",
         "roller.pattern=counter",
@@ -294,12 +301,7 @@ fn bad_sweep_input_exits_2_naming_it() {
 #[test]
 fn off_a_terminal_run_and_sweep_print_log_lines() {
     let dir = tmp("loglines");
-    let mut c = bin();
-    c.args(["run", "--preset", "quick", "--threads", "1"]);
-    for s in TINY {
-        c.args(["--set", s]);
-    }
-    let out = c
+    let out = tiny(bin().args(["run", "--preset", "quick", "--threads", "1"]))
         .args(["--out", dir.join("run").to_str().expect("utf-8")])
         .output()
         .expect("runs");
@@ -321,23 +323,8 @@ fn off_a_terminal_run_and_sweep_print_log_lines() {
     assert!(lines.last().expect("a line").contains("100.0 %"), "{err}");
 
     let file = sweep_file(&dir);
-    let mut c = bin();
-    c.env("SPREADSCOPE_LOG_INTERVAL_S", "0.5");
-    c.args([
-        "sweep",
-        file.to_str().expect("utf-8"),
-        "--preset",
-        "quick",
-        "--seeds",
-        "1",
-        "--workers",
-        "1",
-    ]);
-    for s in TINY {
-        c.args(["--set", s]);
-    }
-    let out = c
-        .args(["--out", dir.join("sweep").to_str().expect("utf-8")])
+    let out = sweep_command(&file, &dir.join("sweep"), "1", &[])
+        .env("SPREADSCOPE_LOG_INTERVAL_S", "0.5")
         .output()
         .expect("runs");
     let err = String::from_utf8_lossy(&out.stderr);

@@ -174,15 +174,16 @@ impl Simulation {
         }
     }
 
-    /// The element pairs of [`Simulation::listed_contact_records`], without their forces
-    /// (the same pairs in the same order: [`crate::contact::touching`] is `resolve`'s test).
-    pub fn listed_touching_pairs(&self) -> Vec<(usize, usize)> {
+    /// Calls `f(i, j, k, pj, d, dist)` for every list entry k that may be a contact: not
+    /// two frozen elements (reported by `frozen_contact_records`; the list drops them at
+    /// its next build), overlapping or bonded; pj is j's image nearest i, d = pj − x_i.
+    /// Nothing while the lists are stale.
+    fn for_each_listed_candidate(&self, mut f: impl FnMut(usize, usize, usize, DVec3, DVec3, f64)) {
         let e = &self.elements;
         let shifts = self.space().shift_table();
         let nl = &self.nl;
-        let mut out = Vec::new();
         if !self.lists_current() {
-            return out;
+            return;
         }
         for i in 0..e.len() {
             for k in nl.row_start[i] as usize..nl.row_start[i + 1] as usize {
@@ -190,25 +191,30 @@ impl Simulation {
                 if self.frozen_body_element(i) && self.frozen_body_element(j) {
                     continue;
                 }
-                let d = e.pos[j] + shifts[nl.shift[k] as usize] - e.pos[i];
+                let pj = e.pos[j] + shifts[nl.shift[k] as usize];
+                let d = pj - e.pos[i];
                 let dist = d.length();
-                let sum_r = e.radius[i] + e.radius[j];
-                let bonded = nl.hist[k].bonded;
-                if (dist >= sum_r && !bonded) || dist == 0.0 {
+                if (dist >= e.radius[i] + e.radius[j] && !nl.hist[k].bonded) || dist == 0.0 {
                     continue;
                 }
-                let p = self.pairs.get(e.material[i], e.material[j]);
-                if crate::contact::touching(
-                    sum_r - dist,
-                    e.radius[i] * e.radius[j] / sum_r,
-                    p,
-                    self.cfg.model,
-                    bonded,
-                ) {
-                    out.push((i, j));
-                }
+                f(i, j, k, pj, d, dist);
             }
         }
+    }
+
+    /// The element pairs of [`Simulation::listed_contact_records`], without their forces
+    /// (the same pairs in the same order: [`crate::contact::touching`] is `resolve`'s test).
+    pub fn listed_touching_pairs(&self) -> Vec<(usize, usize)> {
+        let e = &self.elements;
+        let mut out = Vec::new();
+        self.for_each_listed_candidate(|i, j, k, _, _, dist| {
+            let sum_r = e.radius[i] + e.radius[j];
+            let p = self.pairs.get(e.material[i], e.material[j]);
+            let (r_eff, bonded) = (e.radius[i] * e.radius[j] / sum_r, self.nl.hist[k].bonded);
+            if crate::contact::touching(sum_r - dist, r_eff, p, self.cfg.model, bonded) {
+                out.push((i, j));
+            }
+        });
         out
     }
 
@@ -217,51 +223,34 @@ impl Simulation {
     /// adds by a search of its own. Empty while the lists are stale.
     pub fn listed_contact_records(&self) -> Vec<ContactRecord> {
         let e = &self.elements;
-        let shifts = self.space().shift_table();
-        let nl = &self.nl;
         let mut out = Vec::new();
-        if !self.lists_current() {
-            return out;
-        }
-        for i in 0..e.len() {
-            for k in nl.row_start[i] as usize..nl.row_start[i + 1] as usize {
-                let j = nl.other[k] as usize;
-                if self.frozen_body_element(i) && self.frozen_body_element(j) {
-                    continue; // reported by `frozen_contact_records` (the list drops them at its next build)
-                }
-                let pj = e.pos[j] + shifts[nl.shift[k] as usize];
-                let d = pj - e.pos[i];
-                let dist = d.length();
-                let sum_r = e.radius[i] + e.radius[j];
-                let mut h = nl.hist[k];
-                if (dist >= sum_r && !h.bonded) || dist == 0.0 {
-                    continue;
-                }
-                let n = d / dist;
-                let overlap = sum_r - dist;
-                let (li, lj) = (e.radius[i] - 0.5 * overlap, e.radius[j] - 0.5 * overlap);
-                let v_rel = (e.vel[i] + e.omega[i].cross(n * li)) - (e.vel[j] - e.omega[j].cross(n * lj));
-                let input = ContactInput {
-                    normal: n,
-                    overlap,
-                    r_eff: e.radius[i] * e.radius[j] / sum_r,
-                    m_eff: effective_mass(e.mass[i], e.mass[j]),
-                    v_rel,
-                    v_rel_half: v_rel,
-                    omega_rel: e.omega[i] - e.omega[j],
-                    inv_inertia_sum: e.inv_inertia[i] + e.inv_inertia[j],
-                };
-                let p = self.pairs.get(e.material[i], e.material[j]);
-                if let Some(o) = resolve(&input, p, self.cfg.model, self.cfg.dt_s, &mut h) {
-                    out.push(ContactRecord {
-                        elements: (i, j),
-                        tags: (e.tag[i], e.tag[j]),
-                        centres: (e.pos[i], pj),
-                        force_n: o.force.length(),
-                    });
-                }
+        self.for_each_listed_candidate(|i, j, k, pj, d, dist| {
+            let sum_r = e.radius[i] + e.radius[j];
+            let mut h = self.nl.hist[k];
+            let n = d / dist;
+            let overlap = sum_r - dist;
+            let (li, lj) = (e.radius[i] - 0.5 * overlap, e.radius[j] - 0.5 * overlap);
+            let v_rel = (e.vel[i] + e.omega[i].cross(n * li)) - (e.vel[j] - e.omega[j].cross(n * lj));
+            let input = ContactInput {
+                normal: n,
+                overlap,
+                r_eff: e.radius[i] * e.radius[j] / sum_r,
+                m_eff: effective_mass(e.mass[i], e.mass[j]),
+                v_rel,
+                v_rel_half: v_rel,
+                omega_rel: e.omega[i] - e.omega[j],
+                inv_inertia_sum: e.inv_inertia[i] + e.inv_inertia[j],
+            };
+            let p = self.pairs.get(e.material[i], e.material[j]);
+            if let Some(o) = resolve(&input, p, self.cfg.model, self.cfg.dt_s, &mut h) {
+                out.push(ContactRecord {
+                    elements: (i, j),
+                    tags: (e.tag[i], e.tag[j]),
+                    centres: (e.pos[i], pj),
+                    force_n: o.force.length(),
+                });
             }
-        }
+        });
         out
     }
 }
