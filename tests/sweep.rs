@@ -336,3 +336,139 @@ fn off_a_terminal_run_and_sweep_print_log_lines() {
     );
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// Runs `figure WHICH` on TINY from `pile` (or generating one) into `out`.
+fn figure(which: &str, pile: Option<&Path>, out: &Path, extra: &[&str]) -> std::process::Output {
+    let mut c = bin();
+    tiny(c.args(["figure", which, "--preset", "quick", "--workers", "2"]));
+    if let Some(p) = pile {
+        c.arg("--state").arg(p);
+    }
+    c.arg("--out").arg(out).args(extra).output().expect("runs")
+}
+
+fn read_json(p: PathBuf) -> serde_json::Value {
+    serde_json::from_str(&std::fs::read_to_string(&p).unwrap_or_else(|e| panic!("{}: {e}", p.display()))).expect("json")
+}
+
+/// fig4 settles one pile, runs the three patterns from it, and each run is `run
+/// --from-state` of that pile with the pattern set, bit for bit; the table has their rows.
+#[test]
+fn figure_fig4_runs_the_three_patterns_on_one_pile_as_run_does() {
+    let work = tmp("fig4");
+    let out = work.join("fig4");
+    let o = figure("fig4", None, &out, &[]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let pile = out.join("pile.state");
+    assert!(out.join("fig4.png").exists() && pile.exists());
+    let table = std::fs::read_to_string(out.join("figure.csv")).expect("figure.csv");
+    let rows: Vec<&str> = table.lines().collect();
+    assert_eq!(rows.len(), 4, "{table}");
+    assert!(rows[0].starts_with("run,pattern,omega_pi,") && rows[0].contains("packing_density"));
+    let col = rows[0].split(',').position(|h| h == "packing_density").expect("column");
+    let w = 2.4 * std::f64::consts::PI;
+    for (label, pattern, omega) in [
+        ("forward_2.4pi", "forward", w),
+        ("counter_2.4pi", "counter", w),
+        ("none", "none", 0.0),
+    ] {
+        let alone = work.join(label);
+        let mut c = bin();
+        tiny(c.args(["run", "--preset", "quick", "--threads", "1"]));
+        let r = c
+            .args(["--set", &format!("roller.pattern={pattern}")])
+            .args(["--set", &format!("roller.omega_rad_s={omega}"), "--from-state"])
+            .arg(&pile)
+            .arg("--out")
+            .arg(&alone)
+            .output()
+            .expect("runs");
+        assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+        let lone = read_json(alone.join("summary.json"));
+        let fig = read_json(out.join("runs").join(label).join("summary.json"));
+        for k in ["packing_density", "roughness_um", "steps", "coordination_number_mean"] {
+            assert_eq!(lone[k], fig[k], "{label} {k}");
+        }
+        let row = rows.iter().find(|r| r.starts_with(&format!("{label},"))).expect("row");
+        let rho: f64 = row.split(',').nth(col).expect("cell").parse().expect("number");
+        assert_eq!(Some(rho), lone["packing_density"].as_f64(), "{label}");
+    }
+    let _ = std::fs::remove_dir_all(&work);
+}
+
+/// fig7 runs |ω| = 0 once and 0.8π … 4.8π for both patterns from the given pile, and
+/// writes the profiles (each |ω| its own line), the distributions and their numbers.
+#[test]
+fn figure_fig7_runs_every_omega_from_the_given_pile() {
+    let work = tmp("fig7");
+    let first = work.join("fig4");
+    let o = figure("fig4", None, &first, &[]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let out = work.join("fig7");
+    let o = figure("fig7", Some(&first.join("pile.state")), &out, &[]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    for f in ["fig7b1.png", "fig7b2.png", "fig7c1.png", "fig7c2.png"] {
+        assert!(out.join(f).exists(), "{f}");
+    }
+    let table = std::fs::read_to_string(out.join("figure.csv")).expect("figure.csv");
+    assert_eq!(table.lines().count(), 14, "{table}");
+    let profiles = std::fs::read_to_string(out.join("fig7_profiles.csv")).expect("profiles");
+    let runs: std::collections::BTreeSet<&str> = profiles.lines().skip(1).filter_map(|l| l.split(',').next()).collect();
+    assert_eq!(runs.len(), 13, "{profiles}");
+    // The pile is the one given: its hash is in every run's provenance.
+    let s = read_json(out.join("runs").join("forward_4.8pi").join("summary.json"));
+    let f = read_json(first.join("runs").join("none").join("summary.json"));
+    assert_eq!(s["from_state_sha256"], f["from_state_sha256"]);
+    assert!((s["omega_y_rad_s"].as_f64().expect("ω") - 4.8 * std::f64::consts::PI).abs() < 1e-12);
+    // The same pile and pattern: fig7's |ω| = 0 run is fig4's `none`, bit for bit.
+    let z = read_json(out.join("runs").join("none").join("summary.json"));
+    assert_eq!(z["packing_density"], f["packing_density"]);
+    let _ = std::fs::remove_dir_all(&work);
+}
+
+#[test]
+fn bad_figure_input_exits_2_naming_it() {
+    let work = tmp("figbad");
+    for (args, needle) in [
+        (vec!["fig5"], "fig4, fig6, fig7"),
+        (vec!["fig4", "--workers", "0"], "--workers"),
+        (vec!["fig4", "--size", "0x5"], "--size"),
+        (vec!["fig4", "--set", "roller.nonsense=1"], "roller.nonsense"),
+    ] {
+        let o = figure(args[0], None, &work.join("x"), &args[1..]);
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(2), "{args:?}: {err}");
+        assert!(err.contains(needle), "{args:?}: {err}");
+    }
+    let missing = work.join("no.state");
+    let o = figure("fig4", Some(&missing), &work.join("y"), &[]);
+    assert_eq!(o.status.code(), Some(2), "{}", String::from_utf8_lossy(&o.stderr));
+    let _ = std::fs::remove_dir_all(&work);
+}
+
+/// fig6 (on the renderer: lavapipe in CI): the three gap views side by side at one roller
+/// position, each different, and the coordination and mass-flow overlays.
+#[test]
+fn figure_fig6_draws_three_gap_views_and_the_overlays() {
+    let work = tmp("fig6");
+    let out = work.join("fig6");
+    let o = figure("fig6", None, &out, &["--size", "320x240"]);
+    let log = String::from_utf8_lossy(&o.stdout);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert!(log.contains("force networks at roller x = "), "{log}");
+    for f in ["fig6b.png", "fig6c.png"] {
+        assert!(out.join(f).exists(), "{f}");
+    }
+    let img = image::open(out.join("fig6a.png")).expect("fig6a.png").to_rgb8();
+    assert_eq!(img.width(), 3 * 320);
+    assert!(img.height() > 240);
+    let img = &img;
+    let panel = |k: u32| -> Vec<u8> {
+        (img.height() - 240..img.height())
+            .flat_map(|y| (0..320).flat_map(move |x| img.get_pixel(k * 320 + x, y).0))
+            .collect()
+    };
+    let (a, b, c) = (panel(0), panel(1), panel(2));
+    assert!(a != b && b != c && a != c, "the three patterns' views differ");
+    let _ = std::fs::remove_dir_all(&work);
+}

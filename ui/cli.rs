@@ -102,6 +102,33 @@ enum Command {
         #[arg(long, hide = true)]
         stop_after: Option<usize>,
     },
+    /// The paper's one-pile figures: fig4 (height maps), fig6 (force networks, coordination,
+    /// mass flow), fig7 (roller-frame u_x profiles and deposition times against |ω|).
+    Figure {
+        /// fig4, fig6 or fig7.
+        which: String,
+        /// Scene file (TOML) the runs start from.
+        scene: Option<PathBuf>,
+        /// A built-in scene instead of a file (default: quick).
+        #[arg(long)]
+        preset: Option<String>,
+        /// A saved pile to start every run from (its scene is the preset named in it, or
+        /// --preset / SCENE); without it the scene's pile is generated and settled first.
+        #[arg(long)]
+        state: Option<PathBuf>,
+        /// Runs at once (default: one per core, each on one thread).
+        #[arg(long)]
+        workers: Option<usize>,
+        /// Override a scene field of every run, as for `run`.
+        #[arg(long = "set", value_name = "KEY=VALUE")]
+        sets: Vec<String>,
+        /// Size of each gap view of fig6a, WxH.
+        #[arg(long, default_value = "640x480")]
+        size: String,
+        /// Output directory.
+        #[arg(long)]
+        out: PathBuf,
+    },
     /// Simulates a scene up to a time and draws that frame offscreen to PNG.
     Render {
         /// Scene file (TOML).
@@ -722,6 +749,25 @@ fn dispatch(cli: Cli) -> Result<i32> {
             &out,
             stop_after,
         ),
+        Some(Command::Figure {
+            which,
+            scene,
+            preset,
+            state,
+            workers,
+            sets,
+            size,
+            out,
+        }) => figure_cmd(
+            &which,
+            scene.as_deref(),
+            preset.as_deref(),
+            state.as_deref(),
+            workers,
+            &sets,
+            &size,
+            &out,
+        ),
         Some(Command::Render {
             scene,
             preset,
@@ -1097,6 +1143,111 @@ fn sweep_cmd(
             outcome.failed.len()
         );
         return Ok(1);
+    }
+    Ok(0)
+}
+
+#[allow(clippy::too_many_arguments)]
+fn figure_cmd(
+    which: &str,
+    scene_file: Option<&Path>,
+    preset: Option<&str>,
+    state: Option<&Path>,
+    workers: Option<usize>,
+    sets: &[String],
+    size: &str,
+    out: &Path,
+) -> Result<i32> {
+    use spreadscope::study::paper::{make_figure, Figure, FigureEvent, FigureOptions};
+    let fig = Figure::parse(which)?;
+    if out.exists() && !out.is_dir() {
+        return Err(SimError::invalid("--out", format!("{} is a file; --out names a directory", out.display())).into());
+    }
+    let panel_size = parse_size(size)?;
+    let cores = std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1);
+    let workers = workers.unwrap_or(cores);
+    if workers == 0 || workers > 1024 {
+        return Err(SimError::invalid("--workers", format!("{workers} must be in 1..=1024")).into());
+    }
+    let threads = (cores / workers).max(1);
+    let (scene, pile) = match state {
+        Some(p) => {
+            let pile = PileState::load(p)?;
+            let name = preset.map(str::to_string).unwrap_or_else(|| pile.scene.clone());
+            let scene = load_scene(scene_file, if scene_file.is_some() { None } else { Some(&name) }, sets)?;
+            (scene, pile)
+        }
+        None => {
+            let scene = load_scene(
+                scene_file,
+                if scene_file.is_some() {
+                    preset
+                } else {
+                    Some(preset.unwrap_or("quick"))
+                },
+                sets,
+            )?;
+            eprintln!(
+                "figure {}: settling the pile of `{}` (seed {})",
+                fig.name(),
+                scene.name,
+                scene.seed
+            );
+            let beat = crate::loglines::Heartbeat::start(format!("figure {}: settling", fig.name()));
+            let start = std::time::Instant::now();
+            let mut run = SpreadRun::generate(scene.clone(), cores)?;
+            while run.stage == Stage::Settling {
+                run.advance(2000)?;
+            }
+            drop(beat);
+            let pile = run
+                .pile
+                .take()
+                .ok_or_else(|| SimError::invalid("figure", "the settled run holds no pile"))?;
+            std::fs::create_dir_all(out).map_err(|e| SimError::invalid("--out", format!("{}: {e}", out.display())))?;
+            let path = out.join("pile.state");
+            pile.save(&path)?;
+            eprintln!(
+                "pile settled in {:.1} s; saved as {}",
+                start.elapsed().as_secs_f64(),
+                path.display()
+            );
+            (scene, pile)
+        }
+    };
+    let runs = fig.runs(&scene).len();
+    eprintln!(
+        "figure {}: {runs} runs of `{}` from one pile on {workers} worker(s) × {threads} thread(s), into {}",
+        fig.name(),
+        scene.name,
+        out.display()
+    );
+    let opts = FigureOptions {
+        out: out.to_path_buf(),
+        workers,
+        threads_per_worker: threads,
+        panel_size,
+        command: std::env::args().collect::<Vec<_>>().join(" "),
+        sets: sets.to_vec(),
+        state_file: state.map(Path::to_path_buf).or_else(|| Some(out.join("pile.state"))),
+    };
+    let beat = crate::loglines::Heartbeat::start(format!("figure {}: runs going", fig.name()));
+    let report = |e: FigureEvent| match e {
+        FigureEvent::Run {
+            label,
+            packing_density,
+            wall_s,
+            done,
+            total,
+        } => {
+            beat.set(done, total);
+            eprintln!("[{done}/{total}] {label}: ρ_d {packing_density:.4} ({wall_s:.1} s)");
+        }
+    };
+    let written = make_figure(fig, &scene, &pile, &opts, &report)?;
+    drop(beat);
+    for p in written {
+        println!("wrote {}", p.display());
     }
     Ok(0)
 }

@@ -428,10 +428,24 @@ pub(crate) fn save_rgb(path: &Path, w: u32, h: u32, buf: Vec<u8>) -> Result<(), 
 
 /// The height map as an image coloured by height (µm), with axes in mm and a colour bar.
 pub fn heightmap_png(map: &HeightMap, path: &Path) -> Result<(), SimError> {
+    heightmaps_png(
+        &[("Bed surface height (Fig. 4); grey = no powder".to_owned(), map)],
+        path,
+    )
+}
+
+/// Height maps stacked one above the other on one height scale (µm): each panel with its
+/// caption and axes in mm, one colour bar for all (Fig. 4 of the paper).
+pub fn heightmaps_png(panels: &[(String, &HeightMap)], path: &Path) -> Result<(), SimError> {
     register_fonts();
-    let (w, h) = (1000u32, 420u32);
+    let panel_h = 420u32;
+    let (w, h) = (1000u32, panel_h * panels.len().max(1) as u32);
     let mut buf = vec![255u8; (w * h * 3) as usize];
-    let full: Vec<f64> = map.heights.iter().copied().filter(|v| !v.is_nan()).collect();
+    let full: Vec<f64> = panels
+        .iter()
+        .flat_map(|(_, m)| m.heights.iter().copied())
+        .filter(|v| !v.is_nan())
+        .collect();
     let lo = full.iter().copied().fold(f64::INFINITY, f64::min);
     let hi = full.iter().copied().fold(f64::NEG_INFINITY, f64::max);
     let (lo, hi) = if full.is_empty() {
@@ -446,38 +460,42 @@ pub fn heightmap_png(map: &HeightMap, path: &Path) -> Result<(), SimError> {
         let c = crate::render::ColorMap::Turbo.sample(t as f32);
         RGBColor(c[0], c[1], c[2])
     };
+    let err = |e: String| plot_err(path)(e);
     {
         let root = BitMapBackend::with_buffer(&mut buf, (w, h)).into_drawing_area();
-        root.fill(&WHITE).map_err(|e| plot_err(path)(e.to_string()))?;
-        let (main, bar) = root.split_horizontally(880);
-        let x0 = map.x0 * 1e3;
-        let x1 = (map.x0 + map.nx as f64 * map.cell) * 1e3;
-        let y1 = map.ny as f64 * map.cell * 1e3;
-        let mut chart = ChartBuilder::on(&main)
-            .caption("Bed surface height (Fig. 4); grey = no powder", ("sans-serif", 20))
-            .margin(10)
-            .x_label_area_size(40)
-            .y_label_area_size(60)
-            .build_cartesian_2d(x0..x1, 0.0..y1)
-            .map_err(|e| plot_err(path)(e.to_string()))?;
-        chart
-            .configure_mesh()
-            .disable_mesh()
-            .x_desc("x (mm)")
-            .y_desc("y (mm)")
-            .label_style(("sans-serif", 14))
-            .draw()
-            .map_err(|e| plot_err(path)(e.to_string()))?;
-        let cells = (0..map.nx).flat_map(|ix| (0..map.ny).map(move |iy| (ix, iy)));
-        chart
-            .draw_series(cells.map(|(ix, iy)| {
-                let v = map.heights[ix * map.ny + iy];
-                let c = if v.is_nan() { RGBColor(190, 190, 190) } else { color(v) };
-                let a = (x0 + ix as f64 * map.cell * 1e3, iy as f64 * map.cell * 1e3);
-                let b = (a.0 + map.cell * 1e3, a.1 + map.cell * 1e3);
-                Rectangle::new([a, b], c.filled())
-            }))
-            .map_err(|e| plot_err(path)(e.to_string()))?;
+        root.fill(&WHITE).map_err(|e| err(e.to_string()))?;
+        let (maps, bar) = root.split_horizontally(880);
+        let rows = maps.split_evenly((panels.len().max(1), 1));
+        for ((caption, map), area) in panels.iter().zip(rows.iter()) {
+            let x0 = map.x0 * 1e3;
+            let x1 = (map.x0 + map.nx as f64 * map.cell) * 1e3;
+            let y1 = map.ny as f64 * map.cell * 1e3;
+            let mut chart = ChartBuilder::on(area)
+                .caption(caption, ("sans-serif", 20))
+                .margin(10)
+                .x_label_area_size(40)
+                .y_label_area_size(60)
+                .build_cartesian_2d(x0..x1, 0.0..y1)
+                .map_err(|e| err(e.to_string()))?;
+            chart
+                .configure_mesh()
+                .disable_mesh()
+                .x_desc("x (mm)")
+                .y_desc("y (mm)")
+                .label_style(("sans-serif", 14))
+                .draw()
+                .map_err(|e| err(e.to_string()))?;
+            let cells = (0..map.nx).flat_map(|ix| (0..map.ny).map(move |iy| (ix, iy)));
+            chart
+                .draw_series(cells.map(|(ix, iy)| {
+                    let v = map.heights[ix * map.ny + iy];
+                    let c = if v.is_nan() { RGBColor(190, 190, 190) } else { color(v) };
+                    let a = (x0 + ix as f64 * map.cell * 1e3, iy as f64 * map.cell * 1e3);
+                    let b = (a.0 + map.cell * 1e3, a.1 + map.cell * 1e3);
+                    Rectangle::new([a, b], c.filled())
+                }))
+                .map_err(|e| err(e.to_string()))?;
+        }
         let mut cb = ChartBuilder::on(&bar)
             .margin_top(40)
             .margin_bottom(50)
@@ -486,21 +504,21 @@ pub fn heightmap_png(map: &HeightMap, path: &Path) -> Result<(), SimError> {
             .right_y_label_area_size(45)
             .caption("µm", ("sans-serif", 16))
             .build_cartesian_2d(0.0..1.0, lo * 1e6..hi * 1e6)
-            .map_err(|e| plot_err(path)(e.to_string()))?;
+            .map_err(|e| err(e.to_string()))?;
         cb.configure_mesh()
             .disable_mesh()
             .disable_x_axis()
             .label_style(("sans-serif", 13))
             .draw()
-            .map_err(|e| plot_err(path)(e.to_string()))?;
+            .map_err(|e| err(e.to_string()))?;
         let steps = 100;
         cb.draw_series((0..steps).map(|k| {
             let a = lo + (hi - lo) * k as f64 / steps as f64;
             let b = lo + (hi - lo) * (k + 1) as f64 / steps as f64;
             Rectangle::new([(0.0, a * 1e6), (1.0, b * 1e6)], color(0.5 * (a + b)).filled())
         }))
-        .map_err(|e| plot_err(path)(e.to_string()))?;
-        root.present().map_err(|e| plot_err(path)(e.to_string()))?;
+        .map_err(|e| err(e.to_string()))?;
+        root.present().map_err(|e| err(e.to_string()))?;
     }
     save_rgb(path, w, h, buf)
 }

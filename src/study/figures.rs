@@ -11,20 +11,35 @@ use plotters::prelude::*;
 use std::path::{Path, PathBuf};
 
 /// Line colours, in series order (forward, counter, none in the paper's figures).
-const COLOURS: [RGBColor; 6] = [
+const COLOURS: [RGBColor; 8] = [
     RGBColor(200, 30, 30),
     RGBColor(30, 80, 200),
     RGBColor(40, 40, 40),
     RGBColor(30, 150, 60),
     RGBColor(200, 120, 0),
     RGBColor(140, 40, 160),
+    RGBColor(0, 160, 170),
+    RGBColor(130, 90, 40),
 ];
 
 /// One line of a plot: its label and (x, mean, SE) points.
 pub type Series = (String, Vec<(f64, f64, f64)>);
 
-/// Lines with SE error bars and a legend, saved as PNG.
+/// Lines with SE error bars, a marker at each point and a legend, saved as PNG.
 pub fn series_plot(path: &Path, title: &str, x_label: &str, y_label: &str, series: &[Series]) -> Result<(), SimError> {
+    lines_plot(path, title, x_label, y_label, series, true)
+}
+
+/// Lines with SE error bars (where SE > 0) and a legend, saved as PNG; `markers` draws a
+/// dot at each point (off for dense curves: time series, distributions).
+pub fn lines_plot(
+    path: &Path,
+    title: &str,
+    x_label: &str,
+    y_label: &str,
+    series: &[Series],
+    markers: bool,
+) -> Result<(), SimError> {
     register_fonts();
     let (w, h) = (800u32, 500u32);
     let mut buf = vec![255u8; (w * h * 3) as usize];
@@ -80,9 +95,11 @@ pub fn series_plot(path: &Path, title: &str, x_label: &str, y_label: &str, serie
                 .map_err(|e| err(e.to_string()))?
                 .label(label.clone())
                 .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], colour.stroke_width(2)));
-            chart
-                .draw_series(fin.iter().map(|&(x, y, _)| Circle::new((x, y), 3, colour.filled())))
-                .map_err(|e| err(e.to_string()))?;
+            if markers {
+                chart
+                    .draw_series(fin.iter().map(|&(x, y, _)| Circle::new((x, y), 3, colour.filled())))
+                    .map_err(|e| err(e.to_string()))?;
+            }
             chart
                 .draw_series(
                     fin.iter()

@@ -9,6 +9,7 @@
 
 pub mod claims;
 pub mod figures;
+pub mod paper;
 pub mod stats;
 
 use crate::error::SimError;
@@ -413,7 +414,11 @@ fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), SimError> {
 
 /// Runs jobs 0..n on `workers` threads, in order of index as each worker frees up; the
 /// first error stops the hand-out and is returned.
-fn on_workers(workers: usize, n: usize, job: impl Fn(usize) -> Result<(), SimError> + Sync) -> Result<(), SimError> {
+pub(crate) fn on_workers(
+    workers: usize,
+    n: usize,
+    job: impl Fn(usize) -> Result<(), SimError> + Sync,
+) -> Result<(), SimError> {
     let next = AtomicUsize::new(0);
     let failed: Mutex<Option<SimError>> = Mutex::new(None);
     std::thread::scope(|s| {
@@ -695,7 +700,7 @@ pub fn collect(def: &SweepDef, out: &Path) -> Result<Vec<CaseRun>, SimError> {
     Ok(runs)
 }
 
-fn csv_field(s: &str) -> String {
+pub(crate) fn csv_field(s: &str) -> String {
     if s.contains([',', '"', '\n']) {
         format!("\"{}\"", s.replace('"', "\"\""))
     } else {
@@ -703,7 +708,7 @@ fn csv_field(s: &str) -> String {
     }
 }
 
-fn csv_num(v: f64) -> String {
+pub(crate) fn csv_num(v: f64) -> String {
     if v.is_finite() {
         format!("{v}")
     } else {
