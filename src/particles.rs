@@ -65,6 +65,18 @@ pub struct Elements {
 }
 
 impl Elements {
+    /// What a fibre's wrench is summed from: these elements' wrenches, positions, offsets
+    /// and radii, with the force pass's per-element dashpot sums `damping`.
+    pub fn loads<'a>(&'a self, damping: &'a [f64]) -> crate::bodies::ElementLoads<'a> {
+        crate::bodies::ElementLoads {
+            wrench: &self.wrench,
+            pos: &self.pos,
+            damping,
+            offset: &self.axial_offset_m,
+            radius: &self.radius,
+        }
+    }
+
     /// Number of elements.
     pub fn len(&self) -> usize {
         self.pos.len()

@@ -99,7 +99,12 @@ fn a_two_by_two_sweep_shares_piles_resumes_and_refuses_a_changed_definition() {
     assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
     let log = String::from_utf8_lossy(&out.stderr);
     // Off a terminal: one line per finished case.
-    assert_eq!(log.lines().filter(|l| l.starts_with('[')).count(), 4, "{log}");
+    // (Heartbeat lines, `[  10.0 s] …`, come too on a loaded machine.)
+    assert_eq!(
+        log.lines().filter(|l| l.starts_with('[') && l.contains("/4] ")).count(),
+        4,
+        "{log}"
+    );
 
     // The two cases of a seed start from that seed's pile: the pile run alone through
     // `run --from-state` gives the sweep's case, bit for bit.

@@ -74,6 +74,24 @@ enum Command {
         /// Start from a settled pile saved by --save-state instead of generating one.
         #[arg(long)]
         from_state: Option<PathBuf>,
+        /// Write a ParaView time series (vtk/*.vtp, *.pvd) every this many ms of simulated
+        /// time during the pass, and at its end (sets output.vtk_interval_ms).
+        #[arg(long, value_name = "MS", allow_negative_numbers = true)]
+        vtk_interval_ms: Option<f64>,
+    },
+    /// Writes one state (a settled pile or a run's final.state) as ParaView files.
+    ExportVtk {
+        /// The state file.
+        #[arg(long)]
+        state: PathBuf,
+        /// Scene file (TOML) of the state (default: the preset named in it).
+        scene: Option<PathBuf>,
+        /// A built-in scene instead.
+        #[arg(long)]
+        preset: Option<String>,
+        /// Output directory (vtk/*.vtp and the .pvd collections).
+        #[arg(long)]
+        out: PathBuf,
     },
     /// The paper's sweeps (fig3, fig5) or a sweep file's axes over seeds, one settled pile
     /// per seed shared by every case of that seed; resumable into the same --out.
@@ -400,6 +418,13 @@ fn run_cmd(
         sets.to_vec(),
         from_state,
     )?;
+    let vtk_ms = run.scene.output.vtk_interval_ms;
+    if vtk_ms > 0.0 {
+        run.vtk = Some(spreadscope::spread::vtk::VtkSeries::new(
+            out.join("vtk"),
+            vtk_ms * 1e-3,
+        )?);
+    }
     let bar = indicatif::ProgressBar::with_draw_target(Some(1000), indicatif::ProgressDrawTarget::stderr());
     bar.set_style(
         indicatif::ProgressStyle::with_template(
@@ -719,8 +744,19 @@ fn dispatch(cli: Cli) -> Result<i32> {
             sets,
             save_state,
             from_state,
+            vtk_interval_ms,
         }) => {
-            let scene = load_scene(scene.as_deref(), preset.as_deref(), &sets)?;
+            let mut scene = load_scene(scene.as_deref(), preset.as_deref(), &sets)?;
+            if let Some(t) = vtk_interval_ms {
+                if !(t.is_finite() && t > 0.0) {
+                    return Err(SimError::invalid(
+                        "--vtk-interval-ms",
+                        format!("{t} must be a finite number of ms > 0"),
+                    )
+                    .into());
+                }
+                scene.output.vtk_interval_ms = t;
+            }
             run_cmd(
                 scene,
                 &out,
@@ -730,6 +766,12 @@ fn dispatch(cli: Cli) -> Result<i32> {
                 &sets,
             )
         }
+        Some(Command::ExportVtk {
+            state,
+            scene,
+            preset,
+            out,
+        }) => export_vtk_cmd(&state, scene.as_deref(), preset.as_deref(), &out),
         Some(Command::Sweep {
             which,
             scene,
@@ -1037,7 +1079,8 @@ fn sweep_cmd(
         opts.threads_per_worker,
         out.display()
     );
-    let beat = crate::loglines::Heartbeat::start(format!("sweep {}: cases running", def.name));
+    let beat = crate::loglines::Heartbeat::start(format!("sweep {}: settling the seeds' piles", def.name));
+    let piles = std::sync::atomic::AtomicUsize::new(0);
     // A line above the bar on a terminal, else on stderr.
     let say = |line: String| {
         if tty {
@@ -1047,11 +1090,19 @@ fn sweep_cmd(
         }
     };
     let report = |e: Event| match e {
-        Event::Pile { seed, made, wall_s } => say(if made {
-            format!("pile of seed {} settled in {wall_s:.1} s", seed + 1)
-        } else {
-            format!("pile of seed {} found", seed + 1)
-        }),
+        Event::Pile { seed, made, wall_s } => {
+            let n = piles.fetch_add(1, std::sync::atomic::Ordering::Relaxed) + 1;
+            beat.relabel(if n < def.seeds {
+                format!("sweep {}: {n} of {} piles ready", def.name, def.seeds)
+            } else {
+                format!("sweep {}: cases running", def.name)
+            });
+            say(if made {
+                format!("pile of seed {} settled in {wall_s:.1} s", seed + 1)
+            } else {
+                format!("pile of seed {} found", seed + 1)
+            })
+        }
         Event::Failed {
             case,
             seed,
@@ -1144,6 +1195,27 @@ fn sweep_cmd(
         );
         return Ok(1);
     }
+    Ok(0)
+}
+
+fn export_vtk_cmd(state: &Path, scene_file: Option<&Path>, preset: Option<&str>, out: &Path) -> Result<i32> {
+    if out.exists() && !out.is_dir() {
+        return Err(SimError::invalid("--out", format!("{} is a file; --out names a directory", out.display())).into());
+    }
+    let pile = PileState::load(state)?;
+    let name = preset.map(str::to_string).unwrap_or_else(|| pile.scene.clone());
+    let scene = load_scene(scene_file, if scene_file.is_some() { None } else { Some(&name) }, &[])?;
+    let n = pile.spheres.len() + pile.fibres.iter().map(|f| f.n as usize).sum::<usize>();
+    let run = SpreadRun::from_state(scene, pile, 1)?;
+    let bytes = spreadscope::spread::vtk::export_state(&run, out)?;
+    println!(
+        "wrote {} (vtk/*_00000.vtp, substrate.vtp, {} .pvd collections): {} elements, {} bytes, {:.0} bytes per element",
+        out.display(),
+        spreadscope::spread::vtk::STREAMS.len(),
+        n,
+        bytes,
+        bytes as f64 / n.max(1) as f64
+    );
     Ok(0)
 }
 

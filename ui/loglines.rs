@@ -95,6 +95,7 @@ pub struct Heartbeat {
     thread: Option<std::thread::JoinHandle<()>>,
     /// Units done, in thousandths of the total (set by the caller).
     pub done_per_mille: Arc<AtomicU64>,
+    label: Arc<std::sync::Mutex<String>>,
 }
 
 impl Heartbeat {
@@ -102,8 +103,9 @@ impl Heartbeat {
     pub fn start(label: String) -> Heartbeat {
         let stop = Arc::new(AtomicBool::new(false));
         let done = Arc::new(AtomicU64::new(0));
+        let label = Arc::new(std::sync::Mutex::new(label));
         let thread = (!std::io::stderr().is_terminal()).then(|| {
-            let (stop, done) = (stop.clone(), done.clone());
+            let (stop, done, label) = (stop.clone(), done.clone(), label.clone());
             let every = interval();
             let start = Instant::now();
             std::thread::spawn(move || {
@@ -113,7 +115,8 @@ impl Heartbeat {
                     if Instant::now() >= next {
                         next += every;
                         let f = done.load(Ordering::Relaxed) as f64 / 1000.0;
-                        eprintln!("{} {label}", head(start.elapsed(), f));
+                        let l = label.lock().map(|l| l.clone()).unwrap_or_default();
+                        eprintln!("{} {l}", head(start.elapsed(), f));
                     }
                 }
             })
@@ -122,6 +125,14 @@ impl Heartbeat {
             stop,
             thread,
             done_per_mille: done,
+            label,
+        }
+    }
+
+    /// Changes what the lines say (the stage of the work).
+    pub fn relabel(&self, label: String) {
+        if let Ok(mut l) = self.label.lock() {
+            *l = label;
         }
     }
 

@@ -215,18 +215,12 @@ impl Fibres {
             });
     }
 
-    /// Sums the element wrenches of each fibre (in element order) into the fibre's force and
-    /// its torque about the centre of mass, and turns the elements' summed dashpot
-    /// coefficients (`element_damping`, N·s/m) into the fibre's damping rates.
-    pub fn gather(
-        &mut self,
-        element_wrench: &[Wrench],
-        element_pos: &[DVec3],
-        element_damping: &[f64],
-        element_offset: &[f64],
-        element_radius: &[f64],
-    ) {
-        let (first, count, com) = (&self.first, &self.count, &self.com);
+    /// Sums the element wrenches of each unfrozen fibre (in element order) into the fibre's
+    /// force and its torque about the centre of mass, and turns the elements' summed dashpot
+    /// coefficients (`element_damping`, N·s/m) into the fibre's damping rates. A frozen
+    /// fibre's are not used until it wakes, and [`Fibres::gather_fibres`] makes them then.
+    pub fn gather(&mut self, el: ElementLoads) {
+        let (first, count, com, frozen) = (&self.first, &self.count, &self.com, &self.frozen);
         let (mass, i1s, i3s) = (&self.mass, &self.inertia_transverse, &self.inertia_axial);
         self.wrench
             .par_iter_mut()
@@ -234,25 +228,29 @@ impl Fibres {
             .enumerate()
             .with_min_len(if self.serial { usize::MAX } else { 256 })
             .for_each(|(b, (w, rate))| {
-                let mut acc = Wrench::default();
-                let (mut c, mut d_ax, mut d_tr) = (0.0, 0.0, 0.0);
-                let f0 = first[b] as usize;
-                for i in f0..f0 + count[b] as usize {
-                    let ew = element_wrench[i];
-                    acc.force += ew.force;
-                    acc.torque += (element_pos[i] - com[b]).cross(ew.force) + ew.torque;
-                    let d = element_damping[i];
-                    if d > 0.0 {
-                        let r = element_radius[i];
-                        let arm = element_offset[i].abs() + r;
-                        c += d;
-                        d_ax += d * r * r;
-                        d_tr += d * arm * arm;
-                    }
+                if !frozen[b] {
+                    (*w, *rate) = gathered(b, first, count, com, mass, i1s, i3s, &el);
                 }
-                *w = acc;
-                *rate = [c / mass[b], d_ax / i3s[b], d_tr / i1s[b]];
             });
+    }
+
+    /// [`Fibres::gather`] for the listed fibres only, frozen or not (a fibre woken between
+    /// steps gets what the last step's gather would have given it).
+    pub fn gather_fibres(&mut self, fibres: &[usize], el: ElementLoads) {
+        for &b in fibres {
+            let (w, r) = gathered(
+                b,
+                &self.first,
+                &self.count,
+                &self.com,
+                &self.mass,
+                &self.inertia_transverse,
+                &self.inertia_axial,
+                &el,
+            );
+            self.wrench[b] = w;
+            self.damping_rate[b] = r;
+        }
     }
 
     /// Keeps the fibres with `keep[b]`; returns the new index of each old fibre (u32::MAX
@@ -300,6 +298,53 @@ impl Fibres {
 
 /// θ(γΔt) = clamp(2γΔt − 1, 0, 1): the share of a fibre's contact damping that the second
 /// half kick takes implicitly (see [`Fibres::kick`]).
+/// The elements' loads a fibre's wrench is summed from (all indexed by element).
+#[derive(Clone, Copy)]
+pub struct ElementLoads<'a> {
+    /// Element wrenches of the last force pass.
+    pub wrench: &'a [Wrench],
+    /// Element positions.
+    pub pos: &'a [DVec3],
+    /// Summed dashpot coefficients per element (N·s/m).
+    pub damping: &'a [f64],
+    /// Axial offsets from the fibre's centre (m).
+    pub offset: &'a [f64],
+    /// Radii (m).
+    pub radius: &'a [f64],
+}
+
+/// Fibre `b`'s wrench and damping rates from its elements' loads (in element order).
+#[allow(clippy::too_many_arguments)]
+#[inline]
+fn gathered(
+    b: usize,
+    first: &[u32],
+    count: &[u32],
+    com: &[DVec3],
+    mass: &[f64],
+    i1s: &[f64],
+    i3s: &[f64],
+    el: &ElementLoads,
+) -> (Wrench, [f64; 3]) {
+    let mut acc = Wrench::default();
+    let (mut c, mut d_ax, mut d_tr) = (0.0, 0.0, 0.0);
+    let f0 = first[b] as usize;
+    for i in f0..f0 + count[b] as usize {
+        let ew = el.wrench[i];
+        acc.force += ew.force;
+        acc.torque += (el.pos[i] - com[b]).cross(ew.force) + ew.torque;
+        let d = el.damping[i];
+        if d > 0.0 {
+            let r = el.radius[i];
+            let arm = el.offset[i].abs() + r;
+            c += d;
+            d_ax += d * r * r;
+            d_tr += d * arm * arm;
+        }
+    }
+    (acc, [c / mass[b], d_ax / i3s[b], d_tr / i1s[b]])
+}
+
 #[inline]
 pub fn implicit_share(gamma_dt: f64) -> f64 {
     (2.0 * gamma_dt - 1.0).clamp(0.0, 1.0)

@@ -235,6 +235,10 @@ pub struct Output {
     pub rest_speed_mm_s: f64,
     /// ... for this long (ms).
     pub rest_window_ms: f64,
+    /// `run` writes a ParaView time series (`vtk/`, `*.pvd`) every this much simulated
+    /// time during the pass (ms); 0 = off. `run --vtk-interval-ms` sets it too.
+    #[serde(default)]
+    pub vtk_interval_ms: f64,
 }
 
 /// Geometry derived from a scene (SI). x = 0 is the start of the bed (the pile's rear edge).
@@ -630,6 +634,15 @@ impl Scene {
         check_range("output.ux_bin_um", o.ux_bin_um, 1.0, 1000.0, "µm")?;
         check_positive("output.rest_speed_mm_s", o.rest_speed_mm_s, "mm/s")?;
         check_positive("output.rest_window_ms", o.rest_window_ms, "ms")?;
+        if !(o.vtk_interval_ms.is_finite() && o.vtk_interval_ms >= 0.0) {
+            return Err(SimError::invalid(
+                "output.vtk_interval_ms",
+                format!(
+                    "{} must be a finite number of ms ≥ 0 (0 = no VTK output)",
+                    o.vtk_interval_ms
+                ),
+            ));
+        }
         self.layout()?;
         Ok(())
     }

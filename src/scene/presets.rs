@@ -80,6 +80,7 @@ pub fn paper() -> Scene {
             ux_bin_um: 25.0,
             rest_speed_mm_s: 1.0,
             rest_window_ms: 0.5,
+            vtk_interval_ms: 0.0,
         },
     }
 }

@@ -104,6 +104,13 @@ impl Simulation {
                 e.omega[i] = DVec3::ZERO;
             }
         }
+        if !frozen && self.fibre_damping.len() == self.elements.len() {
+            // The wrench the last step's gather skipped while they were frozen. (Before the
+            // first force pass there is none: `prepare` gathers every fibre then.)
+            self.fibres
+                .gather_fibres(fibres, self.elements.loads(&self.fibre_damping));
+        }
+        let e = &mut self.elements;
         let f = &mut self.fibres;
         for &b in fibres {
             f.frozen[b] = frozen;
@@ -116,8 +123,11 @@ impl Simulation {
             for i in first..first + f.count[b] as usize {
                 e.frozen[i] = frozen;
                 if frozen {
+                    // What the element sync writes for a frozen fibre (zero velocities, the
+                    // predicted one too): the sync then skips frozen fibres.
                     e.vel[i] = DVec3::ZERO;
                     e.omega[i] = DVec3::ZERO;
+                    e.vel_pred[i] = DVec3::ZERO;
                 }
             }
         }
@@ -167,6 +177,17 @@ impl Simulation {
         let (pairs, walls) = self.export_history();
         let nw = self.walls.len();
         self.elements.retain(&keep, nw);
+        // The last force pass's dashpot sums stay aligned with the elements (a fibre woken
+        // before the next pass is gathered from them).
+        if self.fibre_damping.len() == keep.len() {
+            let old = std::mem::take(&mut self.fibre_damping);
+            self.fibre_damping = old
+                .into_iter()
+                .zip(&keep)
+                .filter(|(_, k)| **k)
+                .map(|(d, _)| d)
+                .collect();
+        }
         let remap = self.fibres.retain(&keep_fibre);
         for b in self.elements.body.iter_mut() {
             if *b != NO_BODY {

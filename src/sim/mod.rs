@@ -511,8 +511,7 @@ impl Simulation {
         if self.steps == 0 {
             self.compute_forces(true, false);
             let e = &self.elements;
-            self.fibres
-                .gather(&e.wrench, &e.pos, &self.fibre_damping, &e.axial_offset_m, &e.radius);
+            self.fibres.gather(e.loads(&self.fibre_damping));
             self.wall_work_j = vec![0.0; self.walls.len()];
             self.initial_energy_j = self.energies().total();
         }
@@ -852,7 +851,7 @@ impl Simulation {
             let fibres = &mut self.fibres;
             let damping = &self.fibre_damping;
             self.pool.install(|| {
-                fibres.gather(&e.wrench, &e.pos, damping, &e.axial_offset_m, &e.radius);
+                fibres.gather(e.loads(damping));
                 fibres.kick(g, half);
                 sync_fibre_velocities(e, fibres);
             });
@@ -1158,8 +1157,8 @@ fn sync_fibre_elements(e: &mut Elements, f: &Fibres, with_pred: bool) -> f64 {
         .reduce(|| 0.0, f64::max)
 }
 
-/// Calls `each(k, b, r)` for the fibre elements among `first..first + len` (k from 0): b
-/// their fibre, r = a·offset their arm from its centre of mass. A fibre's elements are
+/// Calls `each(k, b, r)` for the elements of unfrozen fibres among `first..first + len` (k
+/// from 0): b their fibre, r = a·offset their arm from its centre of mass. A fibre's elements are
 /// contiguous, so its axis a is computed once per run of them.
 #[inline]
 fn fibre_arms(
@@ -1174,7 +1173,10 @@ fn fibre_arms(
     for k in 0..len {
         let i = first + k;
         let b = body[i];
-        if b == NO_BODY {
+        // A frozen fibre's elements hold what a sync would write: their place from the last
+        // sync before the freeze (the fibre has not moved since) and zero velocities
+        // (`set_frozen` writes them).
+        if b == NO_BODY || f.frozen[b as usize] {
             continue;
         }
         if b != last {

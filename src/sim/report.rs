@@ -18,6 +18,12 @@ pub struct ContactRecord {
     pub centres: (DVec3, DVec3),
     /// |F| of the contact (N).
     pub force_n: f64,
+    /// The force on the first element (N).
+    pub force: DVec3,
+    /// Unit normal from the first element's centre to the second's.
+    pub normal: DVec3,
+    /// Overlap (m; negative in a JKR neck past contact).
+    pub overlap_m: f64,
 }
 
 impl Simulation {
@@ -169,6 +175,9 @@ impl Simulation {
                     tags: (e.tag[i], e.tag[j]),
                     centres: (e.pos[i], e.pos[i] + d),
                     force_n: o.force.length(),
+                    force: o.force,
+                    normal: input.normal,
+                    overlap_m: input.overlap,
                 });
             }
         }
@@ -248,6 +257,9 @@ impl Simulation {
                     tags: (e.tag[i], e.tag[j]),
                     centres: (e.pos[i], pj),
                     force_n: o.force.length(),
+                    force: o.force,
+                    normal: n,
+                    overlap_m: overlap,
                 });
             }
         });

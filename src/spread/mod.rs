@@ -11,6 +11,7 @@ pub mod frame;
 pub mod output;
 pub mod powder;
 pub mod state;
+pub mod vtk;
 
 use crate::contact::ContactModel;
 use crate::error::SimError;
@@ -120,6 +121,9 @@ pub struct SpreadRun {
     pub steps: u64,
     /// Where the run came from, for `summary.json` (set by the caller).
     pub provenance: Provenance,
+    /// The ParaView time series being written, if any (set by the caller; frames at the
+    /// spreading samples once each interval has passed, and at the end).
+    pub vtk: Option<vtk::VtkSeries>,
 }
 
 /// Where a run came from: written into `summary.json` so that a set of runs can be traced.
@@ -321,6 +325,7 @@ impl SpreadRun {
             measure_s: 0.0,
             steps: 0,
             provenance: Provenance::default(),
+            vtk: None,
         })
     }
 
@@ -465,7 +470,14 @@ impl SpreadRun {
             if self.sim.steps % every == 0 {
                 match self.stage {
                     Stage::Settling => self.settle_check()?,
-                    _ => self.sample()?,
+                    _ => {
+                        self.sample()?;
+                        if let Some(mut v) = self.vtk.take() {
+                            let written = v.offer(self, self.stage == Stage::Done);
+                            self.vtk = Some(v);
+                            written?;
+                        }
+                    }
                 }
             }
             // (A build the measurements ask for counts as a build.)
@@ -547,6 +559,7 @@ impl SpreadRun {
             fresh.active_element_steps = self.active_element_steps;
             fresh.steps = self.steps;
             fresh.provenance = std::mem::take(&mut self.provenance);
+            fresh.vtk = self.vtk.take();
             fresh.sim.timings = self.sim.timings;
             *self = fresh;
         }

@@ -127,6 +127,18 @@ impl SpreadRun {
         }
     }
 
+    /// The current state as a state file (the bed after the pass, at the end of a run).
+    pub fn final_state(&self) -> super::PileState {
+        super::PileState::capture(
+            &self.sim,
+            &self.scene.name,
+            self.scene.seed,
+            self.generated,
+            (self.removed.spheres, self.removed.fibres, self.removed.mass_kg),
+            self.removed.rear_mass_kg,
+        )
+    }
+
     /// Writes every output file into `dir`.
     pub fn write_outputs(&self, dir: &Path, wall_s: f64) -> Result<Final, SimError> {
         std::fs::create_dir_all(dir.join("plots")).map_err(io(dir))?;
@@ -140,6 +152,8 @@ impl SpreadRun {
         self.write_ux(dir)?;
         heightmap_png(&fin.heightmap, &dir.join("heightmap.png"))?;
         self.plots(&dir.join("plots"))?;
+        // The bed after the pass: `render --state` and `export-vtk --state` take it.
+        self.final_state().save(&dir.join("final.state"))?;
         Ok(fin)
     }
 
@@ -230,6 +244,11 @@ impl SpreadRun {
             "width_mm": s.domain.width_mm,
             "length_mm": s.domain.length_mm,
             "warnings": self.warnings,
+            "vtk": self.vtk.as_ref().map(|v| json!({
+                "frames": v.frames.len(),
+                "bytes": v.bytes,
+                "bytes_per_element_frame": if v.elements > 0 { v.bytes as f64 / v.elements as f64 } else { 0.0 },
+            })),
         });
         let text = serde_json::to_string_pretty(&summary).map_err(|e| SimError::invalid("summary", e.to_string()))?;
         let p = dir.join("summary.json");

@@ -180,7 +180,13 @@ impl SweepDef {
         if self.seeds != other.seeds {
             return Some(format!("--seeds was {}, now {}", self.seeds, other.seeds));
         }
-        if self.scene_toml != other.scene_toml {
+        // Compared as scenes, so that a field added to the program since (with its default)
+        // does not count as a change.
+        let same_scene = match (Scene::from_toml(&self.scene_toml), Scene::from_toml(&other.scene_toml)) {
+            (Ok(a), Ok(b)) => a == b,
+            _ => self.scene_toml == other.scene_toml,
+        };
+        if !same_scene {
             let line = self
                 .scene_toml
                 .lines()
