@@ -7,6 +7,9 @@ use spreadscope::spread::{vtk, PileState, SpreadRun};
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
+mod common;
+use common::TINY;
+
 fn tmp(name: &str) -> PathBuf {
     let d = std::env::temp_dir().join(format!("spreadscope-vtk-{name}-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&d);
@@ -118,20 +121,9 @@ print(ro.GetNumberOfPolys(), read('vtk/substrate.vtp').GetNumberOfPolys())
 #[test]
 fn a_run_writes_a_time_series_that_ends_at_its_final_state() {
     let dir = tmp("run");
-    let tiny = [
-        "powder.fibres=false",
-        "powder.pa12_mass_fraction=1",
-        "domain.length_mm=0.4",
-        "domain.bed_margin_mm=0.05",
-        "powder.pile_length_mm=0.25",
-        "powder.settle_max_time_ms=4",
-        "output.interval_ms=0.5",
-        "physics.dt_fraction=0.3",
-        "roller.speed_mm_s=150",
-    ];
     let mut c = Command::new(env!("CARGO_BIN_EXE_spreadscope"));
     c.args(["run", "--preset", "quick", "--threads", "1", "--vtk-interval-ms", "0.5"]);
-    for s in tiny {
+    for s in TINY {
         c.args(["--set", s]);
     }
     let o = c.arg("--out").arg(&dir).output().expect("runs");
