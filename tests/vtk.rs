@@ -52,8 +52,8 @@ fn an_exported_pile_reads_back_in_vtk_with_its_values() {
     let dir = tmp("pile");
     let text = include_str!("../ui/assets/default_pile.json");
     let pile: PileState = serde_json::from_str(text).expect("pile");
-    let run = SpreadRun::from_state(presets::default_scene(), pile, 1).expect("loads");
-    let bytes = vtk::export_state(&run, &dir).expect("exports");
+    let mut run = SpreadRun::from_state(presets::default_scene(), pile, 1).expect("loads");
+    let bytes = vtk::export_state(&mut run, &dir).expect("exports");
     assert!(bytes > 0);
     let e = run.sim.elements();
     let records = run.sim.contact_records();
@@ -153,6 +153,16 @@ fn a_run_writes_a_time_series_that_ends_at_its_final_state() {
         "{times:?}"
     );
     assert!(times[frames - 1] > times[frames - 2]);
+    // Writing frames (and rebuilding stale lists for them) leaves the run unchanged.
+    let plain = dir.join("plain");
+    let mut c = Command::new(env!("CARGO_BIN_EXE_spreadscope"));
+    c.args(["run", "--preset", "quick", "--threads", "1"]);
+    for s in TINY {
+        c.args(["--set", s]);
+    }
+    assert!(c.arg("--out").arg(&plain).output().expect("runs").status.success());
+    let read = |p: PathBuf| std::fs::read(p).expect("timeseries");
+    assert!(read(plain.join("timeseries.csv")) == read(dir.join("timeseries.csv")));
     let exported = dir.join("final");
     let o = Command::new(env!("CARGO_BIN_EXE_spreadscope"))
         .args(["export-vtk", "--state"])
@@ -198,5 +208,27 @@ print(a.GetNumberOfPoints(), b.GetNumberOfPoints(), float(np.abs(pa[ka] - pb[kb]
         .output()
         .expect("runs");
     assert_eq!(o.status.code(), Some(2), "{}", String::from_utf8_lossy(&o.stderr));
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// A frame taken while a removal has left the neighbour lists stale still holds every
+/// contact (the lists are rebuilt first, as the next step would; before, such frames of a
+/// pass had none).
+#[test]
+fn a_frame_after_a_removal_holds_every_contact() {
+    let dir = tmp("stale");
+    let text = include_str!("../ui/assets/default_pile.json");
+    let pile: PileState = serde_json::from_str(text).expect("pile");
+    let mut run = SpreadRun::from_state(presets::default_scene(), pile, 1).expect("loads");
+    run.advance(200).expect("steps");
+    let x_max = run.sim.elements().pos.iter().map(|p| p.x).fold(f64::MIN, f64::max);
+    let removed = run.sim.remove_outside_x(-1.0, x_max - 50e-6);
+    assert!(removed.spheres + removed.fibres > 0);
+    let mut series = vtk::VtkSeries::new(dir.join("vtk"), 1e-3).expect("series");
+    series.offer(&mut run, true).expect("frame");
+    let expected = run.sim.contact_records().len();
+    assert!(expected > 100);
+    let script = format!("{READ}\nprint(read('vtk/contacts_00000.vtp').GetNumberOfLines())\n");
+    assert_eq!(python(&script, &dir).trim(), expected.to_string());
     let _ = std::fs::remove_dir_all(&dir);
 }

@@ -1206,8 +1206,8 @@ fn export_vtk_cmd(state: &Path, scene_file: Option<&Path>, preset: Option<&str>,
     let name = preset.map(str::to_string).unwrap_or_else(|| pile.scene.clone());
     let scene = load_scene(scene_file, if scene_file.is_some() { None } else { Some(&name) }, &[])?;
     let n = pile.spheres.len() + pile.fibres.iter().map(|f| f.n as usize).sum::<usize>();
-    let run = SpreadRun::from_state(scene, pile, 1)?;
-    let bytes = spreadscope::spread::vtk::export_state(&run, out)?;
+    let mut run = SpreadRun::from_state(scene, pile, 1)?;
+    let bytes = spreadscope::spread::vtk::export_state(&mut run, out)?;
     println!(
         "wrote {} (vtk/*_00000.vtp, substrate.vtp, {} .pvd collections): {} elements, {} bytes, {:.0} bytes per element",
         out.display(),

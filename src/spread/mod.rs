@@ -473,7 +473,8 @@ impl SpreadRun {
                     _ => {
                         self.sample()?;
                         if let Some(mut v) = self.vtk.take() {
-                            let written = v.offer(self, self.stage == Stage::Done);
+                            let done = self.stage == Stage::Done;
+                            let written = v.offer(self, done);
                             self.vtk = Some(v);
                             written?;
                         }

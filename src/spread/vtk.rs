@@ -451,13 +451,18 @@ impl VtkSeries {
     }
 
     /// Writes a frame of `run` if one is due (or `force`), and the collections.
-    pub fn offer(&mut self, run: &SpreadRun, force: bool) -> Result<(), SimError> {
+    pub fn offer(&mut self, run: &mut SpreadRun, force: bool) -> Result<(), SimError> {
         let t = run.sim.time_s;
         if !force && t < self.next_s {
             return Ok(());
         }
         if self.frames.last() == Some(&t) {
             return Ok(());
+        }
+        if !run.sim.lists_current() {
+            // A freeze, wake or removal left the lists stale, and the contacts are read
+            // from them: rebuilt here as the next step would (no forces), the run unchanged.
+            run.sim.prepare()?;
         }
         if self.frames.is_empty() {
             self.bytes += run.vtk_substrate().write(&self.dir.join("substrate.vtp"))?;
@@ -490,7 +495,7 @@ impl VtkSeries {
 
 /// Writes one state's streams (`export-vtk`): `DIR/vtk/*_00000.vtp`, `substrate.vtp` and the
 /// collections; returns the bytes written.
-pub fn export_state(run: &SpreadRun, out: &Path) -> Result<u64, SimError> {
+pub fn export_state(run: &mut SpreadRun, out: &Path) -> Result<u64, SimError> {
     let mut s = VtkSeries::new(out.join("vtk"), 1.0)?;
     s.offer(run, true)?;
     Ok(s.bytes)
