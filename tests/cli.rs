@@ -1,5 +1,6 @@
 //! The command line's contract (INTERFACE.md): exit codes and JSON shapes.
 
+mod common;
 use std::process::Command;
 
 fn bin() -> Command {
@@ -55,14 +56,8 @@ fn bench_spread_json_has_the_contract_keys() {
         "1",
         "--json",
     ]);
-    for s in [
-        "powder.fibres=false",
-        "powder.pa12_mass_fraction=1",
-        "domain.length_mm=0.4",
-        "domain.bed_margin_mm=0.05",
-        "powder.pile_length_mm=0.25",
-        "powder.settle_max_time_ms=4",
-    ] {
+    // The tiny scene's geometry (its step and speed settings left at quick's).
+    for s in &common::TINY[..6] {
         c.args(["--set", s]);
     }
     let out = c.output().expect("runs");

@@ -45,14 +45,19 @@ def names(d):
     return ",".join(d.GetArrayName(i) for i in range(d.GetNumberOfArrays()))
 "#;
 
+/// The shipped `default` pile, loaded into the `default` scene on one thread.
+fn shipped_pile() -> SpreadRun {
+    let text = include_str!("../ui/assets/default_pile.json");
+    let pile: PileState = serde_json::from_str(text).expect("pile");
+    SpreadRun::from_state(presets::default_scene(), pile, 1).expect("loads")
+}
+
 /// The shipped `default` pile (spheres and fibres, a dense pile with contacts) exported and
 /// read back: every element, fibre and contact, with their values.
 #[test]
 fn an_exported_pile_reads_back_in_vtk_with_its_values() {
     let dir = tmp("pile");
-    let text = include_str!("../ui/assets/default_pile.json");
-    let pile: PileState = serde_json::from_str(text).expect("pile");
-    let mut run = SpreadRun::from_state(presets::default_scene(), pile, 1).expect("loads");
+    let mut run = shipped_pile();
     let bytes = vtk::export_state(&mut run, &dir).expect("exports");
     assert!(bytes > 0);
     let e = run.sim.elements();
@@ -217,9 +222,7 @@ print(a.GetNumberOfPoints(), b.GetNumberOfPoints(), float(np.abs(pa[ka] - pb[kb]
 #[test]
 fn a_frame_after_a_removal_holds_every_contact() {
     let dir = tmp("stale");
-    let text = include_str!("../ui/assets/default_pile.json");
-    let pile: PileState = serde_json::from_str(text).expect("pile");
-    let mut run = SpreadRun::from_state(presets::default_scene(), pile, 1).expect("loads");
+    let mut run = shipped_pile();
     run.advance(200).expect("steps");
     let x_max = run.sim.elements().pos.iter().map(|p| p.x).fold(f64::MIN, f64::max);
     let removed = run.sim.remove_outside_x(-1.0, x_max - 50e-6);
