@@ -9,7 +9,7 @@ use glam::DVec3;
 pub const NO_BODY: u32 = u32::MAX;
 
 /// Force and torque accumulated on one element during a step.
-#[derive(Clone, Copy, Debug, Default, PartialEq)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Wrench {
     /// Force (N).
     pub force: DVec3,
@@ -18,7 +18,7 @@ pub struct Wrench {
 }
 
 /// Element state, struct of arrays.
-#[derive(Clone, Debug, Default)]
+#[derive(Clone, Debug, Default, serde::Serialize, serde::Deserialize)]
 pub struct Elements {
     /// Centre position (m).
     pub pos: Vec<DVec3>,

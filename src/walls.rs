@@ -18,7 +18,7 @@ pub struct WallContact {
 }
 
 /// A moving, rotating cylinder with its axis parallel to y (SPEC §1).
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Roller {
     /// Axis position in x (m).
     pub centre_x_m: f64,

@@ -4,6 +4,7 @@ use anyhow::Result;
 use clap::{Parser, Subcommand};
 use spreadscope::bench::{run_settle, SettleCase};
 use spreadscope::scene::{overrides::apply_sets, presets, Scene};
+use spreadscope::spread::checkpoint::Driver;
 use spreadscope::spread::{PileState, SpreadRun, Stage};
 use spreadscope::validate;
 use spreadscope::SimError;
@@ -60,8 +61,8 @@ enum Command {
         #[arg(long)]
         preset: Option<String>,
         /// Output directory.
-        #[arg(long)]
-        out: PathBuf,
+        #[arg(long, required_unless_present = "resume")]
+        out: Option<PathBuf>,
         /// Threads of the simulation pool (default: all cores).
         #[arg(long)]
         threads: Option<usize>,
@@ -71,6 +72,19 @@ enum Command {
         /// Write the settled pile (before spreading) to this file.
         #[arg(long)]
         save_state: Option<PathBuf>,
+        /// Write DIR/checkpoint.state (atomically) every this many ms of simulated time,
+        /// settling included; `--resume DIR` continues from it.
+        #[arg(long, value_name = "MS", allow_negative_numbers = true)]
+        checkpoint_interval_ms: Option<f64>,
+        /// Continue the run in DIR from its checkpoint.state, into DIR: the outputs equal
+        /// the uninterrupted run's, bit for bit (wall-clock fields aside). Takes --threads
+        /// only; the scene, pile and options are the checkpoint's.
+        #[arg(
+            long,
+            value_name = "DIR",
+            conflicts_with_all = ["scene", "preset", "out", "sets", "save_state", "from_state", "vtk_interval_ms", "checkpoint_interval_ms"]
+        )]
+        resume: Option<PathBuf>,
         /// Start from a settled pile saved by --save-state instead of generating one.
         #[arg(long)]
         from_state: Option<PathBuf>,
@@ -400,6 +414,7 @@ fn run_cmd(
     save_state: Option<&Path>,
     from_state: Option<&Path>,
     sets: &[String],
+    checkpoint_s: f64,
 ) -> Result<i32> {
     if out.exists() && !out.is_dir() {
         return Err(SimError::invalid(
@@ -425,6 +440,43 @@ fn run_cmd(
             vtk_ms * 1e-3,
         )?);
     }
+    let driver = Driver {
+        interval_s: checkpoint_s,
+        next_s: run.sim.time_s + checkpoint_s,
+        // Absolute, so that a resumption from another directory writes the same file.
+        save_state: save_state.map(|p| std::path::absolute(p).unwrap_or_else(|_| p.to_path_buf())),
+        state_saved: false,
+        wall_s: 0.0,
+    };
+    drive_run(run, driver, out, start)
+}
+
+/// `run --resume DIR`: the run of DIR's checkpoint, continued into DIR.
+fn resume_cmd(dir: &Path, threads: usize) -> Result<i32> {
+    use spreadscope::spread::checkpoint::FILE;
+    let start = std::time::Instant::now();
+    let (mut run, driver) = SpreadRun::resume(&dir.join(FILE), dir, threads)?;
+    run.provenance.resumed.push(format!(
+        "step {} (t = {:.6} ms): {}",
+        run.sim.steps,
+        run.sim.time_s * 1e3,
+        std::env::args().collect::<Vec<_>>().join(" ")
+    ));
+    eprintln!(
+        "resuming {} at step {} (t = {:.3} ms, {} stage) on {threads} thread(s)",
+        dir.display(),
+        run.sim.steps,
+        run.sim.time_s * 1e3,
+        run.stage.name()
+    );
+    drive_run(run, driver, dir, start)
+}
+
+/// Runs `run` to its end with the progress bar (or log lines off a terminal), the
+/// checkpoints and `--save-state` of `driver`, and writes the outputs into `out`.
+fn drive_run(mut run: SpreadRun, mut driver: Driver, out: &Path, start: std::time::Instant) -> Result<i32> {
+    let wall_before = driver.wall_s;
+    let wall = |start: std::time::Instant| wall_before + start.elapsed().as_secs_f64();
     let bar = indicatif::ProgressBar::with_draw_target(Some(1000), indicatif::ProgressDrawTarget::stderr());
     bar.set_style(
         indicatif::ProgressStyle::with_template(
@@ -433,16 +485,6 @@ fn run_cmd(
         .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
     );
     let mut log = crate::loglines::LogLines::new();
-    let mut saved = false;
-    let mut report_save = |run: &SpreadRun| -> Result<()> {
-        if let (Some(p), false, Some(pile)) = (save_state, saved, run.pile.as_ref()) {
-            if run.stage != Stage::Settling {
-                pile.save(p)?;
-                saved = true;
-            }
-        }
-        Ok(())
-    };
     while run.stage != Stage::Done {
         if let Err(e) = run.advance(2000) {
             // A stopped run still shows why it may have gone wrong (e.g. a large Δt).
@@ -452,8 +494,20 @@ fn run_cmd(
             }
             return Err(e.into());
         }
-        report_save(&run)?;
-        let el = start.elapsed().as_secs_f64();
+        if let (Some(p), false, Some(pile)) = (&driver.save_state, driver.state_saved, run.pile.as_ref()) {
+            if run.stage != Stage::Settling {
+                pile.save(p)?;
+                driver.state_saved = true;
+            }
+        }
+        if driver.interval_s > 0.0 && run.stage != Stage::Done && run.sim.time_s >= driver.next_s {
+            while driver.next_s <= run.sim.time_s {
+                driver.next_s += driver.interval_s;
+            }
+            driver.wall_s = wall(start);
+            run.write_checkpoint(out, &driver)?;
+        }
+        let el = wall(start);
         let line = format!(
             "{} t={:.3} ms roller x={:.3} mm {:.2e} element-steps/s",
             run.stage.name(),
@@ -468,7 +522,7 @@ fn run_cmd(
         bar.set_message(line);
     }
     bar.finish_and_clear();
-    let wall_s = start.elapsed().as_secs_f64();
+    let wall_s = wall(start);
     let fin = run.write_outputs(out, wall_s)?;
     for w in &run.warnings {
         eprintln!("warning: {w}");
@@ -745,7 +799,14 @@ fn dispatch(cli: Cli) -> Result<i32> {
             save_state,
             from_state,
             vtk_interval_ms,
+            checkpoint_interval_ms,
+            resume,
         }) => {
+            let threads = default_threads(threads)?;
+            if let Some(dir) = resume {
+                return resume_cmd(&dir, threads);
+            }
+            let out = out.ok_or_else(|| SimError::invalid("--out", "give the output directory (or --resume DIR)"))?;
             let mut scene = load_scene(scene.as_deref(), preset.as_deref(), &sets)?;
             if let Some(t) = vtk_interval_ms {
                 if !(t.is_finite() && t > 0.0) {
@@ -757,13 +818,25 @@ fn dispatch(cli: Cli) -> Result<i32> {
                 }
                 scene.output.vtk_interval_ms = t;
             }
+            let checkpoint_s = match checkpoint_interval_ms {
+                Some(t) if !(t.is_finite() && t > 0.0) => {
+                    return Err(SimError::invalid(
+                        "--checkpoint-interval-ms",
+                        format!("{t} must be a finite number of ms > 0"),
+                    )
+                    .into())
+                }
+                Some(t) => t * 1e-3,
+                None => 0.0,
+            };
             run_cmd(
                 scene,
                 &out,
-                default_threads(threads)?,
+                threads,
                 save_state.as_deref(),
                 from_state.as_deref(),
                 &sets,
+                checkpoint_s,
             )
         }
         Some(Command::ExportVtk {

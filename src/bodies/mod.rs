@@ -17,7 +17,7 @@ use glam::{DQuat, DVec3};
 use rayon::prelude::*;
 
 /// Struct-of-arrays state of every fibre. Index = the `body` value of its elements.
-#[derive(Clone, Debug, Default)]
+#[derive(Clone, Debug, Default, serde::Serialize, serde::Deserialize)]
 pub struct Fibres {
     /// Run the per-fibre passes on the calling thread only (set by the simulation when its
     /// step is too small to split between threads).

@@ -66,7 +66,7 @@ pub struct ContactInput {
 }
 
 /// Per-contact state carried between steps.
-#[derive(Clone, Copy, Debug, Default, PartialEq)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct ContactHistory {
     /// Tangential spring ξ (m).
     pub xi: DVec3,

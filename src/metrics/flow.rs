@@ -4,7 +4,7 @@
 use super::BodySample;
 
 /// Deposition state of one body that has crossed into the bed.
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 enum Deposit {
     /// Crossed at `t`, moving.
     Moving { crossed: f64 },
@@ -15,7 +15,7 @@ enum Deposit {
 }
 
 /// Tracks bodies crossing x' = 0 backwards (into the bed) and their deposition.
-#[derive(Clone, Debug, Default)]
+#[derive(Clone, Debug, Default, serde::Serialize, serde::Deserialize)]
 pub struct FlowTracker {
     prev: Vec<f64>,
     state: Vec<Option<Deposit>>,
@@ -68,7 +68,7 @@ impl FlowTracker {
 }
 
 /// A time-averaged field on a regular 2-D grid (e.g. u_x on x'–z).
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Bins {
     /// Lower corner (a, b).
     pub lo: (f64, f64),

@@ -23,7 +23,7 @@ use grid::{assign_levels, reverse_code, shift_code, Level, Space};
 use rayon::prelude::*;
 
 /// The half neighbour list in CSR form, with history and slab bounds.
-#[derive(Clone, Debug)]
+#[derive(Clone, Debug, serde::Serialize, serde::Deserialize)]
 pub struct NeighbourList {
     /// Row i holds entries `row_start[i]..row_start[i+1]`.
     pub row_start: Vec<u32>,

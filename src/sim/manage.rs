@@ -38,7 +38,7 @@ pub struct BodyView {
 }
 
 /// Bodies and mass removed by [`Simulation::remove_outside_x`].
-#[derive(Clone, Copy, Debug, Default, PartialEq)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Removed {
     /// PA12 spheres removed.
     pub spheres: usize,

@@ -13,10 +13,12 @@ pub(crate) mod forces;
 mod health;
 mod manage;
 mod report;
+mod snapshot;
 mod team;
 
 pub use manage::{BodyKind, BodyView, Removed};
 pub use report::ContactRecord;
+pub use snapshot::SimSnapshot;
 
 pub use energy::Energies;
 pub use health::HealthLimits;
@@ -154,7 +156,7 @@ pub struct Simulation {
 /// drift's own arithmetic and say whether the lists will still hold. Valid only for the
 /// step right after it, with the same Δt and g, and only while nothing else changes the
 /// elements: `prepare`, [`Simulation::elements_mut`] and every internal change clear it.
-#[derive(Clone, Copy, Debug)]
+#[derive(Clone, Copy, Debug, serde::Serialize, serde::Deserialize)]
 struct NextDrift {
     /// Largest squared displacement from the build positions the drift will give (m²).
     worst: f64,
@@ -163,7 +165,7 @@ struct NextDrift {
 }
 
 /// Wall-clock seconds spent in each stage of the step.
-#[derive(Clone, Copy, Debug, Default, serde::Serialize)]
+#[derive(Clone, Copy, Debug, Default, serde::Serialize, serde::Deserialize)]
 pub struct Timings {
     /// Neighbour-list builds (sorting, grid, pair search, history transfer).
     pub rebuild_s: f64,

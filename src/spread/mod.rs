@@ -7,6 +7,7 @@
 //! file spread from the same state bit for bit; `Spreading` until the roller's lowest line
 //! passes the end of the bed; `Done`.
 
+pub mod checkpoint;
 pub mod frame;
 pub mod output;
 pub mod powder;
@@ -32,7 +33,7 @@ pub const SUBSTRATE: usize = 0;
 pub const ROLLER: usize = 1;
 
 /// Stage of a run.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
 pub enum Stage {
     /// The pile settles under gravity.
     Settling,
@@ -58,7 +59,7 @@ impl Stage {
 pub const MIN_BED_DIAMETERS: f64 = 2.0;
 
 /// One row of `timeseries.csv`.
-#[derive(Clone, Copy, Debug, Default, serde::Serialize)]
+#[derive(Clone, Copy, Debug, Default, serde::Serialize, serde::Deserialize)]
 pub struct TimeRow {
     /// Simulated time (s).
     pub time_s: f64,
@@ -127,7 +128,7 @@ pub struct SpreadRun {
 }
 
 /// Where a run came from: written into `summary.json` so that a set of runs can be traced.
-#[derive(Clone, Debug, Default, PartialEq)]
+#[derive(Clone, Debug, Default, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Provenance {
     /// The command line.
     pub command: String,
@@ -137,6 +138,10 @@ pub struct Provenance {
     pub from_state: Option<String>,
     /// Its SHA-256 (hex).
     pub from_state_sha256: Option<String>,
+    /// Each resumption from a checkpoint (`run --resume`): the step and simulated time it
+    /// continued from and its command line.
+    #[serde(default)]
+    pub resumed: Vec<String>,
 }
 
 impl Provenance {
@@ -161,6 +166,7 @@ impl Provenance {
             sets,
             from_state,
             from_state_sha256,
+            resumed: Vec::new(),
         })
     }
 }

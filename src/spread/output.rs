@@ -214,6 +214,7 @@ impl SpreadRun {
             "sets": self.provenance.sets,
             "from_state": self.provenance.from_state,
             "from_state_sha256": self.provenance.from_state_sha256,
+            "resumed": self.provenance.resumed,
             "removed": {"pa12": self.removed.spheres, "fibres": self.removed.fibres},
             "bodies": {"bed": f.classes[0], "pile": f.classes[1], "in_flight": f.classes[2], "removed": f.classes[3]},
             "steps": self.steps,

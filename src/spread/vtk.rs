@@ -414,7 +414,7 @@ impl SpreadRun {
 /// A VTK time series being written: frames every `interval_s` of simulated time into
 /// `dir`, the `.pvd` collections rewritten after each frame (so a killed run leaves a
 /// readable series).
-#[derive(Clone, Debug)]
+#[derive(Clone, Debug, serde::Serialize, serde::Deserialize)]
 pub struct VtkSeries {
     /// Directory of the `.vtp` files; the `.pvd` files go to its parent.
     pub dir: PathBuf,
