@@ -198,3 +198,16 @@ fn the_committed_report_prices_every_shortcut_of_the_default_scene() {
         );
     }
 }
+
+/// At the paper's width there is no width shortcut: `study` (0.5 mm) lists none, while
+/// `default` (0.21 mm) lists it.
+#[test]
+fn no_width_shortcut_is_listed_at_the_papers_width() {
+    let csv = include_str!("../ui/assets/accuracy.csv");
+    let study = spreadscope::scene::presets::preset("study").expect("study preset");
+    assert_eq!(study.domain.width_mm, spreadscope::accuracy::PAPER_WIDTH_MM);
+    let lines = spreadscope::accuracy::shortcut_costs(&study, csv);
+    assert!(!lines.iter().any(|l| l.contains("periodic width")), "{lines:#?}");
+    let default = spreadscope::accuracy::shortcut_costs(&spreadscope::scene::presets::default_scene(), csv);
+    assert!(default.iter().any(|l| l.starts_with("periodic width 0.21 mm")), "{default:#?}");
+}

@@ -185,6 +185,34 @@ fn a_killed_run_resumed_gives_the_uninterrupted_outputs_bit_for_bit() {
             Some(1),
             "{what}: the resumption is recorded"
         );
+        if threads == 2 {
+            // export-vtk takes a checkpoint: the state it holds, with its own scene.
+            let vtk = dir.join("exported");
+            let o = Command::new(BIN)
+                .args([
+                    "export-vtk",
+                    "--state",
+                    &dir.join("checkpoint.state").display().to_string(),
+                ])
+                .args(["--out", &vtk.display().to_string()])
+                .output()
+                .unwrap();
+            assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+            let text = std::fs::read(vtk.join("vtk/particles_00000.vtp")).expect("a particles frame");
+            let head = String::from_utf8_lossy(&text[..400.min(text.len())]).into_owned();
+            assert!(head.contains("NumberOfPoints=\""), "{head}");
+            let o = Command::new(BIN)
+                .args(["export-vtk", "--preset", "quick", "--out", &vtk.display().to_string()])
+                .args(["--state", &dir.join("checkpoint.state").display().to_string()])
+                .output()
+                .unwrap();
+            assert_eq!(
+                o.status.code(),
+                Some(2),
+                "a checkpoint with a preset: {}",
+                String::from_utf8_lossy(&o.stderr)
+            );
+        }
         if threads == 1 {
             // A checkpoint that is not whole: refused by name, the directory untouched.
             let before: Vec<_> = files_under(&dir)

@@ -93,9 +93,10 @@ enum Command {
         #[arg(long, value_name = "MS", allow_negative_numbers = true)]
         vtk_interval_ms: Option<f64>,
     },
-    /// Writes one state (a settled pile or a run's final.state) as ParaView files.
+    /// Writes one state (a settled pile, a run's final.state or its checkpoint.state) as
+    /// ParaView files.
     ExportVtk {
-        /// The state file.
+        /// The state file (a pile, final.state, or a checkpoint.state).
         #[arg(long)]
         state: PathBuf,
         /// Scene file (TOML) of the state (default: the preset named in it).
@@ -1275,11 +1276,31 @@ fn export_vtk_cmd(state: &Path, scene_file: Option<&Path>, preset: Option<&str>,
     if out.exists() && !out.is_dir() {
         return Err(SimError::invalid("--out", format!("{} is a file; --out names a directory", out.display())).into());
     }
-    let pile = PileState::load(state)?;
-    let name = preset.map(str::to_string).unwrap_or_else(|| pile.scene.clone());
-    let scene = load_scene(scene_file, if scene_file.is_some() { None } else { Some(&name) }, &[])?;
-    let n = pile.spheres.len() + pile.fibres.iter().map(|f| f.n as usize).sum::<usize>();
-    let mut run = SpreadRun::from_state(scene, pile, 1)?;
+    let mut run = if spreadscope::spread::checkpoint::is_checkpoint(state) {
+        // A run's checkpoint carries its own scene: the state it holds, mid-run.
+        if scene_file.is_some() || preset.is_some() {
+            return Err(SimError::invalid(
+                "--state",
+                format!(
+                    "{} is a checkpoint, which holds its scene: give no SCENE or --preset",
+                    state.display()
+                ),
+            )
+            .into());
+        }
+        SpreadRun::resume(state, out, 1)
+            .map_err(|e| match e {
+                SimError::InvalidParameter { message, .. } => SimError::invalid("--state", message),
+                e => e,
+            })?
+            .0
+    } else {
+        let pile = PileState::load(state)?;
+        let name = preset.map(str::to_string).unwrap_or_else(|| pile.scene.clone());
+        let scene = load_scene(scene_file, if scene_file.is_some() { None } else { Some(&name) }, &[])?;
+        SpreadRun::from_state(scene, pile, 1)?
+    };
+    let n = run.sim.elements().len();
     let bytes = spreadscope::spread::vtk::export_state(&mut run, out)?;
     println!(
         "wrote {} (vtk/*_00000.vtp, substrate.vtp, {} .pvd collections): {} elements, {} bytes, {:.0} bytes per element",

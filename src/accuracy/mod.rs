@@ -889,6 +889,9 @@ pub fn parse_csv(text: &str) -> Vec<std::collections::HashMap<String, String>> {
     rows
 }
 
+/// The paper's periodic width (mm, SPEC §1).
+pub const PAPER_WIDTH_MM: f64 = 0.5;
+
 /// For each shortcut `scene` takes (SPEC §6), one line: what it is and what it costs in
 /// error according to the report `csv` (the committed `accuracy.csv`): the packing-density
 /// and coordination errors of the pile case and, where the two-body cases see the knob, the
@@ -1000,11 +1003,15 @@ pub fn shortcut_costs(scene: &Scene, csv: &str) -> Vec<String> {
             priced("fibre_spacing", &label, None)
         ));
     }
-    out.push(format!(
-        "periodic width {} mm (paper 0.5): {}",
-        fmt(scene.domain.width_mm),
-        priced("width_mm", &fmt(scene.domain.width_mm), None)
-    ));
+    // (At the paper's width or wider there is no width shortcut to price.)
+    if scene.domain.width_mm < PAPER_WIDTH_MM {
+        out.push(format!(
+            "periodic width {} mm (paper {}): {}",
+            fmt(scene.domain.width_mm),
+            fmt(PAPER_WIDTH_MM),
+            priced("width_mm", &fmt(scene.domain.width_mm), None)
+        ));
+    }
     out.push(format!(
         "bed {} mm (paper 100): the report's domain-length trend (0.25 → 0.5 mm): {}",
         fmt(scene.domain.length_mm),

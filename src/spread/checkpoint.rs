@@ -75,6 +75,16 @@ fn io_err(path: &Path) -> impl Fn(std::io::Error) -> SimError + '_ {
     }
 }
 
+/// Whether `path` starts as a checkpoint does (so a command that takes a state file can
+/// take a checkpoint too).
+pub fn is_checkpoint(path: &Path) -> bool {
+    use std::io::Read;
+    let mut head = [0u8; MAGIC.len()];
+    std::fs::File::open(path)
+        .and_then(|mut f| f.read_exact(&mut head))
+        .is_ok_and(|_| head == MAGIC.as_bytes())
+}
+
 impl SpreadRun {
     /// The checkpoint's bytes (header and payload).
     pub fn checkpoint_bytes(&self, driver: &Driver) -> Result<Vec<u8>, SimError> {
