@@ -21,6 +21,7 @@ pub mod scene;
 pub mod sim;
 pub mod spread;
 pub mod study;
+pub mod table;
 pub mod validate;
 pub mod walls;
 

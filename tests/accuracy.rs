@@ -209,5 +209,8 @@ fn no_width_shortcut_is_listed_at_the_papers_width() {
     let lines = spreadscope::accuracy::shortcut_costs(&study, csv);
     assert!(!lines.iter().any(|l| l.contains("periodic width")), "{lines:#?}");
     let default = spreadscope::accuracy::shortcut_costs(&spreadscope::scene::presets::default_scene(), csv);
-    assert!(default.iter().any(|l| l.starts_with("periodic width 0.21 mm")), "{default:#?}");
+    assert!(
+        default.iter().any(|l| l.starts_with("periodic width 0.21 mm")),
+        "{default:#?}"
+    );
 }

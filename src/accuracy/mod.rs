@@ -863,30 +863,7 @@ fn is_baseline(base: &Scene, s: &Setting) -> bool {
 
 /// Rows of an `accuracy.csv` as column → text maps (quoted fields may hold commas).
 pub fn parse_csv(text: &str) -> Vec<std::collections::HashMap<String, String>> {
-    let mut lines = text.lines();
-    let head: Vec<String> = lines.next().unwrap_or("").split(',').map(str::to_string).collect();
-    let mut rows = Vec::new();
-    for line in lines {
-        let mut fields = Vec::new();
-        let (mut cur, mut quoted) = (String::new(), false);
-        let mut chars = line.chars().peekable();
-        while let Some(c) = chars.next() {
-            match c {
-                '"' if quoted && chars.peek() == Some(&'"') => {
-                    cur.push('"');
-                    chars.next();
-                }
-                '"' => quoted = !quoted,
-                ',' if !quoted => fields.push(std::mem::take(&mut cur)),
-                c => cur.push(c),
-            }
-        }
-        fields.push(cur);
-        if fields.len() == head.len() {
-            rows.push(head.iter().cloned().zip(fields).collect());
-        }
-    }
-    rows
+    crate::table::read_rows(text)
 }
 
 /// The paper's periodic width (mm, SPEC §1).

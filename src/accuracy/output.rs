@@ -3,6 +3,7 @@
 use super::{MetricError, Report, Row, PAIR_METRICS, PILE_METRICS};
 use crate::error::SimError;
 use crate::spread::output::{plot_err, register_fonts, save_rgb};
+use crate::table::Table;
 use plotters::prelude::*;
 use std::fmt::Write as _;
 use std::path::Path;
@@ -19,16 +20,8 @@ fn opt(v: Option<f64>) -> String {
     v.map(num).unwrap_or_default()
 }
 
-fn csv_text(s: &str) -> String {
-    if s.contains([',', '"', '\n']) {
-        format!("\"{}\"", s.replace('"', "\"\""))
-    } else {
-        s.to_string()
-    }
-}
-
 /// The CSV: one row per knob setting.
-pub fn csv(report: &Report) -> String {
+pub fn csv(report: &Report) -> Result<String, SimError> {
     let mut head = vec![
         "knob".to_string(),
         "value".into(),
@@ -53,11 +46,11 @@ pub fn csv(report: &Report) -> String {
     head.push("energy_drift".into());
     head.push("failure".into());
     head.push("reference".into());
-    let mut out = head.join(",") + "\n";
+    let mut t = Table::new("accuracy.csv", &head)?;
     for r in &report.rows {
         let mut f = vec![
-            csv_text(&r.knob),
-            csv_text(&r.value),
+            r.knob.clone(),
+            r.value.clone(),
             r.baseline.to_string(),
             r.is_pile_ref.to_string(),
             r.is_pair_ref.to_string(),
@@ -88,11 +81,11 @@ pub fn csv(report: &Report) -> String {
             }
         }
         f.push(opt(r.energy_drift));
-        f.push(csv_text(r.failure.as_deref().unwrap_or("")));
-        f.push(csv_text(&r.reference_note));
-        out += &(f.join(",") + "\n");
+        f.push(r.failure.clone().unwrap_or_default());
+        f.push(r.reference_note.clone());
+        t.row(&f)?;
     }
-    out
+    t.into_string()
 }
 
 fn pct(e: &MetricError) -> String {
@@ -323,7 +316,7 @@ pub fn write_report(report: &Report, dir: &Path, command: &str) -> Result<(), Si
     };
     std::fs::create_dir_all(dir).map_err(io(dir))?;
     let c = dir.join("accuracy.csv");
-    std::fs::write(&c, csv(report)).map_err(io(&c))?;
+    std::fs::write(&c, csv(report)?).map_err(io(&c))?;
     let m = dir.join("accuracy.md");
     std::fs::write(&m, markdown(report, command)).map_err(io(&m))?;
     pareto_png(report, &dir.join("pareto.png"))

@@ -5,9 +5,9 @@ use super::{SpreadRun, ROLLER};
 use crate::error::SimError;
 use crate::metrics::{median_p90, packing, HeightMap};
 use crate::particles::NO_BODY;
+use crate::table::Table;
 use plotters::prelude::*;
 use serde_json::json;
-use std::io::Write;
 use std::path::Path;
 
 fn io(path: &Path) -> impl Fn(std::io::Error) -> SimError + '_ {
@@ -257,39 +257,44 @@ impl SpreadRun {
     }
 
     fn write_timeseries(&self, dir: &Path) -> Result<(), SimError> {
-        let p = dir.join("timeseries.csv");
-        let mut w = std::io::BufWriter::new(std::fs::File::create(&p).map_err(io(&p))?);
-        writeln!(
-            w,
-            "time_ms,roller_x_mm,packing_density,coordination_roi,mass_flow_mg_s,kinetic_energy_j,contacts"
-        )
-        .map_err(io(&p))?;
+        let mut t = Table::new(
+            "timeseries.csv",
+            &[
+                "time_ms",
+                "roller_x_mm",
+                "packing_density",
+                "coordination_roi",
+                "mass_flow_mg_s",
+                "kinetic_energy_j",
+                "contacts",
+            ],
+        )?;
         for r in &self.timeseries {
             let rho = if r.packing_density.is_finite() {
                 format!("{:.6}", r.packing_density)
             } else {
                 String::new()
             };
-            writeln!(
-                w,
-                "{:.6},{:.6},{},{:.6},{:.6},{:.6e},{}",
-                r.time_s * 1e3,
-                r.roller_x_m * 1e3,
+            t.row(&[
+                format!("{:.6}", r.time_s * 1e3),
+                format!("{:.6}", r.roller_x_m * 1e3),
                 rho,
-                r.coordination,
-                r.mass_flow_kg_s * 1e6,
-                r.kinetic_energy_j,
-                r.contacts
-            )
-            .map_err(io(&p))?;
+                format!("{:.6}", r.coordination),
+                format!("{:.6}", r.mass_flow_kg_s * 1e6),
+                format!("{:.6e}", r.kinetic_energy_j),
+                r.contacts.to_string(),
+            ])?;
         }
-        Ok(())
+        t.write(&dir.join("timeseries.csv"))
     }
 
     fn write_contacts(&self, dir: &Path) -> Result<(), SimError> {
-        let p = dir.join("contacts.csv");
-        let mut w = std::io::BufWriter::new(std::fs::File::create(&p).map_err(io(&p))?);
-        writeln!(w, "body_a,body_b,ax_um,ay_um,az_um,bx_um,by_um,bz_um,force_n").map_err(io(&p))?;
+        let mut t = Table::new(
+            "contacts.csv",
+            &[
+                "body_a", "body_b", "ax_um", "ay_um", "az_um", "bx_um", "by_um", "bz_um", "force_n",
+            ],
+        )?;
         let e = &self.sim.elements;
         let key = |i: usize| {
             if e.body[i] == NO_BODY {
@@ -298,41 +303,42 @@ impl SpreadRun {
                 e.tag[self.sim.fibres.first[e.body[i] as usize] as usize]
             }
         };
+        let um = |v: f64| format!("{:.4}", v * 1e6);
         for c in self.sim.contact_records() {
             let (a, b) = c.centres;
-            writeln!(
-                w,
-                "{},{},{:.4},{:.4},{:.4},{:.4},{:.4},{:.4},{:.6e}",
-                key(c.elements.0),
-                key(c.elements.1),
-                a.x * 1e6,
-                a.y * 1e6,
-                a.z * 1e6,
-                b.x * 1e6,
-                b.y * 1e6,
-                b.z * 1e6,
-                c.force_n
-            )
-            .map_err(io(&p))?;
+            t.row(&[
+                key(c.elements.0).to_string(),
+                key(c.elements.1).to_string(),
+                um(a.x),
+                um(a.y),
+                um(a.z),
+                um(b.x),
+                um(b.y),
+                um(b.z),
+                format!("{:.6e}", c.force_n),
+            ])?;
         }
-        Ok(())
+        t.write(&dir.join("contacts.csv"))
     }
 
     fn write_ux(&self, dir: &Path) -> Result<(), SimError> {
-        let p = dir.join("ux_field.csv");
-        let mut w = std::io::BufWriter::new(std::fs::File::create(&p).map_err(io(&p))?);
-        writeln!(w, "x_prime_mm,z_mm,ux_mm_s,samples").map_err(io(&p))?;
+        let mut t = Table::new("ux_field.csv", &["x_prime_mm", "z_mm", "ux_mm_s", "samples"])?;
         let b = &self.ux_field;
         for ia in 0..b.n.0 {
             for ib in 0..b.n.1 {
                 let (x, z) = b.centre(ia, ib);
                 let (m, n) = b.mean(ia, ib);
                 if n > 0 {
-                    writeln!(w, "{:.4},{:.4},{:.4},{}", x * 1e3, z * 1e3, m * 1e3, n).map_err(io(&p))?;
+                    t.row(&[
+                        format!("{:.4}", x * 1e3),
+                        format!("{:.4}", z * 1e3),
+                        format!("{:.4}", m * 1e3),
+                        n.to_string(),
+                    ])?;
                 }
             }
         }
-        Ok(())
+        t.write(&dir.join("ux_field.csv"))
     }
 
     fn plots(&self, dir: &Path) -> Result<(), SimError> {

@@ -17,6 +17,7 @@ use crate::scene::overrides::apply_sets;
 use crate::scene::Scene;
 use crate::spread::state::PileState;
 use crate::spread::{SpreadRun, Stage};
+use crate::table::{num as csv_num, Table};
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicUsize, Ordering};
@@ -706,22 +707,6 @@ pub fn collect(def: &SweepDef, out: &Path) -> Result<Vec<CaseRun>, SimError> {
     Ok(runs)
 }
 
-pub(crate) fn csv_field(s: &str) -> String {
-    if s.contains([',', '"', '\n']) {
-        format!("\"{}\"", s.replace('"', "\"\""))
-    } else {
-        s.to_string()
-    }
-}
-
-pub(crate) fn csv_num(v: f64) -> String {
-    if v.is_finite() {
-        format!("{v}")
-    } else {
-        String::new()
-    }
-}
-
 /// `cases.csv`: one row per case and seed: the axes, `seed` (the scene's), every numeric
 /// summary key.
 pub fn cases_csv(def: &SweepDef, runs: &[CaseRun]) -> Result<String, SimError> {
@@ -737,39 +722,39 @@ pub fn cases_csv(def: &SweepDef, runs: &[CaseRun]) -> Result<String, SimError> {
                 .collect()
         })
         .unwrap_or_default();
-    let mut s: Vec<String> = def.axes.iter().map(|a| csv_field(&a.path)).collect();
-    s.push("seed".into());
-    s.extend(keys.iter().map(|k| csv_field(k)));
-    let mut out = s.join(",") + "\n";
+    let mut head: Vec<String> = def.axes.iter().map(|a| a.path.clone()).collect();
+    head.push("seed".into());
+    head.extend(keys.iter().cloned());
+    let mut t = Table::new("cases.csv", &head)?;
     for r in runs {
-        let mut row: Vec<String> = cases[r.case].values.iter().map(|(_, v)| csv_field(v)).collect();
+        let mut row: Vec<String> = cases[r.case].values.iter().map(|(_, v)| v.clone()).collect();
         row.push(format!("{}", base.seed + r.seed as u64));
         row.extend(keys.iter().map(|k| csv_num(r.get(k))));
-        out += &(row.join(",") + "\n");
+        t.row(&row)?;
     }
-    Ok(out)
+    t.into_string()
 }
 
 /// `aggregate.csv`: one row per case: the axes, `n`, and mean, SD, SE over seeds of each
 /// [`AGGREGATED`] metric.
-pub fn aggregate_csv(def: &SweepDef, runs: &[CaseRun]) -> String {
-    let mut head: Vec<String> = def.axes.iter().map(|a| csv_field(&a.path)).collect();
+pub fn aggregate_csv(def: &SweepDef, runs: &[CaseRun]) -> Result<String, SimError> {
+    let mut head: Vec<String> = def.axes.iter().map(|a| a.path.clone()).collect();
     head.push("n".into());
     for m in AGGREGATED {
         head.extend([format!("mean_{m}"), format!("sd_{m}"), format!("se_{m}")]);
     }
-    let mut out = head.join(",") + "\n";
+    let mut t = Table::new("aggregate.csv", &head)?;
     for (c, case) in def.cases().iter().enumerate() {
         let mine: Vec<&CaseRun> = runs.iter().filter(|r| r.case == c).collect();
-        let mut row: Vec<String> = case.values.iter().map(|(_, v)| csv_field(v)).collect();
+        let mut row: Vec<String> = case.values.iter().map(|(_, v)| v.clone()).collect();
         row.push(mine.len().to_string());
         for m in AGGREGATED {
             let s = stats::summary(&mine.iter().map(|r| r.get(m)).collect::<Vec<_>>());
             row.extend([csv_num(s.mean), csv_num(s.sd), csv_num(s.se)]);
         }
-        out += &(row.join(",") + "\n");
+        t.row(&row)?;
     }
-    out
+    t.into_string()
 }
 
 /// Writes `cases.csv`, `aggregate.csv`, the figures and `claims.md` from the finished cases.
@@ -781,7 +766,7 @@ pub fn write_results(def: &SweepDef, out: &Path, header: &str) -> Result<Vec<Pat
     write_atomic(&p, cases_csv(def, &runs)?.as_bytes())?;
     written.push(p);
     let p = out.join("aggregate.csv");
-    write_atomic(&p, aggregate_csv(def, &runs).as_bytes())?;
+    write_atomic(&p, aggregate_csv(def, &runs)?.as_bytes())?;
     written.push(p);
     written.extend(figures::write(def, &runs, out)?);
     let p = out.join("claims.md");

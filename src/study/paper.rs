@@ -18,7 +18,7 @@
 //! run (its settings and headline metrics), `fig7_profiles.csv` the profiles' numbers.
 
 use super::figures::{lines_plot, Series};
-use super::{csv_field, csv_num, on_workers, FIG5_OMEGA_PI};
+use super::{on_workers, FIG5_OMEGA_PI};
 use crate::error::SimError;
 use crate::metrics::HeightMap;
 use crate::render::{force_unit, ColorMode, ColorRange, Offscreen, RenderFrame, ViewOptions, ViewPreset};
@@ -27,6 +27,7 @@ use crate::scene::{Pattern, Scene};
 use crate::spread::output::{heightmaps_png, plot_err, register_fonts, save_rgb};
 use crate::spread::state::PileState;
 use crate::spread::{Provenance, SpreadRun, Stage, TimeRow};
+use crate::table::{num, Table};
 use std::path::{Path, PathBuf};
 use std::sync::Mutex;
 
@@ -316,16 +317,15 @@ fn write_table(results: &[RunResult], path: &Path) -> Result<PathBuf, SimError> 
         .first()
         .map(|r| r.summary.iter().map(|(k, _)| k).collect())
         .unwrap_or_default();
-    let mut text = String::new();
     let mut header = vec!["run".to_owned(), "pattern".into(), "omega_pi".into()];
-    header.extend(keys.iter().map(|k| csv_field(k)));
-    text += &(header.join(",") + "\n");
+    header.extend(keys.iter().map(|k| k.to_string()));
+    let mut t = Table::new("figure.csv", &header)?;
     for r in results {
         let mut row = vec![r.run.label(), r.run.pattern.name().into(), trim(r.run.omega_pi())];
-        row.extend(keys.iter().map(|k| csv_num(metric(r, k))));
-        text += &(row.join(",") + "\n");
+        row.extend(keys.iter().map(|k| num(metric(r, k))));
+        t.row(&row)?;
     }
-    std::fs::write(path, text).map_err(|e| plot_err(path)(e.to_string()))?;
+    t.write(path)?;
     Ok(path.to_path_buf())
 }
 
@@ -543,20 +543,22 @@ fn fig7(results: &[RunResult], out: &Path) -> Result<Vec<PathBuf>, SimError> {
         written.push(path);
     }
     let path = out.join("fig7_profiles.csv");
-    let mut text = String::from("run,pattern,omega_pi,x_prime_mm,ux_mm_s\n");
+    let mut t = Table::new(
+        "fig7_profiles.csv",
+        &["run", "pattern", "omega_pi", "x_prime_mm", "ux_mm_s"],
+    )?;
     for r in results {
         for &(x, u) in &r.profile {
-            text += &format!(
-                "{},{},{},{},{}\n",
+            t.row(&[
                 r.run.label(),
-                r.run.pattern.name(),
+                r.run.pattern.name().into(),
                 trim(r.run.omega_pi()),
-                csv_num(x),
-                csv_num(u)
-            );
+                num(x),
+                num(u),
+            ])?;
         }
     }
-    std::fs::write(&path, text).map_err(|e| plot_err(&path)(e.to_string()))?;
+    t.write(&path)?;
     written.push(path);
     Ok(written)
 }

@@ -65,7 +65,7 @@ fn draw_bar(painter: &Painter, rect: Rect, bar: &ColorBar) {
     };
     painter.text(rect.min + vec2(PAD, 3.0), Align2::LEFT_TOP, title, font.clone(), TEXT);
     let strip = Rect::from_min_size(rect.min + vec2(PAD, 17.0), vec2(BOX_W - 2.0 * PAD, BAR_H));
-    painter.add(gradient(strip, bar.map.control_points()));
+    painter.add(gradient(strip, &bar.map.control_points()));
     painter.rect_stroke(strip, 0.0, Stroke::new(0.5, TEXT), egui::StrokeKind::Outside);
     let span = bar.max - bar.min;
     let label = |v: f64| {
