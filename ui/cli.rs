@@ -22,18 +22,27 @@ struct Cli {
     command: Option<Command>,
 }
 
+/// Where a command's scene comes from: a scene file, a built-in preset, or a saved state.
+#[derive(clap::Args, Debug, Default)]
+struct SceneArgs {
+    /// Scene file (TOML).
+    scene: Option<PathBuf>,
+    /// A built-in scene instead of a file (`spreadscope presets` lists them).
+    #[arg(long)]
+    preset: Option<String>,
+    /// A saved pile or bed (`run --save-state`, a sweep's pile, a run's final.state) to
+    /// start from; its scene is the preset named in it, or --preset / SCENE.
+    #[arg(long)]
+    state: Option<PathBuf>,
+}
+
 #[derive(Subcommand, Debug)]
 enum Command {
     /// Opens the interactive explorer (the default with no command).
+    /// Without a scene: `default`, from its shipped pile.
     Explore {
-        /// Scene file (TOML).
-        scene: Option<PathBuf>,
-        /// A built-in scene instead of a file (default: `default`, from its shipped pile).
-        #[arg(long)]
-        preset: Option<String>,
-        /// A saved pile (`run --save-state`) instead of a scene.
-        #[arg(long)]
-        state: Option<PathBuf>,
+        #[command(flatten)]
+        source: SceneArgs,
         /// Close after this many seconds of wall time from the first frame.
         #[arg(long, value_name = "SECONDS", allow_negative_numbers = true)]
         exit_after: Option<f64>,
@@ -137,18 +146,12 @@ enum Command {
     },
     /// The paper's one-pile figures: fig4 (height maps), fig6 (force networks, coordination,
     /// mass flow), fig7 (roller-frame u_x profiles and deposition times against |ω|).
+    /// Without a scene: `quick`; without --state its pile is generated and settled first.
     Figure {
         /// fig4, fig6 or fig7.
         which: String,
-        /// Scene file (TOML) the runs start from.
-        scene: Option<PathBuf>,
-        /// A built-in scene instead of a file (default: quick).
-        #[arg(long)]
-        preset: Option<String>,
-        /// A saved pile to start every run from (its scene is the preset named in it, or
-        /// --preset / SCENE); without it the scene's pile is generated and settled first.
-        #[arg(long)]
-        state: Option<PathBuf>,
+        #[command(flatten)]
+        source: SceneArgs,
         /// Runs at once (default: one per core, each on one thread).
         #[arg(long)]
         workers: Option<usize>,
@@ -164,14 +167,8 @@ enum Command {
     },
     /// Simulates a scene up to a time and draws that frame offscreen to PNG.
     Render {
-        /// Scene file (TOML).
-        scene: Option<PathBuf>,
-        /// A built-in scene.
-        #[arg(long)]
-        preset: Option<String>,
-        /// A saved pile (its scene is the preset named in it, or --preset).
-        #[arg(long)]
-        state: Option<PathBuf>,
+        #[command(flatten)]
+        source: SceneArgs,
         /// Output PNG.
         #[arg(long)]
         out: PathBuf,
@@ -615,9 +612,7 @@ fn accuracy_cmd(quick: bool, out: &Path, seeds: usize, workers: Option<usize>) -
 
 #[allow(clippy::too_many_arguments)]
 fn explore_cmd(
-    scene: Option<PathBuf>,
-    preset: Option<String>,
-    state: Option<PathBuf>,
+    args: SceneArgs,
     exit_after: Option<f64>,
     screenshot: Option<PathBuf>,
     view: &str,
@@ -627,7 +622,7 @@ fn explore_cmd(
 ) -> Result<i32> {
     use crate::explorer::{self, ExplorerOptions, SceneSource};
     use spreadscope::render::ViewPreset;
-    let source = match (scene, preset, state) {
+    let source = match (args.scene, args.preset, args.state) {
         (None, None, None) => SceneSource::default(),
         (Some(f), None, None) => SceneSource::File(f),
         (None, Some(p), None) => {
@@ -867,27 +862,23 @@ fn dispatch(cli: Cli) -> Result<i32> {
         ),
         Some(Command::Figure {
             which,
-            scene,
-            preset,
-            state,
+            source,
             workers,
             sets,
             size,
             out,
         }) => figure_cmd(
             &which,
-            scene.as_deref(),
-            preset.as_deref(),
-            state.as_deref(),
+            source.scene.as_deref(),
+            source.preset.as_deref(),
+            source.state.as_deref(),
             workers,
             &sets,
             &size,
             &out,
         ),
         Some(Command::Render {
-            scene,
-            preset,
-            state,
+            source,
             out,
             view,
             color,
@@ -897,9 +888,9 @@ fn dispatch(cli: Cli) -> Result<i32> {
             sets,
             threads,
         }) => render_cmd(
-            scene.as_deref(),
-            preset.as_deref(),
-            state.as_deref(),
+            source.scene.as_deref(),
+            source.preset.as_deref(),
+            source.state.as_deref(),
             &sets,
             &out,
             view.name(),
@@ -920,28 +911,16 @@ fn dispatch(cli: Cli) -> Result<i32> {
             }
             Ok(0)
         }
-        None => explore_cmd(None, None, None, None, None, "gap", "960x540", None, false),
+        None => explore_cmd(SceneArgs::default(), None, None, "gap", "960x540", None, false),
         Some(Command::Explore {
-            scene,
-            preset,
-            state,
+            source,
             exit_after,
             screenshot,
             view,
             size,
             threads,
             verbose,
-        }) => explore_cmd(
-            scene,
-            preset,
-            state,
-            exit_after,
-            screenshot,
-            view.name(),
-            &size,
-            threads,
-            verbose,
-        ),
+        }) => explore_cmd(source, exit_after, screenshot, view.name(), &size, threads, verbose),
         Some(Command::Validate { json, only }) => validate_cmd(json, only),
         Some(Command::Accuracy {
             quick,
