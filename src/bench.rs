@@ -220,7 +220,7 @@ pub fn run_settle(
     let mut s = 0u64;
     sim.run_with(steps, |_| {
         s += 1;
-        if s % 64 == 0 {
+        if s.is_multiple_of(64) {
             progress(s);
         }
         true

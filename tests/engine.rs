@@ -54,13 +54,11 @@ fn bad_element_values_name_the_field() {
     let mut sim = Simulation::new(cfg(), vec![pa12()], &[]).expect("valid");
     let e = sim
         .add_sphere(DVec3::ZERO, DVec3::ZERO, DVec3::ZERO, -1.0, 0)
-        .err()
-        .expect("refused");
+        .expect_err("refused");
     assert_eq!(field_of(e), "element.radius_m");
     let e = sim
         .add_sphere(DVec3::ZERO, DVec3::ZERO, DVec3::ZERO, 1e-5, 3)
-        .err()
-        .expect("refused");
+        .expect_err("refused");
     assert_eq!(field_of(e), "element.species");
 }
 
@@ -73,7 +71,7 @@ fn periodic_box_narrower_than_two_ranges_is_refused() {
     sim.add_sphere(DVec3::new(1e-4, 1e-5, 1e-4), DVec3::ZERO, DVec3::ZERO, 20e-6, 0)
         .expect("sphere");
     assert_eq!(
-        field_of(sim.prepare().err().expect("refused")),
+        field_of(sim.prepare().expect_err("refused")),
         "domain.periodic_length[1]"
     );
 }

@@ -279,7 +279,6 @@ fn no_extra(_: &Simulation) -> f64 {
     0.0
 }
 
-/// Asserts no element is behind the roller's axis below its axis height (passed under it).
 // ---------------------------------------------------------------------------------------
 // 1. A 180 µm fibre wedged across the 100 µm gap under the roller at 150 mm/s, 4.8π rad/s.
 // The rigid fibre jams between roller and substrate before it turns flat and passes under:
@@ -663,12 +662,8 @@ fn case05_gap_smaller_than_every_element_scrapes() {
         passed.iter().filter(|p| **p).count(),
         passed.len()
     );
-    for k in 0..4 {
-        assert!(
-            pushed[k] > 10e-6,
-            "sphere {k} was not pushed ahead: {:.2e} m",
-            pushed[k]
-        );
+    for (k, &p) in pushed.iter().enumerate().take(4) {
+        assert!(p > 10e-6, "sphere {k} was not pushed ahead: {p:.2e} m");
     }
 }
 

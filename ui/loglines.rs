@@ -138,7 +138,7 @@ impl Heartbeat {
 
     /// Records that `done` of `total` units are finished.
     pub fn set(&self, done: usize, total: usize) {
-        let f = if total == 0 { 0 } else { (1000 * done / total) as u64 };
+        let f = (1000 * done).checked_div(total).unwrap_or(0) as u64;
         self.done_per_mille.store(f, Ordering::Relaxed);
     }
 }

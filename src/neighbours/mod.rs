@@ -324,7 +324,8 @@ fn list_entry(input: &BuildInput, i: usize, j: usize) -> Option<(u32, u32, u8)> 
 #[inline]
 fn pairable(input: &BuildInput, i: usize, j: usize) -> bool {
     let same_body = input.body[i] != crate::particles::NO_BODY && input.body[i] == input.body[j];
-    !same_body && !(input.fixed[i] && input.fixed[j])
+    // Not two elements of one rigid body, nor two fixed ones.
+    !(same_body || (input.fixed[i] && input.fixed[j]))
 }
 
 /// Owner rule: the element in the lower slab (with periodic x, cyclically: slab n−1 owns

@@ -235,6 +235,10 @@ pub(crate) struct WallLoad {
     pub power: f64,
 }
 
+/// What one slab's task of the force pass returns: its wall loads, the element indices
+/// whose wrench it wrote, and its largest predicted squared drift.
+type SlabResult = (Vec<WallLoad>, Vec<u32>, f64);
+
 /// Computes every contact force: zeroes `wrench`, then runs the slab tasks (pairs of the
 /// slab's rows, then the walls of the slab's elements). Returns the load on each wall,
 /// summed in task order (so independent of the thread count), and the indices of the
@@ -370,7 +374,7 @@ pub(crate) fn contact_forces(
     // The first-phase task covering slab x.
     let first_of = |x: usize| x - x % 2;
     let deps = |s: usize| -> [Option<usize>; 2] {
-        if s % 2 == 0 {
+        if s.is_multiple_of(2) {
             [None, None]
         } else {
             [Some(first_of(s)), next_of(s).map(first_of)]
@@ -498,7 +502,7 @@ pub(crate) fn contact_forces(
     });
     // Summed in the order of the two phases (even slabs, then odd), as they ran before
     // the wavefront: the wall loads' bits do not depend on the schedule.
-    let mut results: Vec<Option<(Vec<WallLoad>, Vec<u32>, f64)>> = results.into_iter().map(Some).collect();
+    let mut results: Vec<Option<SlabResult>> = results.into_iter().map(Some).collect();
     for phase in 0..2 {
         for s in (phase..n_slabs).step_by(2) {
             let Some((part, touched, worst)) = results[s].take() else {

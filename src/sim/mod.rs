@@ -1025,7 +1025,7 @@ fn keep_team_awake<R: Send>(
                         }
                         _ => {
                             idle += 1;
-                            if idle % 64 == 0 {
+                            if idle.is_multiple_of(64) {
                                 std::thread::yield_now();
                             } else {
                                 std::hint::spin_loop();

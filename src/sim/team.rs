@@ -217,7 +217,7 @@ pub(crate) fn run_wavefront<R: Send>(
                 let mut spins = 0u32;
                 while !done[d].load(Ordering::Acquire) {
                     spins += 1;
-                    if spins % 64 == 0 {
+                    if spins.is_multiple_of(64) {
                         std::thread::yield_now();
                     } else {
                         std::hint::spin_loop();

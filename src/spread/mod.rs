@@ -473,7 +473,7 @@ impl SpreadRun {
             taken += chunk;
             let (t0, builds0) = (std::time::Instant::now(), self.sim.timings.rebuild_s);
             self.check_health()?;
-            if self.sim.steps % every == 0 {
+            if self.sim.steps.is_multiple_of(every) {
                 match self.stage {
                     Stage::Settling => self.settle_check()?,
                     _ => {

@@ -436,7 +436,7 @@ pub fn gas_drift_run(dt_fraction: f64, side: usize, collisions: usize) -> GasDri
         let now = contacting_pairs(&sim);
         seen += now.iter().filter(|p| prev.binary_search(p).is_err()).count();
         prev = now;
-        if steps % 50 == 0 {
+        if steps.is_multiple_of(50) {
             worst = worst.max(((sim.energies().total() - e0) / e0).abs());
         }
     }

@@ -139,7 +139,7 @@ pub fn tumbling() -> Vec<Check> {
         let mut k = 0u64;
         sim.run_with(steps, |sim| {
             k += 1;
-            if k % 16 == 0 {
+            if k.is_multiple_of(16) {
                 let (nb, ns) = (body_phase(sim), space_phase(sim));
                 body_angle += unwrap(nb - pb);
                 space_angle += unwrap(ns - ps);
