@@ -1,5 +1,5 @@
 // The roller: an analytic cylinder (axis along y, from roller_y.x to roller_y.y) drawn as a
-// ray-traced impostor inside its bounding box, with end caps, a red marker at the rotation
+// ray-traced impostor inside its bounding box, with end caps, a teal marker at the rotation
 // angle (a stripe along the surface and a spoke on each cap) and dark ticks every 10°.
 // Angle convention: at angle 0 the marker points straight down (-z); a positive angle is a
 // rotation about +y by the right-hand rule, so the marker's point moves to
@@ -33,7 +33,7 @@ const BOX: array<vec3<f32>, 36> = array<vec3<f32>, 36>(
 
 const STEEL: vec3<f32> = vec3<f32>(0.34, 0.36, 0.40);
 const TICK: vec3<f32> = vec3<f32>(0.16, 0.17, 0.19);
-const MARKER: vec3<f32> = vec3<f32>(0.80, 0.02, 0.02);
+const MARKER: vec3<f32> = vec3<f32>(0.00, 0.62, 0.78);
 // Angle between ticks, radians (10°).
 const TICK_STEP_RAD: f32 = 0.17453292;
 // Marker widths as fractions of the radius, kept between 2 and 8 pixels wide on screen

@@ -345,11 +345,12 @@ fn the_force_threshold_hides_weak_contacts() {
     assert!((bar.min - f64::from(threshold) * scale).abs() < 1e-6 * scale);
 }
 
-/// Centroid of the roller marker's red pixels.
-fn red_centroid(img: &image::RgbaImage) -> Option<DVec2> {
+/// Centroid of the roller marker's teal pixels (a colour no force, species or the steel
+/// has: little red, much blue).
+fn marker_centroid(img: &image::RgbaImage) -> Option<DVec2> {
     let (mut n, mut sum) = (0usize, DVec2::ZERO);
     for (x, y, p) in img.enumerate_pixels() {
-        if p.0[0] > 150 && p.0[1] < 90 && p.0[2] < 90 {
+        if p.0[0] < 60 && p.0[1] > 90 && p.0[2] > 130 {
             n += 1;
             sum += DVec2::new(f64::from(x) + 0.5, f64::from(y) + 0.5);
         }
@@ -384,7 +385,7 @@ fn roller_marker_turns_clockwise_in_the_side_view_for_a_positive_angle() {
             ..bare(ViewPreset::Side)
         };
         let out = off.render(&frame, &opts, SIZE.0, SIZE.1).expect("render");
-        let got = red_centroid(&out.image).expect("marker visible");
+        let got = marker_centroid(&out.image).expect("marker visible");
         // The spoke runs from the axis to the rim: its centroid is half-way out.
         let [mx, mz] = RollerPose {
             angle_rad: angle,

@@ -158,8 +158,9 @@ enum Command {
         /// Override a scene field of every run, as for `run`.
         #[arg(long = "set", value_name = "KEY=VALUE")]
         sets: Vec<String>,
-        /// Size of each gap view of fig6a, WxH.
-        #[arg(long, default_value = "640x480")]
+        /// Size of each gap view of fig6a, WxH (wide: the gap view's height follows its
+        /// width, and the layer is 0.1 mm thick).
+        #[arg(long, default_value = "800x360")]
         size: String,
         /// Output directory.
         #[arg(long)]

@@ -366,19 +366,36 @@ fn fig4(results: &[RunResult], out: &Path) -> Result<PathBuf, SimError> {
     Ok(path)
 }
 
+/// The share of the contacts below the top of fig6a's |F| scale: one jammed contact can
+/// carry a hundred times the typical force, and a scale up to it leaves every chain pale.
+pub const FIG6_FORCE_QUANTILE: f64 = 0.98;
+
+/// The `q` quantile of `forces` (nearest rank; 0 when empty).
+pub fn force_quantile(mut forces: Vec<f32>, q: f64) -> f32 {
+    if forces.is_empty() {
+        return 0.0;
+    }
+    forces.sort_by(f32::total_cmp);
+    let k = ((q * forces.len() as f64).ceil() as usize).clamp(1, forces.len()) - 1;
+    forces[k]
+}
+
 /// The gap views side by side on one |F| scale, each labelled; the scale's top is the
-/// largest force in any of them.
+/// [`FIG6_FORCE_QUANTILE`] quantile of the forces in all of them (stronger contacts are
+/// drawn in the top colour), and the largest force is stated.
 fn fig6a(off: &mut Offscreen, results: &[RunResult], opts: &FigureOptions) -> Result<PathBuf, SimError> {
     let path = opts.out.join("fig6a.png");
     let (pw, ph) = opts.panel_size;
-    let f_max = results
+    let forces: Vec<f32> = results
         .iter()
         .filter_map(|r| r.frame.as_ref())
         .flat_map(|(f, _)| f.contacts.iter().map(|c| c.force_n))
-        .fold(0.0f32, f32::max)
-        .max(f32::MIN_POSITIVE);
-    let label_h = 36u32;
-    let (w, h) = (pw * results.len().max(1) as u32, ph + label_h);
+        .collect();
+    let f_largest = forces.iter().copied().fold(0.0f32, f32::max);
+    let f_max = force_quantile(forces, FIG6_FORCE_QUANTILE).max(f32::MIN_POSITIVE);
+    // A band above for the captions, one below for the scale note.
+    let (label_h, foot_h) = (36u32, 32u32);
+    let (w, h) = (pw * results.len().max(1) as u32, ph + label_h + foot_h);
     let mut canvas = image::RgbImage::from_pixel(w, h, image::Rgb([255, 255, 255]));
     let mut labels = Vec::new();
     let mut xs = Vec::new();
@@ -426,13 +443,14 @@ fn fig6a(off: &mut Offscreen, results: &[RunResult], opts: &FigureOptions) -> Re
             root.draw_text(l, &style, (i as i32 * pw as i32 + 10, 8))
                 .map_err(|e| plot_err(&path)(e.to_string()))?;
         }
-        let scale_note = format!("|F| colour scale 0 – {:.3} {unit}, shared", f64::from(f_max) * scale);
-        root.draw_text(
-            &scale_note,
-            &style,
-            (w as i32 - 10 - 9 * scale_note.chars().count() as i32, h as i32 - 24),
-        )
-        .map_err(|e| plot_err(&path)(e.to_string()))?;
+        let scale_note = format!(
+            "|F| colour scale 0 – {:.3} {unit} ({:.0} % of the contacts below; largest {:.3} {unit}), shared",
+            f64::from(f_max) * scale,
+            FIG6_FORCE_QUANTILE * 100.0,
+            f64::from(f_largest) * scale
+        );
+        root.draw_text(&scale_note, &style, (10, h as i32 - foot_h as i32 + 6))
+            .map_err(|e| plot_err(&path)(e.to_string()))?;
         root.present().map_err(|e| plot_err(&path)(e.to_string()))?;
     }
     save_rgb(&path, w, h, buf)?;
@@ -565,6 +583,20 @@ fn fig7(results: &[RunResult], out: &Path) -> Result<Vec<PathBuf>, SimError> {
 
 #[cfg(test)]
 mod tests {
+
+    #[test]
+    fn the_force_quantile_is_the_nearest_rank() {
+        let f: Vec<f32> = (1..=100).map(|k| k as f32).collect();
+        assert_eq!(force_quantile(f.clone(), 0.98), 98.0);
+        assert_eq!(force_quantile(f.clone(), 1.0), 100.0);
+        assert_eq!(force_quantile(f, 0.0), 1.0);
+        assert_eq!(force_quantile(vec![], 0.98), 0.0);
+        // One jammed contact does not set the scale.
+        let mut g = vec![1.0f32; 99];
+        g.push(500.0);
+        assert_eq!(force_quantile(g, 0.98), 1.0);
+    }
+
     use super::*;
 
     #[test]
