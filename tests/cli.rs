@@ -278,6 +278,9 @@ fn a_blow_up_exits_1_naming_element_step_and_contact_after_the_dt_warning() {
             "physics.dt_fraction=0.9",
             "--set",
             "physics.max_overlap_fraction=0.001",
+            // (Bodies pressed into a wall past the limit stop the run too, not removed.)
+            "--set",
+            "physics.on_wall_jam=stop",
         ])
         .output()
         .expect("runs");
@@ -304,4 +307,19 @@ fn a_bad_overlap_limit_exits_2_naming_the_field() {
         assert_eq!(out.status.code(), Some(2), "{v}: {err}");
         assert!(err.contains("physics.max_overlap_fraction"), "{v}: {err}");
     }
+}
+
+#[test]
+fn a_bad_jam_rule_exits_2_naming_the_field_and_its_values() {
+    let out = bin()
+        .args(["run", "--preset", "quick", "--out", "/nonexistent-spreadscope", "--set"])
+        .arg("physics.on_wall_jam=sometimes")
+        .output()
+        .expect("runs");
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{err}");
+    assert!(
+        err.contains("physics.on_wall_jam") && err.contains("remove") && err.contains("stop"),
+        "{err}"
+    );
 }

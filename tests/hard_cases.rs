@@ -1120,7 +1120,11 @@ fn watchdog_names_element_step_and_contact() {
 #[test]
 fn watchdog_stops_a_spreading_run_with_exit_diagnostic() {
     // The scene's overlap limit, lowered so far that the first landing trips it.
-    let mut run = SpreadRun::generate(small_quick(&["physics.max_overlap_fraction=0.001"]), 1).expect("generates");
+    let mut run = SpreadRun::generate(
+        small_quick(&["physics.max_overlap_fraction=0.001", "physics.on_wall_jam=stop"]),
+        1,
+    )
+    .expect("generates");
     let mut err = None;
     for _ in 0..200 {
         match run.advance(2000) {
@@ -1137,4 +1141,129 @@ fn watchdog_stops_a_spreading_run_with_exit_diagnostic() {
     assert!(matches!(e, SimError::Blowup { contact: Some(_), .. }), "{text}");
     assert!(!e.is_bad_input());
     assert!(text.contains("overlap") && text.contains("limit of 0.001"), "{text}");
+}
+
+#[test]
+fn the_jam_rule_removes_a_body_pressed_into_a_wall_in_a_spreading_run_and_counts_it() {
+    // A free sphere of a settling `quick` pile moved to below the plate: the rule (run by
+    // `advance` before the watchdog at every chunk) removes it, names it in a warning and
+    // counts it, summary.json reports it, and the run goes on; with `stop` the watchdog
+    // stops the run on the same state.
+    for rule in ["remove", "stop"] {
+        let mut run =
+            SpreadRun::generate(small_quick(&[&format!("physics.on_wall_jam={rule}")]), 1).expect("generates");
+        run.advance(2000).expect("settles");
+        let e = run.sim.elements();
+        let i = (0..e.len())
+            .find(|&i| e.body[i] == spreadscope::particles::NO_BODY && e.inv_mass[i] > 0.0)
+            .expect("a free sphere");
+        let (mass, tag) = (e.mass[i], e.tag[i]);
+        run.sim.elements_mut().pos[i].z = -0.5e-6;
+        let n = run.sim.elements().len();
+        if rule == "stop" {
+            run.remove_jammed();
+            assert_eq!(run.sim.elements().len(), n, "stop removes nothing");
+            let text = run.advance(1).expect_err("the watchdog stops it").to_string();
+            assert!(
+                text.contains(&format!("element {tag}")) && text.contains("the substrate"),
+                "{text}"
+            );
+            continue;
+        }
+        run.remove_jammed();
+        assert_eq!((run.jammed.spheres, run.jammed.fibres), (1, 0));
+        assert_eq!(run.jammed.mass_kg, mass);
+        assert_eq!(run.sim.elements().len(), n - 1);
+        let line = run.warnings.last().expect("a warning");
+        assert!(
+            line.contains(&format!("PA12 sphere {tag}"))
+                && line.contains("the substrate")
+                && line.contains("removed as jammed"),
+            "{line}"
+        );
+        run.advance(2000).expect("the run goes on");
+        let dir = std::env::temp_dir().join(format!("spreadscope-jam-{}", std::process::id()));
+        run.write_outputs(&dir, 0.0).expect("outputs");
+        let s: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json")).expect("summary")).expect("json");
+        assert_eq!(s["removed_jammed"]["pa12"], 1, "{}", s["removed_jammed"]);
+        assert_eq!(s["removed_jammed"]["fibres"], 0);
+        let _ = std::fs::remove_dir_all(&dir);
+    }
+}
+
+// ---------------------------------------------------------------------------------------
+// Bodies pressed into a wall past the overlap limit (the `study` seed-4 stops of
+// 2026-12-17: a 170 µm fibre standing as a strut between the plate and the roller's front
+// face, held upright by the heap around it, its top element's overlap growing with the
+// roller's travel until its centre passed into the roller; docs/study.md). The watchdog
+// stops a run on such a state; `Simulation::remove_wall_jams` (what
+// `physics.on_wall_jam = "remove"` calls before the watchdog) takes out exactly those
+// bodies, whole, counted by mass, and the state passes the watchdog again.
+
+fn pressed_into_walls() -> Simulation {
+    let m = mats();
+    let gap = 100e-6;
+    let mut sim = Simulation::new(m.cfg(m.dt(15e-6, true), 1), vec![m.pa, m.cf], &[]).expect("sim");
+    sim.add_wall(WallShape::Substrate, m.substrate()).expect("wall");
+    // A fibre lying ahead of the roller, its rear element's centre just inside the roller's
+    // front surface (which is shallow there: the rest of the fibre, ahead, overlaps less).
+    let half = 0.5 * 9.0 * FIBRE_S;
+    let com = DVec3::new(0.0, 0.0, 150e-6);
+    let rear = com - DVec3::X * half;
+    let x0 = roller_x_for_front(rear.x + 0.2 * FIBRE_R, rear.z, gap);
+    sim.add_wall(roller(x0, gap, DVec3::new(0.1, 0.0, 0.0), -2.4 * PI), m.roller_wall())
+        .expect("roller");
+    sim.add_fibre(com, DVec3::X, DVec3::ZERO, DVec3::ZERO, 10, FIBRE_R, FIBRE_S, 1)
+        .expect("fibre");
+    // Ahead of the roller: a sphere with its centre just below the plate, one resting on
+    // it (overlap 0.1 r: kept), one out of reach of both walls.
+    sim.add_sphere(DVec3::new(1.0e-3, 0.0, -0.5e-6), DVec3::ZERO, DVec3::ZERO, 20e-6, 0)
+        .expect("sphere");
+    sim.add_sphere(DVec3::new(1.2e-3, 0.0, 18e-6), DVec3::ZERO, DVec3::ZERO, 20e-6, 0)
+        .expect("sphere");
+    sim.add_sphere(DVec3::new(1.5e-3, 0.0, 300e-6), DVec3::ZERO, DVec3::ZERO, 20e-6, 0)
+        .expect("sphere");
+    sim
+}
+
+#[test]
+fn bodies_pressed_into_walls_stop_the_watchdog_or_are_removed_whole_as_jammed() {
+    let limits = HealthLimits::default();
+    let mut sim = pressed_into_walls();
+    sim.prepare().expect("prepare");
+    let text = sim
+        .check_health(&limits)
+        .expect_err("the watchdog stops on it")
+        .to_string();
+    assert!(text.contains("tunnelled") || text.contains("overlap"), "{text}");
+    let fibre_mass = sim.fibres.mass[0];
+    let sphere_mass = sim.elements().mass[10];
+    let (r, lines) = sim.remove_wall_jams(limits.max_overlap_fraction);
+    assert_eq!((r.fibres, r.spheres), (1, 1), "{lines:?}");
+    let want = fibre_mass + sphere_mass;
+    assert!((r.mass_kg - want).abs() <= 1e-12 * want, "{} vs {want}", r.mass_kg);
+    assert_eq!(lines.len(), 2, "{lines:?}");
+    assert!(
+        lines.iter().any(|l| l.contains("fibre") && l.contains("the roller")),
+        "{lines:?}"
+    );
+    assert!(
+        lines
+            .iter()
+            .any(|l| l.contains("PA12 sphere") && l.contains("the substrate")),
+        "{lines:?}"
+    );
+    assert!(lines.iter().all(|l| l.contains("removed as jammed")), "{lines:?}");
+    // The two others stay (the resting one overlaps the plate by 0.1 r only), and the run
+    // goes on healthy.
+    assert_eq!(sim.elements().len(), 2);
+    sim.check_health(&limits).expect("healthy after the removal");
+    sim.run(100).expect("the run goes on");
+    sim.check_health(&limits).expect("healthy");
+    // A limit above every overlap removes nothing.
+    let mut sim = pressed_into_walls();
+    sim.prepare().expect("prepare");
+    let (r, lines) = sim.remove_wall_jams(2.0);
+    assert_eq!((r.fibres, r.spheres, lines.len()), (0, 0, 0));
 }

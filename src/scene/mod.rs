@@ -115,6 +115,26 @@ pub struct Physics {
     /// the results. Optional in scene files (default 8000).
     #[serde(default = "default_min_work_per_thread")]
     pub min_work_per_thread: u64,
+    /// What a body pressed into a wall (the substrate or the roller) past
+    /// `max_overlap_fraction` of its radius does: `remove` (the default) takes it out of the
+    /// run, counts it in `summary.json`'s `removed_jammed` and warns, naming it; `stop`
+    /// ends the run as the watchdog's blow-up (exit 1). Such a body is locked between the
+    /// walls (a rigid fibre standing as a strut between the plate and the roller's front
+    /// face): its overlap grows with the roller's travel whatever the stiffness, where a
+    /// real fibre would break or bend. Optional in scene files.
+    #[serde(default)]
+    pub on_wall_jam: JamRule,
+}
+
+/// `physics.on_wall_jam`: `remove` or `stop` (see the field).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum JamRule {
+    /// Remove the jammed body, count it and warn.
+    #[default]
+    Remove,
+    /// Stop the run (the watchdog's blow-up).
+    Stop,
 }
 
 /// Default of `physics.max_overlap_fraction`: one radius (see the field).
@@ -322,6 +342,7 @@ scene_names! {
     WorkRule { WorkRule::E => "E", WorkRule::E25 => "E^2/5" }
     WorkOfAdhesion { WorkOfAdhesion::Table => "table", WorkOfAdhesion::TwoGamma => "2gamma" }
     SubstrateKind { SubstrateKind::Plane => "plane", SubstrateKind::Particles => "particles" }
+    JamRule { JamRule::Remove => "remove", JamRule::Stop => "stop" }
     Pattern { Pattern::Forward => "forward", Pattern::Counter => "counter", Pattern::None => "none" }
 }
 

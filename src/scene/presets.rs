@@ -31,6 +31,7 @@ pub fn paper() -> Scene {
             gravity_m_s2: 9.81,
             max_overlap_fraction: default_max_overlap_fraction(),
             min_work_per_thread: super::default_min_work_per_thread(),
+            on_wall_jam: super::JamRule::Remove,
         },
         powder: Powder {
             pa12_distribution: "uniform".into(),

@@ -50,7 +50,27 @@ struct Deepest {
 
 impl Simulation {
     /// Name of wall `w` in diagnostics.
-    fn wall_name(&self, w: usize) -> String {
+    /// Element i's deepest overlap with a wall (wall index, overlap in m), if it overlaps
+    /// one: r − z for the substrate, R + r − |centre − axis| for the roller.
+    pub(crate) fn deepest_wall_overlap(&self, i: usize) -> Option<(usize, f64)> {
+        let e = &self.elements;
+        let (p, r) = (e.pos[i], e.radius[i]);
+        let mut best: Option<(usize, f64)> = None;
+        for (w, (shape, _)) in self.walls.iter().enumerate() {
+            let overlap = match shape {
+                WallShape::Substrate => r - p.z,
+                WallShape::Roller(ro) => {
+                    ro.radius_m + r - ((p.x - ro.centre_x_m).powi(2) + (p.z - ro.centre_z_m).powi(2)).sqrt()
+                }
+            };
+            if overlap > 0.0 && best.is_none_or(|(_, o)| overlap > o) {
+                best = Some((w, overlap));
+            }
+        }
+        best
+    }
+
+    pub(crate) fn wall_name(&self, w: usize) -> String {
         match self.walls.get(w).map(|x| &x.0) {
             Some(WallShape::Substrate) => "the substrate".into(),
             Some(WallShape::Roller(_)) => "the roller".into(),

@@ -142,19 +142,86 @@ impl Simulation {
     }
 
     fn remove_outside_x_in_pool(&mut self, x_min: f64, x_max: f64) -> Removed {
-        let mut removed = Removed::default();
         let out_of = |x: f64| x < x_min || x > x_max;
         let e = &self.elements;
         let f = &self.fibres;
-        let keep_fibre: Vec<bool> = (0..f.len()).map(|b| !out_of(f.com[b].x)).collect();
+        let drop_sphere: Vec<bool> = (0..e.len()).map(|i| out_of(e.pos[i].x)).collect();
+        let drop_fibre: Vec<bool> = (0..f.len()).map(|b| out_of(f.com[b].x)).collect();
+        self.remove_bodies(&drop_sphere, &drop_fibre, |x| x < x_min)
+    }
+
+    /// Removes every free body pressed into a wall by more than `limit` of its element's
+    /// radius (a body the walls have locked, which SPEC §6's rigid fibres cannot escape by
+    /// breaking: see `physics.on_wall_jam`). Returns what was removed and a line per body.
+    pub fn remove_wall_jams(&mut self, limit: f64) -> (Removed, Vec<String>) {
+        let e = &self.elements;
+        let f = &self.fibres;
+        let mut drop_sphere = vec![false; e.len()];
+        let mut drop_fibre = vec![false; f.len()];
+        let mut lines = Vec::new();
+        for i in 0..e.len() {
+            let free = e.body[i] != NO_BODY || e.inv_mass[i] > 0.0;
+            if e.frozen[i] || !free {
+                continue;
+            }
+            let Some((w, overlap)) = self.deepest_wall_overlap(i) else {
+                continue;
+            };
+            if overlap <= limit * e.radius[i] {
+                continue;
+            }
+            let what = if e.body[i] == NO_BODY {
+                if drop_sphere[i] {
+                    continue;
+                }
+                drop_sphere[i] = true;
+                format!("PA12 sphere {} ({:.1} µm across)", e.tag[i], 2e6 * e.radius[i])
+            } else {
+                let b = e.body[i] as usize;
+                if drop_fibre[b] {
+                    continue;
+                }
+                drop_fibre[b] = true;
+                format!(
+                    "fibre {} ({:.0} µm long), its element {}",
+                    e.tag[f.first[b] as usize],
+                    2e6 * f.half_extent_m[b] + 2e6 * e.radius[i],
+                    e.tag[i]
+                )
+            };
+            lines.push(format!(
+                "step {}: {what} pressed {:.2} of its radius into {} at x = {:.4} mm, z = {:.1} µm: removed as jammed",
+                self.steps,
+                overlap / e.radius[i],
+                self.wall_name(w),
+                e.pos[i].x * 1e3,
+                e.pos[i].z * 1e6
+            ));
+        }
+        if lines.is_empty() {
+            return (Removed::default(), lines);
+        }
+        let pool = self.pool.clone();
+        let jammed = pool.install(|| self.remove_bodies(&drop_sphere, &drop_fibre, |_| false));
+        (jammed, lines)
+    }
+
+    /// Removes the free spheres with `drop_sphere[element]` and the fibres with
+    /// `drop_fibre[fibre]` (fixed elements are never removed); `rear(x)` says whether a body
+    /// whose centre of mass is at x counts as leaving at the rear end.
+    fn remove_bodies(&mut self, drop_sphere: &[bool], drop_fibre: &[bool], rear: impl Fn(f64) -> bool) -> Removed {
+        let mut removed = Removed::default();
+        let e = &self.elements;
+        let f = &self.fibres;
+        let keep_fibre: Vec<bool> = drop_fibre.iter().map(|d| !d).collect();
         let mut keep: Vec<bool> = vec![true; e.len()];
         for i in 0..e.len() {
             if e.body[i] == NO_BODY {
-                if out_of(e.pos[i].x) && e.inv_mass[i] > 0.0 {
+                if drop_sphere[i] && e.inv_mass[i] > 0.0 {
                     keep[i] = false;
                     removed.spheres += 1;
                     removed.mass_kg += e.mass[i];
-                    if e.pos[i].x < x_min {
+                    if rear(e.pos[i].x) {
                         removed.rear_mass_kg += e.mass[i];
                     }
                 }
@@ -166,7 +233,7 @@ impl Simulation {
             if !k {
                 removed.fibres += 1;
                 removed.mass_kg += f.mass[b];
-                if f.com[b].x < x_min {
+                if rear(f.com[b].x) {
                     removed.rear_mass_kg += f.mass[b];
                 }
             }

@@ -51,6 +51,7 @@ struct Payload {
     pile: Option<PileState>,
     generated: (usize, usize, f64),
     removed: Removed,
+    jammed: Removed,
     timeseries: Vec<TimeRow>,
     flow: FlowTracker,
     ux_field: Bins,
@@ -96,6 +97,7 @@ impl SpreadRun {
             pile: self.pile.clone(),
             generated: self.generated,
             removed: self.removed,
+            jammed: self.jammed,
             timeseries: self.timeseries.clone(),
             flow: self.flow.clone(),
             ux_field: self.ux_field.clone(),
@@ -174,6 +176,7 @@ impl SpreadRun {
         run.pile = p.pile;
         run.generated = p.generated;
         run.removed = p.removed;
+        run.jammed = p.jammed;
         run.timeseries = p.timeseries;
         run.flow = p.flow;
         if p.ux_field.n != run.ux_field.n || p.profile.n != run.profile.n {

@@ -20,7 +20,7 @@ use crate::material::{rayleigh_time_step, WallMaterial};
 use crate::metrics::{coordination, packing, Bins, BodySample, FlowTracker};
 use crate::particles::NO_BODY;
 use crate::rng::Rng;
-use crate::scene::{Layout, Scene};
+use crate::scene::{JamRule, Layout, Scene};
 use crate::sim::{BodyKind, HealthLimits, Removed, SimConfig, Simulation};
 use crate::walls::{Roller, WallShape};
 use glam::DVec3;
@@ -96,6 +96,9 @@ pub struct SpreadRun {
     pub generated: (usize, usize, f64),
     /// Removed so far (left the domain in x).
     pub removed: Removed,
+    /// Removed as jammed against a wall (`physics.on_wall_jam = "remove"`), and one line
+    /// per such body (also among the warnings).
+    pub jammed: Removed,
     /// Rows of `timeseries.csv`.
     pub timeseries: Vec<TimeRow>,
     /// Flow and deposition tracking.
@@ -317,6 +320,7 @@ impl SpreadRun {
             pile: None,
             generated: (0, 0, 0.0),
             removed: Removed::default(),
+            jammed: Removed::default(),
             timeseries: Vec::new(),
             flow: FlowTracker::default(),
             ux_field,
@@ -472,6 +476,7 @@ impl SpreadRun {
             self.steps += chunk;
             taken += chunk;
             let (t0, builds0) = (std::time::Instant::now(), self.sim.timings.rebuild_s);
+            self.remove_jammed();
             self.check_health()?;
             if self.sim.steps.is_multiple_of(every) {
                 match self.stage {
@@ -527,6 +532,22 @@ impl SpreadRun {
         Ok(())
     }
 
+    /// `physics.on_wall_jam = "remove"`: takes out every body pressed into a wall past
+    /// `physics.max_overlap_fraction` of its radius (before the watchdog would stop the run
+    /// on it), counts it in `jammed` and warns, naming it. A removal leaves the lists stale
+    /// until the next step rebuilds them, as [`SpreadRun::remove_escaped`]'s does.
+    pub fn remove_jammed(&mut self) {
+        let p = &self.scene.physics;
+        if p.on_wall_jam != JamRule::Remove {
+            return;
+        }
+        let (j, lines) = self.sim.remove_wall_jams(p.max_overlap_fraction);
+        self.jammed.spheres += j.spheres;
+        self.jammed.fibres += j.fibres;
+        self.jammed.mass_kg += j.mass_kg;
+        self.warnings.extend(lines);
+    }
+
     fn settle_check(&mut self) -> Result<(), SimError> {
         self.remove_escaped()?;
         let bodies = self.body_samples();
@@ -562,6 +583,7 @@ impl SpreadRun {
             let mut fresh = SpreadRun::from_state(self.scene.clone(), pile, self.threads)?;
             fresh.warnings = warnings;
             fresh.element_steps = self.element_steps;
+            fresh.jammed = self.jammed;
             fresh.measure_s = self.measure_s;
             fresh.active_element_steps = self.active_element_steps;
             fresh.steps = self.steps;

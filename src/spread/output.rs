@@ -204,6 +204,11 @@ impl SpreadRun {
             "mass_split_pa12": if m_pa12 + m_cf > 0.0 { m_pa12 / (m_pa12 + m_cf) } else { 0.0 },
             "generated": {"pa12": self.generated.0, "fibres": self.generated.1, "mass_mg": self.generated.2 * 1e6},
             "removed_mass_mg": self.removed.mass_kg * 1e6,
+            "removed_jammed": {
+                "pa12": self.jammed.spheres,
+                "fibres": self.jammed.fibres,
+                "mass_mg": self.jammed.mass_kg * 1e6,
+            },
             "removed_mass_mg_by_end": {
                 "rear": self.removed.rear_mass_kg * 1e6,
                 "front": (self.removed.mass_kg - self.removed.rear_mass_kg) * 1e6,
