@@ -251,31 +251,10 @@ fn a_killed_run_resumed_gives_the_uninterrupted_outputs_bit_for_bit() {
 #[test]
 fn bad_checkpoint_flags_exit_2_naming_them() {
     let dir = tmp("flags");
+    let interval = |v: &'static str| vec!["run", "--preset", "quick", "--out", "X", "--checkpoint-interval-ms", v];
     for (args, field) in [
-        (
-            vec![
-                "run",
-                "--preset",
-                "quick",
-                "--out",
-                "X",
-                "--checkpoint-interval-ms",
-                "0",
-            ],
-            "--checkpoint-interval-ms",
-        ),
-        (
-            vec![
-                "run",
-                "--preset",
-                "quick",
-                "--out",
-                "X",
-                "--checkpoint-interval-ms",
-                "-1",
-            ],
-            "--checkpoint-interval-ms",
-        ),
+        (interval("0"), "--checkpoint-interval-ms"),
+        (interval("-1"), "--checkpoint-interval-ms"),
         (vec!["run", "--resume", "Y", "--preset", "quick"], "--resume"),
         (vec!["run", "--resume", "no-such-dir"], "no-such-dir"),
     ] {
