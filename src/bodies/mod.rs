@@ -345,6 +345,9 @@ fn gathered(
     (acc, [c / mass[b], d_ax / i3s[b], d_tr / i1s[b]])
 }
 
+/// The share of a fibre's contact damping taken implicitly at a damping rate × Δt of
+/// `gamma_dt`: none up to γΔt = ½, all from γΔt = 1, linear between (the explicit
+/// prediction of the damped velocity holds for γΔt well below 1, see the kick).
 #[inline]
 pub fn implicit_share(gamma_dt: f64) -> f64 {
     (2.0 * gamma_dt - 1.0).clamp(0.0, 1.0)

@@ -164,8 +164,9 @@ pub enum FigureEvent {
         packing_density: f64,
         /// Wall time (s).
         wall_s: f64,
-        /// Runs finished so far, and in all.
+        /// Runs finished so far.
         done: usize,
+        /// Runs in all.
         total: usize,
     },
 }
