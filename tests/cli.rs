@@ -129,6 +129,12 @@ fn bad_flags_exit_2_with_a_message_naming_them() {
             "--exit-after",
         ),
         (vec!["explore", "--preset", "quick", "--threads", "0"], "--threads"),
+        (vec!["explore", "--compare", "forward"], "--compare"),
+        (vec!["explore", "--compare", "forward,sideways"], "--compare"),
+        (
+            vec!["render", "--preset", "quick", "--compare", "a,b,c", "--out", "x.png"],
+            "--compare",
+        ),
     ] {
         let out = bin().args(&args).output().expect("runs");
         let err = String::from_utf8_lossy(&out.stderr);
@@ -182,6 +188,22 @@ fn bad_values_are_refused_before_any_work() {
         (
             vec!["render", "--preset", "quick", "--out", o, "--size", "100000x100"],
             "--size",
+        ),
+        (
+            vec![
+                "render",
+                "--preset",
+                "quick",
+                "--compare",
+                "forward,counter",
+                "--set",
+                "roller.pattern=none",
+                "--set",
+                "roller.omega_rad_s=0",
+                "--out",
+                o,
+            ],
+            "roller.omega_rad_s",
         ),
     ] {
         let out = bin().args(&args).output().expect("runs");

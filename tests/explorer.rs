@@ -14,6 +14,9 @@ mod explorer;
 #[allow(dead_code)]
 #[path = "../ui/live_spread.rs"]
 mod live_spread;
+#[allow(dead_code)]
+#[path = "common/window.rs"]
+mod window;
 
 use std::f64::consts::PI;
 use std::path::PathBuf;
@@ -259,96 +262,11 @@ fn bad_input_is_exit_status_2_before_any_window() {
     assert_eq!(timing.exit_code(), 2);
 }
 
-/// A display for the window test: DISPLAY as set, or an Xvfb of our own on a free display
-/// number (`-displayfd`; :99 when free), stopped with SIGTERM on drop so it removes its
-/// lock and socket. `None` (with a loud message) when Xvfb is not installed.
-struct Display {
-    xvfb: Option<std::process::Child>,
-}
-
-impl Drop for Display {
-    fn drop(&mut self) {
-        if let Some(child) = &mut self.xvfb {
-            let pid = child.id().to_string();
-            let terminated = std::process::Command::new("kill").args(["-TERM", &pid]).status();
-            if !terminated.is_ok_and(|s| s.success()) {
-                let _ = child.kill();
-            }
-            let _ = child.wait();
-        }
-    }
-}
-
-fn display() -> Option<Display> {
-    if std::env::var_os("DISPLAY").is_some_and(|d| !d.is_empty()) {
-        return Some(Display { xvfb: None });
-    }
-    use std::io::BufRead;
-    let spawned = std::process::Command::new("Xvfb")
-        .args(["-displayfd", "1", "-screen", "0", "1280x800x24", "-nolisten", "tcp"])
-        .stdin(std::process::Stdio::null())
-        .stdout(std::process::Stdio::piped())
-        .stderr(std::process::Stdio::null())
-        .spawn();
-    let mut child = match spawned {
-        Ok(c) => c,
-        Err(e) => {
-            // CI installs Xvfb (.ci/run): there a missing one is a failure, not a skip.
-            assert!(
-                std::env::var("CI").map_or(true, |v| v != "true"),
-                "CI=true but Xvfb cannot be started ({e}): the explorer window test must run in CI"
-            );
-            // Written to the process's stderr, not through eprintln!, which the test
-            // harness captures: the skip shows in the test output.
-            use std::io::Write;
-            let _ = writeln!(
-                std::io::stderr(),
-                "\n*** SKIPPED the explorer window test: cannot start Xvfb ({e}); install xvfb ***\n"
-            );
-            return None;
-        }
-    };
-    // Xvfb writes the display number once it accepts connections.
-    let mut line = String::new();
-    if let Some(out) = child.stdout.take() {
-        let _ = std::io::BufReader::new(out).read_line(&mut line);
-    }
-    let number = line.trim();
-    assert!(!number.is_empty(), "Xvfb did not report a display number");
-    std::env::set_var("DISPLAY", format!(":{number}"));
-    if std::env::var_os("XDG_RUNTIME_DIR").is_none() {
-        let dir = std::env::temp_dir().join("spreadscope-xdg");
-        let _ = std::fs::create_dir_all(&dir);
-        #[cfg(unix)]
-        {
-            use std::os::unix::fs::PermissionsExt;
-            let _ = std::fs::set_permissions(&dir, std::fs::Permissions::from_mode(0o700));
-        }
-        std::env::set_var("XDG_RUNTIME_DIR", dir);
-    }
-    Some(Display { xvfb: Some(child) })
-}
-
-/// Pixels (of the rect x, y, w, h) that differ by more than 8 in any channel.
-fn changed_pixels(a: &image::RgbaImage, b: &image::RgbaImage, rect: [u32; 4]) -> (u64, u64) {
-    let [x0, y0, w, h] = rect;
-    let mut changed = 0;
-    for y in y0..(y0 + h).min(a.height()) {
-        for x in x0..(x0 + w).min(a.width()) {
-            let (p, q) = (a.get_pixel(x, y).0, b.get_pixel(x, y).0);
-            if (0..3).any(|c| p[c].abs_diff(q[c]) > 8) {
-                changed += 1;
-            }
-        }
-    }
-    (changed, u64::from(w) * u64::from(h))
-}
-
 #[test]
 fn window_takes_roller_commands_keeps_drawing_and_its_3d_view_changes() {
     // Held throughout: the other tests change DISPLAY.
     let _env = env_lock();
-    let Some(_display) = display() else {
+    let Some(_display) = window::display() else {
         return;
     };
     let (hooks, mut driver) = hook_pair();
@@ -391,7 +309,7 @@ fn window_takes_roller_commands_keeps_drawing_and_its_3d_view_changes() {
     let (shot_b, changed, area) = loop {
         std::thread::sleep(secs(2));
         let shot = driver.screenshot(secs(30)).expect("second screenshot");
-        let (changed, area) = changed_pixels(&shot_a.image, &shot.image, shot.viewport_px);
+        let (changed, area) = window::changed_pixels(&shot_a.image, &shot.image, shot.viewport_px);
         if changed * 200 > area || started.elapsed() > secs(60) {
             break (shot, changed, area);
         }
@@ -436,4 +354,81 @@ fn window_takes_roller_commands_keeps_drawing_and_its_3d_view_changes() {
     colours.sort_unstable();
     colours.dedup();
     assert!(colours.len() > 20, "the 3D view has only {} colours", colours.len());
+}
+
+// ---------------------------------------------------------------- compare mode and fork
+
+/// The compare and fork tests open the engine's `default` scene from its shipped pile (no
+/// settling: the pass starts at once), one thread per simulation.
+fn default_scene() -> SceneSource {
+    SceneSource::Preset("default".to_owned())
+}
+
+/// Advances `sim` by `calls` single `advance(0)` slices (25 steps each).
+fn step_live(sim: &mut dyn explorer::LiveSim, calls: usize) {
+    for _ in 0..calls {
+        sim.advance(Duration::ZERO).expect("advance");
+    }
+}
+
+#[test]
+fn compare_sides_start_bit_identical_and_part_only_by_their_patterns() {
+    let opener = Arc::new(window_opener());
+    // Equal patterns: the two copies start in one state and stay in it, step for step.
+    let [mut a, mut b] = explorer::open_compare(&default_scene(), &opener, [Pattern::Forward; 2], 0).expect("opens");
+    let digest = |s: &dyn explorer::LiveSim| s.state_digest().expect("the engine has a digest");
+    assert_eq!(digest(a.as_ref()), digest(b.as_ref()));
+    step_live(a.as_mut(), 8);
+    step_live(b.as_mut(), 8);
+    assert_eq!(a.snapshot().stats.steps, b.snapshot().stats.steps);
+    assert_eq!(digest(a.as_ref()), digest(b.as_ref()), "equal patterns drifted apart");
+
+    // Different patterns: the same powder, the roller turning the other way.
+    let [mut f, mut c] =
+        explorer::open_compare(&default_scene(), &opener, [Pattern::Forward, Pattern::Counter], 0).expect("opens");
+    step_live(f.as_mut(), 8);
+    step_live(c.as_mut(), 8);
+    let (sf, sc) = (f.snapshot().stats, c.snapshot().stats);
+    assert_eq!(sf.steps, sc.steps);
+    assert!(
+        sf.roller_omega_y_rad_s > 0.0,
+        "forward side ω_y {}",
+        sf.roller_omega_y_rad_s
+    );
+    assert_eq!(sc.roller_omega_y_rad_s, -sf.roller_omega_y_rad_s, "counter side");
+    assert_eq!(sf.roller_x_m, sc.roller_x_m, "the rollers travel alike");
+    assert_ne!(digest(f.as_ref()), digest(c.as_ref()));
+}
+
+#[test]
+fn a_fork_is_the_running_simulation_at_the_fork_step_bit_for_bit() {
+    let opener = Arc::new(window_opener());
+    let sim = SimThread::spawn(default_scene(), Arc::clone(&opener), 0).expect("default opens");
+    wait_snapshot(&sim, |p| p.snapshot.stats.steps >= 50).expect("it runs");
+    // Paused, the running state stands still: two forks of it are the same state, at the
+    // step the thread shows.
+    sim.send(Command::Pause);
+    let paused = wait_snapshot(&sim, |p| p.run.paused).expect("pauses");
+    let mut one = sim.fork().expect("fork");
+    let mut two = sim.fork().expect("fork");
+    assert_eq!(one.snapshot().stats.steps, paused.snapshot.stats.steps);
+    assert_eq!(one.state_digest(), two.state_digest());
+    // The child goes its own way: another pattern reaches it alone.
+    explorer::set_pattern(two.as_mut(), Pattern::Counter).expect("counter");
+    step_live(one.as_mut(), 4);
+    step_live(two.as_mut(), 4);
+    assert!(one.snapshot().stats.roller_omega_y_rad_s > 0.0);
+    assert!(two.snapshot().stats.roller_omega_y_rad_s < 0.0);
+    let still = sim.latest().latest().expect("snapshot");
+    assert_eq!(
+        still.snapshot.stats.steps, paused.snapshot.stats.steps,
+        "the parent moved while paused"
+    );
+    assert!(
+        still.snapshot.stats.roller_omega_y_rad_s > 0.0,
+        "the parent's pattern changed"
+    );
+    // A forked simulation runs on its own thread like any other.
+    let child = SimThread::spawn_sim(one, default_scene(), opener, 0).expect("the fork runs");
+    wait_snapshot(&child, |p| p.snapshot.stats.steps > paused.snapshot.stats.steps + 100).expect("the fork advances");
 }

@@ -691,3 +691,39 @@ fn golden_images_match() {
         .collect();
     assert!(failures.is_empty(), "golden mismatches:\n{}", failures.join("\n"));
 }
+
+/// `render --compare` on the shipped `default` pile: the two passes from one pile, forward
+/// above counter, 7.2 ms into the pass (the rollers in the pile's front), at 640 × 360 — the
+/// compare layout, the captions and both simulations in one golden. The engine is
+/// deterministic, so the picture changes only with the engine or the renderer (re-bless
+/// then, as for the other goldens).
+#[test]
+fn golden_render_compare_on_the_shipped_pile() {
+    let _off = offscreen(); // one GPU user at a time
+    let out = std::env::temp_dir().join(format!("spreadscope-compare-{}.png", std::process::id()));
+    let pile = repo_dir().join("ui/assets/default_pile.json");
+    let status = std::process::Command::new(env!("CARGO_BIN_EXE_spreadscope"))
+        .args(["render", "--state"])
+        .arg(&pile)
+        .args(["--compare", "forward,counter", "--view", "gap", "--forces"])
+        .args(["--size", "640x360", "--time", "0.0200", "--threads", "1", "--out"])
+        .arg(&out)
+        .output()
+        .expect("spreadscope runs");
+    assert!(
+        status.status.success(),
+        "render --compare failed: {}",
+        String::from_utf8_lossy(&status.stderr)
+    );
+    let img = image::open(&out).expect("the PNG reads").to_rgba8();
+    let _ = std::fs::remove_file(&out);
+    assert_eq!((img.width(), img.height()), (640, 360));
+    let tolerance = ImageTolerance {
+        channel_threshold: GOLDEN_TOLERANCE.channel_threshold,
+        max_differing_pixels: 640 * 360 / 400,
+    };
+    let path = repo_dir().join("screenshots").join("golden_compare_default.png");
+    if let Err(e) = check_golden(&img, &path, tolerance) {
+        panic!("{e}");
+    }
+}

@@ -36,32 +36,79 @@ struct SceneArgs {
     state: Option<PathBuf>,
 }
 
+/// `spreadscope explore`'s arguments.
+#[derive(clap::Args, Debug)]
+struct ExploreArgs {
+    #[command(flatten)]
+    source: SceneArgs,
+    /// Close after this many seconds of wall time from the first frame.
+    #[arg(long, value_name = "SECONDS", allow_negative_numbers = true)]
+    exit_after: Option<f64>,
+    /// Save the last frame as drawn (egui included) to this PNG when closing.
+    #[arg(long, value_name = "PNG")]
+    screenshot: Option<PathBuf>,
+    /// Starting camera.
+    #[arg(long, value_enum, default_value_t = ViewArg::Gap)]
+    view: ViewArg,
+    /// Window size WxH in logical pixels.
+    #[arg(long, default_value = "960x540")]
+    size: String,
+    /// Threads of the simulation pool (default: 1 on up to 2 cores, else all but 2); in
+    /// compare mode, of each of the two.
+    #[arg(long)]
+    threads: Option<usize>,
+    /// Compare mode: two roller patterns (forward, counter, none), e.g. `forward,counter`.
+    /// The scene is opened once and copied bit for bit; the two simulations run side by
+    /// side, each on its own thread, drawn one above the other.
+    #[arg(long, value_name = "PATTERN,PATTERN")]
+    compare: Option<String>,
+    /// Print the adapter and the frame rate on stderr.
+    #[arg(long)]
+    verbose: bool,
+}
+
+/// `spreadscope render`'s arguments.
+#[derive(clap::Args, Debug)]
+struct RenderArgs {
+    #[command(flatten)]
+    source: SceneArgs,
+    /// Output PNG.
+    #[arg(long)]
+    out: PathBuf,
+    /// Camera.
+    #[arg(long, value_enum, default_value_t = ViewArg::Iso)]
+    view: ViewArg,
+    /// Colouring.
+    #[arg(long, value_enum, default_value_t = ColorArg::Species)]
+    color: ColorArg,
+    /// Draw the contact force network.
+    #[arg(long)]
+    forces: bool,
+    /// Image size WxH in pixels (with --compare: the two views together).
+    #[arg(long, default_value = "1280x720")]
+    size: String,
+    /// Simulated time to draw (s); default: the end of settling.
+    #[arg(long)]
+    time: Option<f64>,
+    /// Two roller patterns (forward, counter, none), e.g. `forward,counter`: the scene is
+    /// settled once, the pass runs from that one pile with each pattern (the scene's v and
+    /// |ω|), and the two frames at --time are drawn one above the other, captioned — the
+    /// explorer's compare layout.
+    #[arg(long, value_name = "PATTERN,PATTERN")]
+    compare: Option<String>,
+    /// Override a scene field, as for `run`.
+    #[arg(long = "set", value_name = "KEY=VALUE")]
+    sets: Vec<String>,
+    /// Threads of the simulation pool.
+    #[arg(long)]
+    threads: Option<usize>,
+}
+
 #[derive(Subcommand, Debug)]
 enum Command {
     /// Opens the interactive explorer (the default with no command).
     /// Without a scene: `default`, from its shipped pile.
-    Explore {
-        #[command(flatten)]
-        source: SceneArgs,
-        /// Close after this many seconds of wall time from the first frame.
-        #[arg(long, value_name = "SECONDS", allow_negative_numbers = true)]
-        exit_after: Option<f64>,
-        /// Save the last frame as drawn (egui included) to this PNG when closing.
-        #[arg(long, value_name = "PNG")]
-        screenshot: Option<PathBuf>,
-        /// Starting camera.
-        #[arg(long, value_enum, default_value_t = ViewArg::Gap)]
-        view: ViewArg,
-        /// Window size WxH in logical pixels.
-        #[arg(long, default_value = "960x540")]
-        size: String,
-        /// Threads of the simulation pool (default: 1 on up to 2 cores, else all but 2).
-        #[arg(long)]
-        threads: Option<usize>,
-        /// Print the adapter and the frame rate on stderr.
-        #[arg(long)]
-        verbose: bool,
-    },
+    Explore(ExploreArgs),
     /// Runs a spreading case headless and writes summary.json, CSVs and plots.
     Run {
         /// Scene file (TOML).
@@ -167,34 +214,7 @@ enum Command {
         out: PathBuf,
     },
     /// Simulates a scene up to a time and draws that frame offscreen to PNG.
-    Render {
-        #[command(flatten)]
-        source: SceneArgs,
-        /// Output PNG.
-        #[arg(long)]
-        out: PathBuf,
-        /// Camera.
-        #[arg(long, value_enum, default_value_t = ViewArg::Iso)]
-        view: ViewArg,
-        /// Colouring.
-        #[arg(long, value_enum, default_value_t = ColorArg::Species)]
-        color: ColorArg,
-        /// Draw the contact force network.
-        #[arg(long)]
-        forces: bool,
-        /// Image size WxH in pixels.
-        #[arg(long, default_value = "1280x720")]
-        size: String,
-        /// Simulated time to draw (s); default: the end of settling.
-        #[arg(long)]
-        time: Option<f64>,
-        /// Override a scene field, as for `run`.
-        #[arg(long = "set", value_name = "KEY=VALUE")]
-        sets: Vec<String>,
-        /// Threads of the simulation pool.
-        #[arg(long)]
-        threads: Option<usize>,
-    },
+    Render(RenderArgs),
     /// Lists the built-in scenes, or prints one as a complete scene file.
     Presets {
         /// Print this preset as a scene file.
@@ -612,18 +632,21 @@ fn accuracy_cmd(quick: bool, out: &Path, seeds: usize, workers: Option<usize>) -
 }
 
 #[allow(clippy::too_many_arguments)]
-fn explore_cmd(
-    args: SceneArgs,
-    exit_after: Option<f64>,
-    screenshot: Option<PathBuf>,
-    view: &str,
-    size: &str,
-    threads: Option<usize>,
-    verbose: bool,
-) -> Result<i32> {
+fn explore_cmd(args: ExploreArgs) -> Result<i32> {
     use crate::explorer::{self, ExplorerOptions, SceneSource};
     use spreadscope::render::ViewPreset;
-    let source = match (args.scene, args.preset, args.state) {
+    let ExploreArgs {
+        source: scene_args,
+        exit_after,
+        screenshot,
+        view,
+        size,
+        threads,
+        compare,
+        verbose,
+    } = args;
+    let (view, size) = (view.name(), size.as_str());
+    let source = match (scene_args.scene, scene_args.preset, scene_args.state) {
         (None, None, None) => SceneSource::default(),
         (Some(f), None, None) => SceneSource::File(f),
         (None, Some(p), None) => {
@@ -635,6 +658,7 @@ fn explore_cmd(
             return Err(SimError::invalid("--preset", "give one of a scene file, --preset NAME or --state FILE").into())
         }
     };
+    let compare = compare.as_deref().map(parse_compare).transpose()?;
     let view = ViewPreset::from_name(view)
         .ok_or_else(|| SimError::invalid("--view", format!("`{view}` is not one of side, top, gap, iso")))?;
     let (w, h) = parse_size(size)?;
@@ -657,6 +681,7 @@ fn explore_cmd(
         window_size: [w, h],
         sim_threads,
         verbose,
+        compare,
         ..ExplorerOptions::default()
     };
     match explorer::run_explorer(opts, crate::live_spread::opener(sim_threads)) {
@@ -684,21 +709,70 @@ fn parse_size(s: &str) -> Result<(u32, u32)> {
     Ok((w, h))
 }
 
-#[allow(clippy::too_many_arguments)]
-fn render_cmd(
-    scene_file: Option<&Path>,
-    preset: Option<&str>,
-    state: Option<&Path>,
-    sets: &[String],
-    out: &Path,
-    view: &str,
-    color: &str,
-    forces: bool,
-    size: &str,
-    time: Option<f64>,
-    threads: usize,
-) -> Result<i32> {
-    use spreadscope::render::{save_png, ColorMode, RenderError, RenderFrame, ViewOptions, ViewPreset};
+/// `--compare A,B`: two patterns of forward, counter, none.
+fn parse_compare(text: &str) -> Result<[spreadscope::scene::Pattern; 2]> {
+    let bad = || {
+        SimError::invalid(
+            "--compare",
+            format!("`{text}`: give two patterns separated by a comma, each forward, counter or none (e.g. forward,counter)"),
+        )
+    };
+    let parts: Vec<&str> = text.split(',').map(str::trim).collect();
+    let [a, b] = parts.as_slice() else {
+        return Err(bad().into());
+    };
+    let p = |s: &str| spreadscope::scene::Pattern::parse(s).map_err(|_| bad());
+    Ok([p(a)?, p(b)?])
+}
+
+/// Advances `run` to simulated time `t` (or to the end of the pass).
+fn advance_to(run: &mut SpreadRun, t: f64) -> Result<()> {
+    while run.sim.time_s < t && run.stage != Stage::Done {
+        let left = ((t - run.sim.time_s) / run.sim.cfg.dt_s).ceil().max(1.0) as u64;
+        run.advance(left.min(2000))?;
+    }
+    Ok(())
+}
+
+/// |ω| of `pattern` at the scene's |ω| (0 for `none`); refused when a turning pattern
+/// would not turn.
+fn pattern_magnitude(scene: &spreadscope::scene::Scene, pattern: spreadscope::scene::Pattern) -> Result<f64> {
+    let w = scene.roller.omega_rad_s;
+    if pattern == spreadscope::scene::Pattern::None {
+        Ok(0.0)
+    } else if w > 0.0 {
+        Ok(w)
+    } else {
+        Err(SimError::invalid(
+            "--compare",
+            format!(
+                "{}: the scene's roller.omega_rad_s is 0, so the roller would not turn; give |ω| with --set roller.omega_rad_s=VALUE",
+                pattern.name()
+            ),
+        )
+        .into())
+    }
+}
+
+/// The roller's motion of `pattern` at the scene's v and |ω|.
+fn with_pattern(run: &mut SpreadRun, pattern: spreadscope::scene::Pattern, magnitude: f64) -> Result<()> {
+    let v = run.scene.roller.speed_mm_s;
+    run.set_roller_motion(v, pattern, magnitude)?;
+    Ok(())
+}
+
+fn render_cmd(args: &RenderArgs, threads: usize) -> Result<i32> {
+    use spreadscope::render::{
+        roller_caption, save_png, stack_views, ColorMode, RenderError, RenderFrame, ViewOptions, ViewPreset,
+        SEPARATOR_PX,
+    };
+    let (view, color) = (args.view.name(), args.color.name());
+    let (scene_file, preset, state) = (
+        args.source.scene.as_deref(),
+        args.source.preset.as_deref(),
+        args.source.state.as_deref(),
+    );
+    let (sets, out, forces, time) = (&args.sets, &args.out, args.forces, args.time);
     let view_p = ViewPreset::from_name(view)
         .ok_or_else(|| SimError::invalid("--view", format!("`{view}` is not one of side, top, gap, iso")))?;
     let mode = ColorMode::from_name(color).ok_or_else(|| {
@@ -707,7 +781,18 @@ fn render_cmd(
             format!("`{color}` is not one of species, speed, ux, height, coordination"),
         )
     })?;
-    let (w, h) = parse_size(size)?;
+    let (w, h) = parse_size(&args.size)?;
+    let compare = args.compare.as_deref().map(parse_compare).transpose()?;
+    if compare.is_some() && h < 2 * 8 + SEPARATOR_PX {
+        return Err(SimError::invalid(
+            "--size",
+            format!(
+                "{w}x{h}: --compare stacks two views, so the height must be at least {}",
+                2 * 8 + SEPARATOR_PX
+            ),
+        )
+        .into());
+    }
     if let Some(t) = time {
         if !(t.is_finite() && t >= 0.0) {
             return Err(SimError::invalid("--time", format!("{t} must be a finite number of seconds ≥ 0")).into());
@@ -754,11 +839,20 @@ fn render_cmd(
         }
         None => SpreadRun::generate(load_scene(scene_file, preset, sets)?, threads)?,
     };
+    let magnitudes = compare
+        .map(|pair| -> Result<[f64; 2]> {
+            Ok([
+                pattern_magnitude(&run.scene, pair[0])?,
+                pattern_magnitude(&run.scene, pair[1])?,
+            ])
+        })
+        .transpose()?;
+    // Settle (or reach --time, if earlier): with --compare this is the one pile both passes
+    // start from.
     match time {
         Some(t) => {
-            while run.sim.time_s < t && run.stage != Stage::Done {
-                let left = ((t - run.sim.time_s) / run.sim.cfg.dt_s).ceil().max(1.0) as u64;
-                run.advance(left.min(2000))?;
+            while run.sim.time_s < t && run.stage == Stage::Settling {
+                run.advance(2000.min(((t - run.sim.time_s) / run.sim.cfg.dt_s).ceil().max(1.0) as u64))?;
             }
         }
         None => {
@@ -767,20 +861,57 @@ fn render_cmd(
             }
         }
     }
-    let frame = run.render_frame(forces);
     let mut opts = ViewOptions::preset(view_p, mode);
     opts.show_forces = forces;
     // Seen from above, the roller would hide the bed under it (Fig. 4 shows the bed alone).
     opts.show_roller = view_p != ViewPreset::Top;
-    let img = off.render_image(&frame, &opts, w, h).map_err(too_large)?;
+    let img = match compare {
+        None => {
+            if let Some(t) = time {
+                advance_to(&mut run, t)?;
+            }
+            off.render_image(&run.render_frame(forces), &opts, w, h)
+                .map_err(too_large)?
+        }
+        Some([a, b]) => {
+            let mut second = run.fork(threads)?;
+            let [wa, wb] = magnitudes.unwrap_or_default();
+            with_pattern(&mut run, a, wa)?;
+            with_pattern(&mut second, b, wb)?;
+            let view_h = (h - SEPARATOR_PX) / 2;
+            let mut views = Vec::with_capacity(2);
+            for r in [&mut run, &mut second] {
+                if let Some(t) = time {
+                    advance_to(r, t)?;
+                }
+                let img = off
+                    .render_image(&r.render_frame(forces), &opts, w, view_h)
+                    .map_err(too_large)?;
+                // The motion the scene sets (the roller stands still before and after the pass).
+                let s = &r.scene.roller;
+                let caption = roller_caption(
+                    s.speed_mm_s * 1e-3,
+                    s.pattern.omega_y(s.omega_rad_s),
+                    r.roller().radius_m,
+                );
+                views.push((img, caption));
+            }
+            stack_views(&views[0].0, &views[1].0, [&views[0].1[..], &views[1].1[..]])
+                .map_err(|e| anyhow::anyhow!("rendering failed: {e}"))?
+        }
+    };
     save_png(&img, out).map_err(|e| anyhow::anyhow!("{e}"))?;
     println!(
-        "wrote {} ({}x{}, t = {:.4} ms, {} elements)",
+        "wrote {} ({}x{}, t = {:.4} ms, {} elements{})",
         out.display(),
-        w,
-        h,
+        img.width(),
+        img.height(),
         run.sim.time_s * 1e3,
-        run.sim.elements().len()
+        run.sim.elements().len(),
+        match compare {
+            Some([a, b]) => format!(", {} above {}", a.name(), b.name()),
+            None => String::new(),
+        }
     );
     Ok(0)
 }
@@ -878,29 +1009,10 @@ fn dispatch(cli: Cli) -> Result<i32> {
             &size,
             &out,
         ),
-        Some(Command::Render {
-            source,
-            out,
-            view,
-            color,
-            forces,
-            size,
-            time,
-            sets,
-            threads,
-        }) => render_cmd(
-            source.scene.as_deref(),
-            source.preset.as_deref(),
-            source.state.as_deref(),
-            &sets,
-            &out,
-            view.name(),
-            color.name(),
-            forces,
-            &size,
-            time,
-            default_threads(threads)?,
-        ),
+        Some(Command::Render(args)) => {
+            let threads = default_threads(args.threads)?;
+            render_cmd(&args, threads)
+        }
         Some(Command::Presets { show }) => {
             match show {
                 Some(name) => print!("{}", presets::preset(&name)?.to_toml()),
@@ -912,16 +1024,17 @@ fn dispatch(cli: Cli) -> Result<i32> {
             }
             Ok(0)
         }
-        None => explore_cmd(SceneArgs::default(), None, None, "gap", "960x540", None, false),
-        Some(Command::Explore {
-            source,
-            exit_after,
-            screenshot,
-            view,
-            size,
-            threads,
-            verbose,
-        }) => explore_cmd(source, exit_after, screenshot, view.name(), &size, threads, verbose),
+        None => explore_cmd(ExploreArgs {
+            source: SceneArgs::default(),
+            exit_after: None,
+            screenshot: None,
+            view: ViewArg::Gap,
+            size: "960x540".to_owned(),
+            threads: None,
+            compare: None,
+            verbose: false,
+        }),
+        Some(Command::Explore(args)) => explore_cmd(args),
         Some(Command::Validate { json, only }) => validate_cmd(json, only),
         Some(Command::Accuracy {
             quick,

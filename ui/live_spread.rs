@@ -1,8 +1,8 @@
 //! The explorer's simulation: a [`SpreadRun`] behind the explorer's `LiveSim` boundary, and
 //! the opener that turns a preset, a scene file or a saved pile into one.
 
-use crate::explorer::live::{LiveSim, Opener, Pattern, SceneSource, SimCommand, SimStats, Snapshot};
-use spreadscope::scene::{presets, Pattern as ScenePattern, Scene};
+use crate::explorer::live::{LiveSim, Opener, SceneSource, SimCommand, SimStats, Snapshot};
+use spreadscope::scene::{presets, Scene};
 use spreadscope::spread::{PileState, SpreadRun, Stage};
 use std::time::{Duration, Instant};
 
@@ -13,13 +13,18 @@ pub const DEFAULT_PILE: &str = include_str!("assets/default_pile.json");
 pub struct LiveSpread {
     run: SpreadRun,
     shortcuts: Vec<String>,
+    threads: usize,
 }
 
 impl LiveSpread {
-    /// Wraps a run.
-    pub fn new(run: SpreadRun) -> LiveSpread {
+    /// Wraps a run (`threads`: the pool a fork of it gets).
+    pub fn new(run: SpreadRun, threads: usize) -> LiveSpread {
         let shortcuts = shortcuts_of(&run.scene);
-        LiveSpread { run, shortcuts }
+        LiveSpread {
+            run,
+            shortcuts,
+            threads,
+        }
     }
 }
 
@@ -81,13 +86,7 @@ impl LiveSim for LiveSpread {
         match cmd {
             SimCommand::SetSpeedMmS(v) => speed = *v,
             SimCommand::SetOmegaRadS(w) => magnitude = *w,
-            SimCommand::SetPattern(p) => {
-                pattern = match p {
-                    Pattern::Forward => ScenePattern::Forward,
-                    Pattern::Counter => ScenePattern::Counter,
-                    Pattern::None => ScenePattern::None,
-                }
-            }
+            SimCommand::SetPattern(p) => pattern = *p,
         }
         self.run
             .set_roller_motion(speed, pattern, magnitude)
@@ -96,6 +95,19 @@ impl LiveSim for LiveSpread {
 
     fn shortcuts(&self) -> Vec<String> {
         self.shortcuts.clone()
+    }
+
+    fn fork(&self) -> Result<Box<dyn LiveSim>, String> {
+        let run = self.run.fork(self.threads).map_err(|e| e.to_string())?;
+        Ok(Box::new(LiveSpread {
+            run,
+            shortcuts: self.shortcuts.clone(),
+            threads: self.threads,
+        }))
+    }
+
+    fn state_digest(&self) -> Option<String> {
+        self.run.state_sha256().ok()
     }
 }
 
@@ -120,6 +132,6 @@ pub fn opener(threads: usize) -> Opener {
             }
         }
         .map_err(|e| e.to_string())?;
-        Ok(Box::new(LiveSpread::new(run)))
+        Ok(Box::new(LiveSpread::new(run, threads)))
     })
 }

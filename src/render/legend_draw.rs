@@ -174,7 +174,7 @@ fn draw_bar(img: &mut image::RgbaImage, text: &TextPainter, m: &Metrics, b: &Col
     bar
 }
 
-fn rect(x: f32, y: f32, w: f32, h: f32) -> PixelRect {
+pub(crate) fn rect(x: f32, y: f32, w: f32, h: f32) -> PixelRect {
     PixelRect {
         x: x.round().max(0.0) as u32,
         y: y.round().max(0.0) as u32,
@@ -183,7 +183,7 @@ fn rect(x: f32, y: f32, w: f32, h: f32) -> PixelRect {
     }
 }
 
-fn fill(img: &mut image::RgbaImage, r: PixelRect, color: [u8; 3], alpha: f32) {
+pub(crate) fn fill(img: &mut image::RgbaImage, r: PixelRect, color: [u8; 3], alpha: f32) {
     for y in r.y..r.y + r.height {
         for x in r.x..r.x + r.width {
             blend_pixel(img, i64::from(x), i64::from(y), color, alpha);
@@ -191,7 +191,7 @@ fn fill(img: &mut image::RgbaImage, r: PixelRect, color: [u8; 3], alpha: f32) {
     }
 }
 
-fn outline(img: &mut image::RgbaImage, r: PixelRect, color: [u8; 3]) {
+pub(crate) fn outline(img: &mut image::RgbaImage, r: PixelRect, color: [u8; 3]) {
     let (x1, y1) = (r.x + r.width - 1, r.y + r.height - 1);
     for x in r.x..=x1 {
         blend_pixel(img, i64::from(x), i64::from(r.y), color, 1.0);

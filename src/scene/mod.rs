@@ -346,11 +346,13 @@ scene_names! {
     Pattern { Pattern::Forward => "forward", Pattern::Counter => "counter", Pattern::None => "none" }
 }
 
-/// Roller rotation pattern (SPEC §1): `forward`, `counter` or `none` in a scene file.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+/// Roller rotation pattern (SPEC §1): `forward`, `counter` or `none` in a scene file; the
+/// one pattern type from the scene file to the explorer's controls.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum Pattern {
     /// ω_y > 0: the bottom surface moves against the travel direction.
+    #[default]
     Forward,
     /// ω_y < 0: the bottom surface moves with the travel direction.
     Counter,
@@ -359,6 +361,33 @@ pub enum Pattern {
 }
 
 impl Pattern {
+    /// All patterns, in the order the explorer lists them.
+    pub const ALL: [Pattern; 3] = [Pattern::Forward, Pattern::Counter, Pattern::None];
+
+    /// The sign of ω_y this pattern gives a speed |ω| (+1, −1 or 0).
+    pub fn sign(self) -> f64 {
+        self.omega_y(1.0)
+    }
+
+    /// The pattern of a signed ω_y (0 is non-rotating).
+    pub fn of_omega_y(omega_y_rad_s: f64) -> Pattern {
+        if omega_y_rad_s > 0.0 {
+            Pattern::Forward
+        } else if omega_y_rad_s < 0.0 {
+            Pattern::Counter
+        } else {
+            Pattern::None
+        }
+    }
+
+    /// The pattern to compare this one with: forward ↔ counter, and forward for `none`.
+    pub fn opposite(self) -> Pattern {
+        match self {
+            Pattern::Forward => Pattern::Counter,
+            Pattern::Counter | Pattern::None => Pattern::Forward,
+        }
+    }
+
     /// Parses `forward` / `counter` / `none`.
     pub fn parse(s: &str) -> Result<Pattern, SimError> {
         match s {

@@ -49,6 +49,13 @@ impl SimSnapshot {
     pub fn elements(&self) -> usize {
         self.elements.len()
     }
+
+    /// The snapshot without its wall-clock timers (the only part two runs in the same
+    /// state can differ in), for comparing states.
+    pub fn without_timings(mut self) -> Self {
+        self.timings = Timings::default();
+        self
+    }
 }
 
 impl Simulation {

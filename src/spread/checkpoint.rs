@@ -148,6 +148,38 @@ impl SpreadRun {
         let field = "--resume";
         let name = path.display().to_string();
         let bytes = std::fs::read(path).map_err(|e| SimError::invalid(field, format!("{name}: {e}")))?;
+        Self::from_checkpoint_bytes(&bytes, (field, &name), Some(dir), threads)
+    }
+
+    /// A second run in exactly this run's state, on its own pool of `threads` threads:
+    /// stepped alike, the two stay bit-identical; given another roller motion, they part
+    /// from this instant (the explorer's compare mode and fork). The copy keeps no VTK
+    /// series (it writes nothing). It goes through the checkpoint's own bytes, so it holds
+    /// exactly what a resumed run holds.
+    pub fn fork(&self, threads: usize) -> Result<SpreadRun, SimError> {
+        let bytes = self.checkpoint_bytes(&Driver::default())?;
+        let (mut run, _) = Self::from_checkpoint_bytes(&bytes, ("fork", "the running state"), None, threads)?;
+        run.vtk = None;
+        Ok(run)
+    }
+
+    /// SHA-256 of the simulation's whole evolving state (every body and fibre, the contact
+    /// histories, the neighbour list, the roller's position and phase, clocks; not the wall-clock timers): two runs
+    /// with equal digests are in bit-identical states.
+    pub fn state_sha256(&self) -> Result<String, SimError> {
+        let bytes = bincode::serialize(&self.sim.snapshot().without_timings())
+            .map_err(|e| SimError::invalid("state", e.to_string()))?;
+        Ok(sha256_hex(&bytes))
+    }
+
+    /// Rebuilds a run from checkpoint `bytes` (`what` = the field and the name that an
+    /// error names); a VTK series writes into `dir`/vtk (dropped without `dir`).
+    fn from_checkpoint_bytes(
+        bytes: &[u8],
+        (field, name): (&str, &str),
+        dir: Option<&Path>,
+        threads: usize,
+    ) -> Result<(SpreadRun, Driver), SimError> {
         let bad = |why: &str| SimError::invalid(field, format!("{name} {why}"));
         let rest = bytes.strip_prefix(MAGIC.as_bytes()).ok_or_else(|| {
             bad("is not a spreadscope checkpoint (it does not begin with `spreadscope-checkpoint-1`)")
@@ -193,10 +225,13 @@ impl SpreadRun {
         run.measure_s = p.measure_s;
         run.steps = p.steps;
         run.provenance = p.provenance;
-        run.vtk = p.vtk.map(|mut v| {
-            v.dir = dir.join("vtk");
-            v
-        });
+        run.vtk = match dir {
+            Some(dir) => p.vtk.map(|mut v| {
+                v.dir = dir.join("vtk");
+                v
+            }),
+            None => None,
+        };
         if let Some(v) = &run.vtk {
             std::fs::create_dir_all(&v.dir).map_err(io_err(&v.dir))?;
         }
@@ -277,5 +312,32 @@ mod tests {
             "{e}"
         );
         let _ = std::fs::remove_dir_all(&dir);
+    }
+
+    #[test]
+    fn a_fork_stays_bit_identical_until_its_roller_differs() {
+        let mut a = tiny_run();
+        while a.stage == Stage::Settling {
+            a.advance(500).unwrap();
+        }
+        a.advance(200).unwrap();
+        let mut b = a.fork(2).unwrap();
+        assert_eq!(a.state_sha256().unwrap(), b.state_sha256().unwrap());
+        assert_eq!((a.steps, a.sim.time_s.to_bits()), (b.steps, b.sim.time_s.to_bits()));
+        a.advance(400).unwrap();
+        b.advance(400).unwrap();
+        assert_eq!(a.state_sha256().unwrap(), b.state_sha256().unwrap());
+        assert_eq!(a.timeseries.len(), b.timeseries.len());
+        // The other pattern from here: the fork's roller turns the other way, the states part.
+        let r = b.scene.roller.clone();
+        let other = match r.pattern {
+            crate::scene::Pattern::Forward => crate::scene::Pattern::Counter,
+            _ => crate::scene::Pattern::Forward,
+        };
+        b.set_roller_motion(r.speed_mm_s, other, r.omega_rad_s).unwrap();
+        a.advance(400).unwrap();
+        b.advance(400).unwrap();
+        assert_eq!(a.roller().omega_y_rad_s, -b.roller().omega_y_rad_s);
+        assert_ne!(a.state_sha256().unwrap(), b.state_sha256().unwrap());
     }
 }

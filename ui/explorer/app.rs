@@ -16,16 +16,16 @@ use winit::event::WindowEvent;
 use winit::event_loop::{ActiveEventLoop, ControlFlow};
 use winit::window::WindowId;
 
-use spreadscope::render::ViewPreset;
+use spreadscope::render::{RenderFrame, ViewPreset};
 
 use super::compose::PANEL_REFRESH;
 use super::controls::{Controls, UiAction};
 use super::error::ExplorerError;
-use super::hooks::{FrameReport, HookRequest, Screenshot, TestHooks};
-use super::layout::{layout_ui, UiParts};
-use super::live::{Pattern, SimCommand};
+use super::hooks::{FrameReport, HookRequest, Screenshot, SideReport, TestHooks};
+use super::layout::{layout_ui, SidePart, UiParts};
+use super::live::{Opener, Pattern, SimCommand};
 use super::panels::History;
-use super::sim_thread::{Command, Published, SimThread};
+use super::sim_thread::{Command, Published, SimThread, StartError};
 use super::window::WindowState;
 
 /// The first seconds of a run, left out of the mean frame rate (shaders compile then).
@@ -61,20 +61,72 @@ pub struct AppSettings {
     pub screenshot: Option<PathBuf>,
     /// Print the adapter and the frame rate on stderr.
     pub verbose: bool,
+    /// Nice value of the simulation threads a fork starts.
+    pub sim_nice: i32,
+}
+
+/// One simulation the window shows: its thread, the newest snapshot, its plotted history
+/// and the controls of its roller. The first side's controls also hold what both sides
+/// share (pause, colours, forces, camera, scene).
+pub struct Side {
+    sim: SimThread,
+    published: Arc<Published>,
+    sequence: u64,
+    history: History,
+    controls: Controls,
+}
+
+impl Side {
+    fn new(sim: SimThread, presets: Vec<String>, view: ViewPreset) -> Self {
+        let published = sim.latest().latest().unwrap_or_default();
+        Self {
+            sim,
+            published,
+            sequence: 0,
+            history: History::default(),
+            controls: Controls::new(presets, view),
+        }
+    }
+
+    /// Takes the newest snapshot, if there is a newer one.
+    fn take_newest(&mut self) {
+        if let Some((seq, p)) = self.sim.latest().newer_than(self.sequence) {
+            self.sequence = seq;
+            self.controls.follow(&p);
+            self.history.record(&p);
+            self.published = p;
+        }
+    }
+
+    /// Sends the roller commands of `pattern` (|ω| = the controls' own; `none` stops the
+    /// rotation first, as the simulation refuses `none` while it turns).
+    fn send_pattern(&self, pattern: Pattern) {
+        let sim = |c: SimCommand| Command::Sim(c);
+        if pattern == Pattern::None {
+            self.sim.send(sim(SimCommand::SetOmegaRadS(0.0)));
+            self.sim.send(sim(SimCommand::SetPattern(Pattern::None)));
+        } else {
+            self.sim.send(sim(SimCommand::SetPattern(pattern)));
+            if self.controls.omega_abs_rad_s > 0.0 {
+                self.sim
+                    .send(sim(SimCommand::SetOmegaRadS(self.controls.omega_abs_rad_s)));
+            }
+        }
+    }
 }
 
 /// The explorer's winit application.
 pub struct App {
     settings: AppSettings,
-    sim: SimThread,
+    /// The simulations shown: one, or two in compare mode (drawn one above the other).
+    sides: Vec<Side>,
     hooks: Option<TestHooks>,
     win: Option<WindowState>,
     /// The first error; the loop exits when one is set.
     pub error: Option<ExplorerError>,
-    controls: Controls,
-    history: History,
-    published: Arc<Published>,
-    sequence: u64,
+    presets: Vec<String>,
+    /// Opens scenes for a forked side's reset.
+    opener: Arc<Opener>,
     shots: Vec<ShotTarget>,
     closing: bool,
     started: Option<Instant>,
@@ -94,20 +146,27 @@ pub struct App {
 }
 
 impl App {
-    /// An app over a running simulation thread.
-    pub fn new(settings: AppSettings, sim: SimThread, hooks: Option<TestHooks>, presets: Vec<String>) -> Self {
-        let published = sim.latest().latest().unwrap_or_default();
-        let controls = Controls::new(presets, settings.view);
+    /// An app over running simulation threads: one, or two for compare mode (the first is
+    /// drawn on top).
+    pub fn new(
+        settings: AppSettings,
+        sims: Vec<SimThread>,
+        opener: Arc<Opener>,
+        hooks: Option<TestHooks>,
+        presets: Vec<String>,
+    ) -> Self {
+        let sides = sims
+            .into_iter()
+            .map(|sim| Side::new(sim, presets.clone(), settings.view))
+            .collect();
         Self {
             settings,
-            sim,
+            sides,
             hooks,
             win: None,
             error: None,
-            controls,
-            history: History::default(),
-            published,
-            sequence: 0,
+            presets,
+            opener,
             shots: Vec::new(),
             closing: false,
             started: None,
@@ -128,36 +187,112 @@ impl App {
         event_loop.exit();
     }
 
-    /// Applies one action: the controls' state first, then the simulation or the view.
+    /// Applies one action: the controls' state first, then the simulation(s) or the view.
+    /// Roller actions go to the first side ([`UiAction::ForSide`] names another); pause,
+    /// step, reset and open go to every side.
     fn apply(&mut self, action: UiAction) {
-        self.controls.note(&action);
         self.ui_input = true;
+        match action {
+            UiAction::ForSide(k, inner) => {
+                if k < self.sides.len() && inner.is_roller() {
+                    self.apply_roller(k, *inner);
+                }
+            }
+            a @ (UiAction::SetPattern(_) | UiAction::SetSpeedMmS(_) | UiAction::SetOmegaRadS(_)) => {
+                self.apply_roller(0, a)
+            }
+            UiAction::Fork(p) => self.fork(p),
+            UiAction::EndCompare => {
+                self.sides.truncate(1);
+                self.status = Some(("compare ended".to_owned(), Instant::now()));
+            }
+            other => {
+                for side in &mut self.sides {
+                    side.controls.note(&other);
+                }
+                self.apply_shared(other);
+            }
+        }
+    }
+
+    fn apply_roller(&mut self, k: usize, action: UiAction) {
+        let side = &mut self.sides[k];
+        side.controls.note(&action);
         let sim = |c: SimCommand| Command::Sim(c);
         match action {
-            UiAction::SetPattern(Pattern::None) => {
-                // `none` is refused while |ω| > 0: stop the rotation first.
-                self.sim.send(sim(SimCommand::SetOmegaRadS(0.0)));
-                self.sim.send(sim(SimCommand::SetPattern(Pattern::None)));
+            UiAction::SetPattern(p) => side.send_pattern(p),
+            UiAction::SetSpeedMmS(v) => side.sim.send(sim(SimCommand::SetSpeedMmS(v))),
+            UiAction::SetOmegaRadS(w) => side.sim.send(sim(SimCommand::SetOmegaRadS(w))),
+            _ => {}
+        }
+    }
+
+    fn apply_shared(&mut self, action: UiAction) {
+        let all = |sides: &[Side], c: Command| sides.iter().for_each(|s| s.sim.send(c.clone()));
+        match action {
+            UiAction::Pause => all(&self.sides, Command::Pause),
+            UiAction::Resume => all(&self.sides, Command::Resume),
+            UiAction::Step => all(&self.sides, Command::Step),
+            UiAction::Reset | UiAction::Open(_) => {
+                let command = match action {
+                    UiAction::Open(source) => Command::Open(source),
+                    _ => Command::Reset,
+                };
+                all(&self.sides, command);
+                if self.sides.len() > 1 {
+                    // Each side starts again from the scene with the roller motion it shows.
+                    for side in &self.sides {
+                        let c = &side.controls;
+                        side.sim.send(Command::Sim(SimCommand::SetSpeedMmS(c.speed_mm_s)));
+                        side.send_pattern(c.pattern);
+                    }
+                }
             }
-            UiAction::SetPattern(p) => {
-                self.sim.send(sim(SimCommand::SetPattern(p)));
-                self.sim
-                    .send(sim(SimCommand::SetOmegaRadS(self.controls.omega_abs_rad_s)));
-            }
-            UiAction::SetSpeedMmS(v) => self.sim.send(sim(SimCommand::SetSpeedMmS(v))),
-            UiAction::SetOmegaRadS(w) => self.sim.send(sim(SimCommand::SetOmegaRadS(w))),
-            UiAction::Pause => self.sim.send(Command::Pause),
-            UiAction::Resume => self.sim.send(Command::Resume),
-            UiAction::Step => self.sim.send(Command::Step),
-            UiAction::Reset => self.sim.send(Command::Reset),
-            UiAction::Open(source) => self.sim.send(Command::Open(source)),
             UiAction::SetCamera(c) => {
                 if let Some(win) = &mut self.win {
-                    win.viewport.set_camera(c, &self.published.snapshot.frame);
+                    let frame = &self.sides[0].published.snapshot.frame;
+                    win.viewports.iter_mut().for_each(|v| v.set_camera(c, frame));
                 }
             }
             UiAction::Screenshot(path) => self.shots.push(ShotTarget::Button(path)),
-            UiAction::SetColorMode(_) | UiAction::SetForces(_) | UiAction::SetForceThresholdN(_) => {}
+            _ => {}
+        }
+    }
+
+    /// Compare mode from here: a copy of the running simulation, bit for bit at this step,
+    /// continues beside it with roller pattern `pattern` (the same v and |ω|).
+    fn fork(&mut self, pattern: Pattern) {
+        if self.sides.len() > 1 {
+            self.status = Some(("already comparing: end the comparison first".to_owned(), Instant::now()));
+            return;
+        }
+        let first = &self.sides[0];
+        let forked = first.sim.fork().and_then(|mut sim| {
+            if pattern == Pattern::None {
+                sim.apply(&SimCommand::SetOmegaRadS(0.0))?;
+            }
+            sim.apply(&SimCommand::SetPattern(pattern))?;
+            if pattern != Pattern::None && first.controls.omega_abs_rad_s > 0.0 {
+                sim.apply(&SimCommand::SetOmegaRadS(first.controls.omega_abs_rad_s))?;
+            }
+            let source = first.published.run.source.clone();
+            SimThread::spawn_sim(sim, source, Arc::clone(&self.opener), self.settings.sim_nice).map_err(|e| match e {
+                StartError::Open(m) => m,
+                StartError::Spawn(e) => format!("cannot start its thread ({e})"),
+            })
+        });
+        match forked {
+            Ok(thread) => {
+                let mut side = Side::new(thread, self.presets.clone(), self.settings.view);
+                side.history = first.history.clone();
+                side.controls.pattern = pattern;
+                side.controls.omega_abs_rad_s = first.controls.omega_abs_rad_s;
+                side.controls.speed_mm_s = first.controls.speed_mm_s;
+                side.controls.note(&UiAction::SetPattern(pattern));
+                self.sides.push(side);
+                self.status = Some((format!("forked: {} below", pattern.name()), Instant::now()));
+            }
+            Err(e) => self.status = Some((format!("fork failed: {e}"), Instant::now())),
         }
     }
 
@@ -199,12 +334,7 @@ impl App {
         if self.settings.exit_after.is_some_and(|d| now - started >= d) {
             self.begin_close();
         }
-        if let Some((seq, p)) = self.sim.latest().newer_than(self.sequence) {
-            self.sequence = seq;
-            self.controls.follow(&p);
-            self.history.record(&p);
-            self.published = p;
-        }
+        self.sides.iter_mut().for_each(Side::take_newest);
         let mut actions = Vec::new();
         let fps = self.fps();
         let Some(win) = &mut self.win else {
@@ -215,12 +345,19 @@ impl App {
             .status
             .as_ref()
             .filter(|(_, t)| t.elapsed() < Duration::from_secs(5));
+        win.ensure_viewports(self.sides.len());
         let mut output = win.egui_ctx.clone().run_ui(raw, |ui| {
             let parts = UiParts {
-                controls: &mut self.controls,
-                history: &self.history,
-                published: &self.published,
-                viewport: &mut win.viewport,
+                sides: self
+                    .sides
+                    .iter_mut()
+                    .map(|s| SidePart {
+                        controls: &mut s.controls,
+                        history: &s.history,
+                        published: &s.published,
+                    })
+                    .collect(),
+                viewports: &mut win.viewports,
                 fps,
                 status: status.map(|(s, _)| s.as_str()),
             };
@@ -234,14 +371,18 @@ impl App {
         let Some(win) = &mut self.win else {
             return;
         };
-        let opts = win.viewport.options(&self.controls);
-        let frame = &self.published.snapshot.frame;
+        let opts = win.viewports[0].options(&self.sides[0].controls);
+        let views: Vec<(&RenderFrame, u64)> = self
+            .sides
+            .iter()
+            .map(|s| (&s.published.snapshot.frame, s.sequence))
+            .collect();
         let animating = output
             .viewport_output
             .get(&egui::ViewportId::ROOT)
             .is_some_and(|v| v.repaint_delay.is_zero());
         let refresh = self.ui_input || animating || self.panels_drawn.is_none_or(|t| now - t >= PANEL_REFRESH);
-        match win.draw(output, frame, self.sequence, &opts, refresh, !shots.is_empty()) {
+        match win.draw(output, &views, &opts, refresh, !shots.is_empty()) {
             Ok(Some(Some(image))) => {
                 self.deliver(shots, image);
                 self.mark_panels(refresh, now);
@@ -299,41 +440,65 @@ impl App {
                 ms(st[2]),
                 ms(st[3]),
                 ms(st[4]),
-                w.viewport.frames_drawn()
+                w.viewports[0].frames_drawn()
             );
         }
-        let run = &self.published.run;
-        eprintln!(
-            ", whole frame {:.1} ms; simulation {:.0} steps/s, {:.2e} simulated s per wall s",
-            ms(total),
-            run.steps_per_s,
-            run.sim_s_per_wall_s
-        );
+        eprint!(", whole frame {:.1} ms", ms(total));
+        for (k, side) in self.sides.iter().enumerate() {
+            let run = &side.published.run;
+            let which = if self.sides.len() > 1 {
+                format!(" {} ({})", ["top", "bottom"][k.min(1)], side.controls.pattern.name())
+            } else {
+                String::new()
+            };
+            eprint!(
+                "; simulation{which} {:.0} steps/s, {:.2e} simulated s per wall s",
+                run.steps_per_s, run.sim_s_per_wall_s
+            );
+        }
+        eprintln!();
     }
 
     fn report(&self, wall: Duration) {
         let Some(hooks) = &self.hooks else {
             return;
         };
-        let p = &self.published;
+        let p = &self.sides[0].published;
         let _ = hooks.reports.send(FrameReport {
             frame: self.frames,
             fps: self.fps(),
             wall_s: wall.as_secs_f64(),
-            snapshot_sequence: self.sequence,
+            snapshot_sequence: self.sides[0].sequence,
             stats: p.snapshot.stats.clone(),
             paused: p.run.paused,
             notice: p.run.notice.as_ref().map(|n| n.text.clone()),
-            scene_draws: self.win.as_ref().map_or(0, |w| w.viewport.frames_drawn()),
+            scene_draws: self.win.as_ref().map_or(0, |w| w.viewports[0].frames_drawn()),
+            others: self.sides[1..]
+                .iter()
+                .map(|s| SideReport {
+                    snapshot_sequence: s.sequence,
+                    stats: s.published.snapshot.stats.clone(),
+                    paused: s.published.run.paused,
+                    notice: s.published.run.notice.as_ref().map(|n| n.text.clone()),
+                })
+                .collect(),
         });
     }
 
     fn deliver(&mut self, shots: Vec<ShotTarget>, image: Result<image::RgbaImage, String>) {
-        let viewport_px = self.win.as_ref().map_or([0; 4], |w| w.viewport.rect_px());
+        let viewports_px: Vec<[u32; 4]> = self
+            .win
+            .as_ref()
+            .map_or_else(Vec::new, |w| w.viewports.iter().map(|v| v.rect_px()).collect());
+        let viewport_px = viewports_px.first().copied().unwrap_or([0; 4]);
         for shot in shots {
             match shot {
                 ShotTarget::Hook(tx) => {
-                    let _ = tx.send(image.clone().map(|image| Screenshot { image, viewport_px }));
+                    let _ = tx.send(image.clone().map(|image| Screenshot {
+                        image,
+                        viewport_px,
+                        viewports_px: viewports_px.clone(),
+                    }));
                 }
                 ShotTarget::Button(path) => {
                     let saved = image.as_ref().map_err(Clone::clone).and_then(|i| save(i, &path));
@@ -365,9 +530,14 @@ impl ApplicationHandler for App {
                 if cpu {
                     self.max_fps = MAX_FPS_CPU_ADAPTER;
                 }
-                win.viewport
-                    .set_camera(Some(self.settings.view), &self.published.snapshot.frame);
-                self.controls.camera = Some(self.settings.view);
+                win.ensure_viewports(self.sides.len());
+                let frame = &self.sides[0].published.snapshot.frame;
+                win.viewports
+                    .iter_mut()
+                    .for_each(|v| v.set_camera(Some(self.settings.view), frame));
+                self.sides
+                    .iter_mut()
+                    .for_each(|s| s.controls.camera = Some(self.settings.view));
                 self.win = Some(win);
             }
             Err(e) => self.fail(event_loop, e),

@@ -113,11 +113,12 @@ impl Layers {
         &self,
         encoder: &mut wgpu::CommandEncoder,
         target: (&wgpu::Texture, &wgpu::TextureView),
-        viewport: &Viewport,
+        viewports: &[Viewport],
         frame: &Prepared<'_>,
     ) {
         let (texture, view) = target;
-        match (viewport.composite(), &self.cache) {
+        let composite = viewports.first().map_or(Composite::Image, Viewport::composite);
+        match (composite, &self.cache) {
             (Composite::Copy(_), Some((cache, _))) => {
                 encoder.copy_texture_to_texture(
                     cache.as_image_copy(),
@@ -128,7 +129,7 @@ impl Layers {
                         depth_or_array_layers: 1,
                     },
                 );
-                viewport.composite_into(encoder, texture);
+                viewports.iter().for_each(|v| v.composite_into(encoder, texture));
                 let mut pass = begin(encoder, view, wgpu::LoadOp::Load);
                 self.overlay.render(&mut pass, frame.overlay, frame.screen);
             }

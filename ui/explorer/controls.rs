@@ -53,6 +53,26 @@ pub enum UiAction {
     SetCamera(Option<ViewPreset>),
     /// Save the window as drawn to a PNG.
     Screenshot(PathBuf),
+    /// A roller action ([`UiAction::SetPattern`], [`UiAction::SetSpeedMmS`],
+    /// [`UiAction::SetOmegaRadS`]) for side `k` of compare mode (0: the top one, which the
+    /// plain roller actions address).
+    ForSide(usize, Box<UiAction>),
+    /// Compare mode from this instant: the running simulation is copied, bit for bit, and
+    /// the copy goes on beside it with this pattern ("what if the roller turned the other
+    /// way from here?").
+    Fork(Pattern),
+    /// Back to one simulation (the top one).
+    EndCompare,
+}
+
+impl UiAction {
+    /// Whether this is a roller action (one that a side of compare mode takes).
+    pub fn is_roller(&self) -> bool {
+        matches!(
+            self,
+            UiAction::SetPattern(_) | UiAction::SetSpeedMmS(_) | UiAction::SetOmegaRadS(_)
+        )
+    }
 }
 
 /// The state of the controls.
@@ -163,7 +183,12 @@ impl Controls {
             UiAction::SetForces(on) => self.show_forces = *on,
             UiAction::SetForceThresholdN(f) => self.force_threshold_n = *f,
             UiAction::SetCamera(c) => self.camera = *c,
-            UiAction::Reset | UiAction::Open(_) | UiAction::Screenshot(_) => {}
+            UiAction::Reset
+            | UiAction::Open(_)
+            | UiAction::Screenshot(_)
+            | UiAction::ForSide(..)
+            | UiAction::Fork(_)
+            | UiAction::EndCompare => {}
         }
     }
 
@@ -213,8 +238,9 @@ impl Controls {
         ui.label(RichText::new(text).small());
     }
 
-    /// The run section: pause / resume, step, reset.
-    pub fn run_ui(&mut self, ui: &mut egui::Ui, out: &mut Vec<UiAction>) {
+    /// The run section: pause / resume, step, reset, and fork / end compare (`comparing`:
+    /// two simulations are shown).
+    pub fn run_ui(&mut self, ui: &mut egui::Ui, comparing: bool, out: &mut Vec<UiAction>) {
         ui.horizontal(|ui| {
             if self.paused {
                 if ui.button("resume").on_hover_text(tooltips::RESUME).clicked() {
@@ -228,6 +254,19 @@ impl Controls {
             }
             if ui.button("reset").on_hover_text(tooltips::RESET).clicked() {
                 out.push(UiAction::Reset);
+            }
+        });
+        ui.horizontal(|ui| {
+            if comparing {
+                if ui.button("end compare").on_hover_text(tooltips::END_COMPARE).clicked() {
+                    out.push(UiAction::EndCompare);
+                }
+            } else {
+                let other = self.pattern.opposite();
+                let label = format!("fork: {} from here", other.name());
+                if ui.button(label).on_hover_text(tooltips::FORK).clicked() {
+                    out.push(UiAction::Fork(other));
+                }
             }
         });
     }

@@ -34,8 +34,10 @@ pub enum HookRequest {
 pub struct Screenshot {
     /// The window as drawn, RGBA.
     pub image: image::RgbaImage,
-    /// The 3D view's rect in the image: x, y, width, height in pixels.
+    /// The (first) 3D view's rect in the image: x, y, width, height in pixels.
     pub viewport_px: [u32; 4],
+    /// Every 3D view's rect, top to bottom (two in compare mode).
+    pub viewports_px: Vec<[u32; 4]>,
 }
 
 /// What one frame showed.
@@ -57,6 +59,21 @@ pub struct FrameReport {
     pub notice: Option<String>,
     /// Times the 3D scene itself was redrawn (it is skipped when nothing changed).
     pub scene_draws: u64,
+    /// The other sides of compare mode (the fields above are the top one's).
+    pub others: Vec<SideReport>,
+}
+
+/// What a frame showed of a further side of compare mode.
+#[derive(Clone, Debug)]
+pub struct SideReport {
+    /// Sequence number of its snapshot drawn.
+    pub snapshot_sequence: u64,
+    /// Its statistics.
+    pub stats: SimStats,
+    /// Its simulation thread was paused.
+    pub paused: bool,
+    /// Its simulation thread's latest message.
+    pub notice: Option<String>,
 }
 
 /// The test's end of the hooks.

@@ -5,7 +5,7 @@
 use egui::{Color32, RichText};
 
 use super::controls::{Controls, UiAction};
-use super::panels::{shortcuts_ui, stats_ui, History};
+use super::panels::{plots_ui, shortcuts_ui, stats_ui, History};
 use super::sim_thread::Published;
 use super::viewport::Viewport;
 
@@ -14,32 +14,49 @@ pub const CONTROLS_W: f32 = 262.0;
 /// Height of each live plot, points.
 pub const PLOT_H: f32 = 74.0;
 
+/// What the UI shows and edits of one simulation.
+pub struct SidePart<'a> {
+    /// Its controls' state (the first side's also holds what both share).
+    pub controls: &'a mut Controls,
+    /// Its plotted time series.
+    pub history: &'a History,
+    /// Its snapshot drawn.
+    pub published: &'a Published,
+}
+
 /// What one frame of the UI shows and edits.
 pub struct UiParts<'a> {
-    /// The controls' state.
-    pub controls: &'a mut Controls,
-    /// The plotted time series.
-    pub history: &'a History,
-    /// The snapshot drawn.
-    pub published: &'a Published,
-    /// The 3D view.
-    pub viewport: &'a mut Viewport,
+    /// The simulations shown: one, or two in compare mode (top first).
+    pub sides: Vec<SidePart<'a>>,
+    /// One 3D view per side.
+    pub viewports: &'a mut [Viewport],
     /// Frames per second of the window.
     pub fps: f64,
     /// A line from the window itself (e.g. where a screenshot went).
     pub status: Option<&'a str>,
 }
 
+/// Gap between the stacked views of compare mode, points.
+pub const VIEW_GAP: f32 = 2.0;
+
+/// Where side `k` of `n` is drawn, in words.
+pub fn side_name(k: usize, n: usize) -> &'static str {
+    match (n, k) {
+        (1, _) => "",
+        (_, 0) => "top",
+        _ => "bottom",
+    }
+}
+
 /// Lays out the whole window; every change is pushed to `out` as a [`UiAction`].
 pub fn layout_ui(ui: &mut egui::Ui, parts: UiParts<'_>, out: &mut Vec<UiAction>) {
     let UiParts {
-        controls,
-        history,
-        published,
-        viewport,
+        mut sides,
+        viewports,
         fps,
         status,
     } = parts;
+    let n = sides.len().min(viewports.len());
     // No panel fill: the window is cleared to the panel colour (cheaper on a CPU rasterizer).
     let frame = egui::Frame::side_top_panel(ui.style()).fill(Color32::TRANSPARENT);
     egui::Panel::left("controls")
@@ -47,33 +64,65 @@ pub fn layout_ui(ui: &mut egui::Ui, parts: UiParts<'_>, out: &mut Vec<UiAction>)
         .exact_size(CONTROLS_W)
         .resizable(false)
         .show(ui, |ui| {
-            egui::ScrollArea::vertical().show(ui, |ui| controls_column(ui, controls, published, fps, out));
+            egui::ScrollArea::vertical().show(ui, |ui| controls_column(ui, &mut sides[..n], fps, out));
         });
     egui::Panel::bottom("plots")
         .frame(frame)
         .resizable(false)
         .show(ui, |ui| {
-            history.plots_ui(ui, PLOT_H);
+            let runs: Vec<(&History, String)> = sides[..n]
+                .iter()
+                .enumerate()
+                .map(|(k, s)| (s.history, side_label(k, n, s.controls)))
+                .collect();
+            plots_ui(ui, PLOT_H, &runs);
         });
     egui::CentralPanel::no_frame().show(ui, |ui| {
-        let frame = &published.snapshot.frame;
-        viewport.ui(ui, frame, out);
-        let rect = ui.min_rect();
+        let all = ui.available_rect_before_wrap();
+        let h = ((all.height() - VIEW_GAP * (n as f32 - 1.0)) / n as f32).max(1.0);
+        let mut moved = None;
+        for (k, (side, viewport)) in sides.iter().zip(viewports.iter_mut()).enumerate() {
+            let top = all.top() + k as f32 * (h + VIEW_GAP);
+            let rect = egui::Rect::from_min_size(egui::pos2(all.left(), top), egui::vec2(all.width(), h));
+            if viewport.ui_at(ui, rect, &side.published.snapshot.frame, out) {
+                moved = Some(k);
+            }
+            if n > 1 {
+                caption(ui.painter(), rect, side);
+            }
+        }
+        // One camera for both views: the one the mouse moved leads.
+        if let Some(k) = moved {
+            let camera = viewports[k].camera_state();
+            for (j, v) in viewports.iter_mut().enumerate() {
+                if j != k {
+                    v.set_camera_state(camera);
+                }
+            }
+        }
         let mut lines: Vec<(String, Color32)> = Vec::new();
-        if let Some(n) = &published.run.notice {
-            let color = if n.is_error {
-                Color32::from_rgb(180, 30, 30)
-            } else {
-                Color32::from_rgb(40, 40, 48)
-            };
-            lines.push((n.text.clone(), color));
+        for (k, side) in sides[..n].iter().enumerate() {
+            if let Some(note) = &side.published.run.notice {
+                let color = if note.is_error {
+                    Color32::from_rgb(180, 30, 30)
+                } else {
+                    Color32::from_rgb(40, 40, 48)
+                };
+                let which = side_name(k, n);
+                let text = if which.is_empty() {
+                    note.text.clone()
+                } else {
+                    format!("{which}: {}", note.text)
+                };
+                lines.push((text, color));
+            }
         }
         if let Some(s) = status {
             lines.push((s.to_owned(), Color32::from_rgb(20, 90, 40)));
         }
         let painter = ui.painter();
         for (k, (text, color)) in lines.into_iter().enumerate() {
-            let at = rect.left_top() + egui::vec2(8.0, 6.0 + 15.0 * k as f32);
+            let at = all.left_top() + egui::vec2(8.0, 6.0 + 15.0 * k as f32);
             painter.text(
                 at,
                 egui::Align2::LEFT_TOP,
@@ -85,26 +134,75 @@ pub fn layout_ui(ui: &mut egui::Ui, parts: UiParts<'_>, out: &mut Vec<UiAction>)
     });
 }
 
-fn controls_column(
-    ui: &mut egui::Ui,
-    controls: &mut Controls,
-    published: &Published,
-    fps: f64,
-    out: &mut Vec<UiAction>,
-) {
+/// "top: forward" (compare mode) or the pattern alone.
+fn side_label(k: usize, n: usize, controls: &Controls) -> String {
+    let which = side_name(k, n);
+    if which.is_empty() {
+        controls.pattern.name().to_owned()
+    } else {
+        format!("{which}: {}", controls.pattern.name())
+    }
+}
+
+/// The roller's motion of one view in words, at its bottom-left corner (compare mode; the
+/// legends take the top-right, the messages the top-left).
+fn caption(painter: &egui::Painter, rect: egui::Rect, side: &SidePart<'_>) {
+    let c = &side.controls;
+    let radius = side
+        .published
+        .snapshot
+        .frame
+        .roller
+        .map_or(0.0, |r| f64::from(r.radius_m));
+    let omega_y = c.pattern.sign() * c.omega_abs_rad_s;
+    let lines = spreadscope::render::roller_caption(c.speed_mm_s * 1e-3, omega_y, radius);
+    let galley = painter.layout_no_wrap(
+        lines.join("\n"),
+        egui::FontId::proportional(12.0),
+        Color32::from_rgb(20, 22, 26),
+    );
+    let pad = 5.0;
+    let size = galley.size() + egui::vec2(2.0 * pad, 2.0 * pad);
+    let min = egui::pos2(rect.left() + 6.0, rect.bottom() - size.y - 6.0);
+    let panel = egui::Rect::from_min_size(min, size);
+    painter.rect_filled(panel, 2.0, Color32::from_rgba_unmultiplied(255, 255, 255, 220));
+    painter.galley(min + egui::vec2(pad, pad), galley, Color32::BLACK);
+}
+
+fn controls_column(ui: &mut egui::Ui, sides: &mut [SidePart<'_>], fps: f64, out: &mut Vec<UiAction>) {
+    let n = sides.len();
     ui.add_space(4.0);
     ui.label(RichText::new("spreadscope explorer").strong());
     section(ui, "Roller", true, |ui| {
-        let radius = published.snapshot.frame.roller.map(|r| f64::from(r.radius_m));
-        controls.roller_ui(ui, radius, out);
+        for (k, side) in sides.iter_mut().enumerate() {
+            let radius = side.published.snapshot.frame.roller.map(|r| f64::from(r.radius_m));
+            if n == 1 {
+                side.controls.roller_ui(ui, radius, out);
+                continue;
+            }
+            ui.label(RichText::new(format!("{} view", side_name(k, n))).strong().small());
+            let mut own = Vec::new();
+            ui.push_id(("roller", k), |ui| side.controls.roller_ui(ui, radius, &mut own));
+            out.extend(own.into_iter().map(|a| UiAction::ForSide(k, Box::new(a))));
+        }
     });
-    section(ui, "Run", true, |ui| controls.run_ui(ui, out));
-    section(ui, "Statistics", true, |ui| stats_ui(ui, published, fps));
-    section(ui, "View", true, |ui| controls.view_ui(ui, out));
+    let comparing = n > 1;
+    section(ui, "Run", true, |ui| sides[0].controls.run_ui(ui, comparing, out));
+    section(ui, "Statistics", true, |ui| {
+        for (k, side) in sides.iter().enumerate() {
+            if comparing {
+                let title = format!("{} ({})", side_name(k, n), side.controls.pattern.name());
+                ui.label(RichText::new(title).strong().small());
+            }
+            ui.push_id(("stats", k), |ui| stats_ui(ui, side.published, fps));
+        }
+    });
+    let first = &mut sides[0];
+    section(ui, "View", true, |ui| first.controls.view_ui(ui, out));
     section(ui, "Scene", false, |ui| {
-        controls.scene_ui(ui, &published.run.source, out)
+        first.controls.scene_ui(ui, &first.published.run.source, out)
     });
-    let shortcuts = &published.run.shortcuts;
+    let shortcuts = &first.published.run.shortcuts;
     let title = format!("Shortcuts ({})", shortcuts.len());
     section(ui, &title, false, |ui| shortcuts_ui(ui, shortcuts));
 }

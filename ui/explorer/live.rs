@@ -28,6 +28,16 @@ pub trait LiveSim: Send + 'static {
     fn apply(&mut self, cmd: &SimCommand) -> Result<(), String>;
     /// The scene's shortcuts and what each costs in error, one line each (shown in the UI).
     fn shortcuts(&self) -> Vec<String>;
+    /// A second simulation in exactly this state, bit for bit, with its own pool: stepped
+    /// alike the two stay identical (compare mode, fork). Err(message) if it cannot be
+    /// copied.
+    fn fork(&self) -> Result<Box<dyn LiveSim>, String>;
+    /// A digest of the whole evolving state (equal digests: bit-identical states), for
+    /// tests and scripts; `None` where the simulation has none.
+    #[allow(dead_code)] // read by tests/explorer.rs, not by the CLI
+    fn state_digest(&self) -> Option<String> {
+        None
+    }
 }
 
 /// One published state of a simulation: what to draw and the numbers of the stats panel.
@@ -68,52 +78,8 @@ pub struct SimStats {
     pub kinetic_energy_j: f64,
 }
 
-/// The roller's rotation pattern (SPEC §1).
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash)]
-pub enum Pattern {
-    /// ω_y > 0: the bottom surface moves against the travel direction, as a wheel rolling on
-    /// the substrate (the paper's proposal).
-    #[default]
-    Forward,
-    /// ω_y < 0: the bottom surface moves with the travel direction (the usual roller).
-    Counter,
-    /// ω_y = 0.
-    None,
-}
-
-impl Pattern {
-    /// All patterns, in the order the UI lists them.
-    pub const ALL: [Pattern; 3] = [Pattern::Forward, Pattern::Counter, Pattern::None];
-
-    /// The scene-file spelling: `forward`, `counter`, `none`.
-    pub fn name(&self) -> &'static str {
-        match self {
-            Pattern::Forward => "forward",
-            Pattern::Counter => "counter",
-            Pattern::None => "none",
-        }
-    }
-
-    /// The sign of ω_y this pattern gives a speed |ω| (+1, −1 or 0).
-    pub fn sign(&self) -> f64 {
-        match self {
-            Pattern::Forward => 1.0,
-            Pattern::Counter => -1.0,
-            Pattern::None => 0.0,
-        }
-    }
-
-    /// The pattern of a signed ω_y (0 is non-rotating).
-    pub fn of_omega_y(omega_y_rad_s: f64) -> Pattern {
-        if omega_y_rad_s > 0.0 {
-            Pattern::Forward
-        } else if omega_y_rad_s < 0.0 {
-            Pattern::Counter
-        } else {
-            Pattern::None
-        }
-    }
-}
+/// The roller's rotation pattern (SPEC §1): the scene's own type.
+pub use spreadscope::scene::Pattern;
 
 /// A command from the UI to the simulation.
 #[derive(Clone, Debug, PartialEq)]

@@ -90,6 +90,10 @@ pub struct ExplorerOptions {
     pub verbose: bool,
     /// Test and script hooks (None for normal use).
     pub test_hooks: Option<TestHooks>,
+    /// Compare mode from the start (`--compare A,B`): the scene is opened once, copied bit
+    /// for bit, and the two run side by side (drawn one above the other) with these roller
+    /// patterns, each on its own thread and pool of `sim_threads`.
+    pub compare: Option<[Pattern; 2]>,
 }
 
 impl Default for ExplorerOptions {
@@ -105,6 +109,7 @@ impl Default for ExplorerOptions {
             sim_nice: DEFAULT_SIM_NICE,
             verbose: false,
             test_hooks: None,
+            compare: None,
         }
     }
 }
@@ -174,13 +179,23 @@ pub fn run_explorer(opts: ExplorerOptions, opener: Opener) -> Result<(), Explore
     }
     // Cheap checks first, then the scene (bad input fails before any window), then winit.
     error::check_display()?;
-    let thread = SimThread::spawn(opts.scene.clone(), Arc::new(opener), opts.sim_nice).map_err(|e| match e {
-        StartError::Open(message) => ExplorerError::Scene {
-            source_label: opts.scene.label(),
-            message,
-        },
+    let opener = Arc::new(opener);
+    let scene_error = |message: String| ExplorerError::Scene {
+        source_label: opts.scene.label(),
+        message,
+    };
+    let start_error = |e: StartError| match e {
+        StartError::Open(message) => scene_error(message),
         StartError::Spawn(e) => ExplorerError::Thread(format!("cannot start it ({e})")),
-    })?;
+    };
+    let threads = match opts.compare {
+        None => vec![SimThread::spawn(opts.scene.clone(), Arc::clone(&opener), opts.sim_nice).map_err(start_error)?],
+        Some(patterns) => {
+            let [a, b] = open_compare(&opts.scene, &opener, patterns, opts.sim_nice).map_err(scene_error)?;
+            let spawn = |sim| SimThread::spawn_sim(sim, opts.scene.clone(), Arc::clone(&opener), opts.sim_nice);
+            vec![spawn(a).map_err(start_error)?, spawn(b).map_err(start_error)?]
+        }
+    };
     let event_loop = error::create_event_loop()?;
     let settings = app::AppSettings {
         window_size: opts.window_size,
@@ -188,8 +203,9 @@ pub fn run_explorer(opts: ExplorerOptions, opener: Opener) -> Result<(), Explore
         exit_after,
         screenshot: opts.screenshot,
         verbose: opts.verbose,
+        sim_nice: opts.sim_nice,
     };
-    let mut app = app::App::new(settings, thread, opts.test_hooks, opts.presets);
+    let mut app = app::App::new(settings, threads, opener, opts.test_hooks, opts.presets);
     let ran = event_loop.run_app(&mut app);
     let error = app.error.take();
     drop(app);
@@ -197,4 +213,35 @@ pub fn run_explorer(opts: ExplorerOptions, opener: Opener) -> Result<(), Explore
         return Err(e);
     }
     ran.map_err(|e| ExplorerError::WindowSystem(format!("the event loop failed ({e})")))
+}
+
+/// Opens `source` once and copies it, bit for bit, into two simulations with roller
+/// `patterns` (on a thread at the simulations' priority, which their pools inherit).
+pub fn open_compare(
+    source: &SceneSource,
+    opener: &Arc<Opener>,
+    patterns: [Pattern; 2],
+    nice: i32,
+) -> Result<[Box<dyn LiveSim>; 2], String> {
+    let (source, opener) = (source.clone(), Arc::clone(opener));
+    let opened = std::thread::Builder::new()
+        .name("spreadscope-open".to_owned())
+        .spawn(move || -> Result<[Box<dyn LiveSim>; 2], String> {
+            sim_thread::lower_priority(nice);
+            let mut first = opener(&source)?;
+            let mut second = first.fork()?;
+            set_pattern(first.as_mut(), patterns[0])?;
+            set_pattern(second.as_mut(), patterns[1])?;
+            Ok([first, second])
+        })
+        .map_err(|e| format!("cannot start a thread ({e})"))?;
+    opened.join().map_err(|_| "opening the scene panicked".to_owned())?
+}
+
+/// Gives `sim` roller pattern `p` at its |ω| (`none`: the rotation stopped first).
+pub fn set_pattern(sim: &mut dyn LiveSim, p: Pattern) -> Result<(), String> {
+    if p == Pattern::None {
+        sim.apply(&SimCommand::SetOmegaRadS(0.0))?;
+    }
+    sim.apply(&SimCommand::SetPattern(p))
 }

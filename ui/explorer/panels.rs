@@ -1,5 +1,5 @@
 //! The read-only panels: the statistics grid ([`stats_ui`]), the live plots over simulated
-//! time ([`History`], [`History::plots_ui`], with egui_plot) and the scene's shortcuts
+//! time ([`History`], [`plots_ui`], with egui_plot; one line per run, two in compare mode) and the scene's shortcuts
 //! ([`shortcuts_ui`]).
 
 use std::f64::consts::PI;
@@ -13,7 +13,7 @@ use super::sim_thread::Published;
 pub const MAX_POINTS: usize = 4000;
 
 /// The time series of the plots, one point per new snapshot.
-#[derive(Debug, Default)]
+#[derive(Clone, Debug, Default)]
 pub struct History {
     generation: Option<u64>,
     time_ms: Vec<f64>,
@@ -66,42 +66,71 @@ impl History {
         self.series.iter_mut().for_each(keep);
     }
 
-    /// The four plots in a row, each `height` points tall, time in ms along x.
-    pub fn plots_ui(&self, ui: &mut egui::Ui, height: f32) {
-        let gap = ui.spacing().item_spacing.x;
-        let width = ((ui.available_width() - 3.0 * gap) / 4.0).max(60.0);
-        ui.horizontal(|ui| {
-            for (k, (title, unit, color)) in SERIES.iter().enumerate() {
-                ui.vertical(|ui| {
-                    ui.set_width(width);
-                    let last = self.series[k].last().copied();
-                    let value = last.map_or("–".to_owned(), |v| format_number(v, unit));
-                    ui.label(egui::RichText::new(format!("{title}: {value}")).small());
-                    let points: Vec<[f64; 2]> = self
-                        .time_ms
-                        .iter()
-                        .zip(&self.series[k])
-                        .map(|(t, v)| [*t, *v])
-                        .collect();
-                    Plot::new(("plot", k))
-                        .width(width)
-                        .height(height)
-                        .allow_drag(false)
-                        .allow_zoom(false)
-                        .allow_scroll(false)
-                        .allow_boxed_zoom(false)
-                        .allow_double_click_reset(false)
-                        .include_y(0.0)
-                        .y_axis_min_width(28.0)
-                        .x_axis_formatter(|mark, _| format!("{:.0} ms", mark.value))
-                        .y_axis_formatter(|mark, _| format_number(mark.value, ""))
-                        .show(ui, |plot| {
-                            plot.line(Line::new(*title, points).stroke(egui::Stroke::new(1.5, *color)));
-                        });
-                });
-            }
-        });
+    /// The newest value of series `k`.
+    fn last(&self, k: usize) -> Option<f64> {
+        self.series[k].last().copied()
     }
+
+    /// Series `k` as plot points (time in ms, value).
+    fn points(&self, k: usize) -> Vec<[f64; 2]> {
+        self.time_ms
+            .iter()
+            .zip(&self.series[k])
+            .map(|(t, v)| [*t, *v])
+            .collect()
+    }
+}
+
+/// Line colours of the two runs of compare mode (top, bottom).
+pub const SIDE_COLORS: [egui::Color32; 2] = [
+    egui::Color32::from_rgb(40, 110, 200),
+    egui::Color32::from_rgb(215, 95, 20),
+];
+
+/// The four plots in a row, each `height` points tall, time in ms along x: one line per
+/// run (one run: each series in its own colour; two: one colour per run, a legend, and both
+/// newest values in the title).
+pub fn plots_ui(ui: &mut egui::Ui, height: f32, runs: &[(&History, String)]) {
+    let gap = ui.spacing().item_spacing.x;
+    let width = ((ui.available_width() - 3.0 * gap) / 4.0).max(60.0);
+    let compare = runs.len() > 1;
+    ui.horizontal(|ui| {
+        for (k, (title, unit, color)) in SERIES.iter().enumerate() {
+            ui.vertical(|ui| {
+                ui.set_width(width);
+                let values: Vec<String> = runs
+                    .iter()
+                    .map(|(h, _)| h.last(k).map_or("–".to_owned(), |v| format_number(v, unit)))
+                    .collect();
+                ui.label(egui::RichText::new(format!("{title}: {}", values.join(" / "))).small());
+                let mut plot = Plot::new(("plot", k))
+                    .width(width)
+                    .height(height)
+                    .allow_drag(false)
+                    .allow_zoom(false)
+                    .allow_scroll(false)
+                    .allow_boxed_zoom(false)
+                    .allow_double_click_reset(false)
+                    .include_y(0.0)
+                    .y_axis_min_width(28.0)
+                    .x_axis_formatter(|mark, _| format!("{:.0} ms", mark.value))
+                    .y_axis_formatter(|mark, _| format_number(mark.value, ""));
+                if compare && k == 0 {
+                    plot = plot.legend(egui_plot::Legend::default().position(egui_plot::Corner::LeftTop));
+                }
+                plot.show(ui, |plot| {
+                    for (j, (history, label)) in runs.iter().enumerate() {
+                        let (name, c) = if compare {
+                            (label.as_str(), SIDE_COLORS[j.min(1)])
+                        } else {
+                            (*title, *color)
+                        };
+                        plot.line(Line::new(name, history.points(k)).stroke(egui::Stroke::new(1.5, c)));
+                    }
+                });
+            });
+        }
+    });
 }
 
 /// A number with about 3 significant digits and its unit.

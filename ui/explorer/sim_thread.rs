@@ -28,8 +28,11 @@ const IDLE_WAIT: Duration = Duration::from_millis(50);
 /// The window over which steps/s and simulated s per wall s are measured.
 const RATE_WINDOW: Duration = Duration::from_millis(1000);
 
+/// Where the thread sends a fork of its simulation.
+pub type ForkReply = Sender<Result<Box<dyn LiveSim>, String>>;
+
 /// A command from the UI to the simulation thread.
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug)]
 pub enum Command {
     /// Pass a command to the simulation (pattern, speeds).
     Sim(SimCommand),
@@ -43,6 +46,9 @@ pub enum Command {
     Reset,
     /// Open another scene; the current one keeps running if that fails.
     Open(SceneSource),
+    /// Copy the simulation as it stands between two steps ([`LiveSim::fork`]) and send
+    /// the copy back.
+    Fork(ForkReply),
     /// End the thread.
     Quit,
 }
@@ -111,6 +117,28 @@ impl SimThread {
     /// snapshot published. Threads the opener starts (the simulation's pool) inherit the
     /// priority.
     pub fn spawn(source: SceneSource, opener: Arc<Opener>, nice: i32) -> Result<Self, StartError> {
+        let first = Arc::clone(&opener);
+        let label = source.clone();
+        Self::start(move || first(&label), source, opener, nice)
+    }
+
+    /// Starts the thread on a simulation already open (a fork, or one side of a compare);
+    /// `source` is what a reset re-opens through `opener`.
+    pub fn spawn_sim(
+        sim: Box<dyn LiveSim>,
+        source: SceneSource,
+        opener: Arc<Opener>,
+        nice: i32,
+    ) -> Result<Self, StartError> {
+        Self::start(move || Ok(sim), source, opener, nice)
+    }
+
+    fn start(
+        open: impl FnOnce() -> Result<Box<dyn LiveSim>, String> + Send + 'static,
+        source: SceneSource,
+        opener: Arc<Opener>,
+        nice: i32,
+    ) -> Result<Self, StartError> {
         let (commands, rx) = mpsc::channel();
         let latest = Arc::new(Latest::new());
         let (opened_tx, opened_rx) = mpsc::sync_channel(1);
@@ -119,7 +147,7 @@ impl SimThread {
             .name("spreadscope-sim".to_owned())
             .spawn(move || {
                 lower_priority(nice);
-                let opened = match catch_unwind(AssertUnwindSafe(|| opener(&source))) {
+                let opened = match catch_unwind(AssertUnwindSafe(open)) {
                     Ok(r) => r,
                     Err(payload) => Err(format!("it panicked ({})", panic_text(payload.as_ref()))),
                 };
@@ -151,6 +179,15 @@ impl SimThread {
                 Err(StartError::Open("the simulation thread ended while opening".to_owned()))
             }
         }
+    }
+
+    /// A copy of the simulation as it stands now, between two of its steps (it goes on
+    /// running); waits for the thread to finish its current slice.
+    pub fn fork(&self) -> Result<Box<dyn LiveSim>, String> {
+        let (tx, rx) = mpsc::channel();
+        self.send(Command::Fork(tx));
+        rx.recv()
+            .map_err(|_| "the simulation thread ended before it could be copied".to_owned())?
     }
 
     /// Queues a command (ignored once the thread has ended).
@@ -243,7 +280,7 @@ impl Worker {
                 }
             };
             if let Some(command) = next {
-                if command == Command::Quit {
+                if matches!(command, Command::Quit) {
                     return;
                 }
                 self.handle(command);
@@ -278,6 +315,12 @@ impl Worker {
             }
             Command::Reset => self.open(self.run.source.clone()),
             Command::Open(source) => self.open(source),
+            Command::Fork(reply) => {
+                let copy = self
+                    .guarded(|sim| sim.fork())
+                    .unwrap_or_else(|| Err("there is no running simulation to copy".to_owned()));
+                let _ = reply.send(copy);
+            }
             Command::Quit => {}
         }
     }
@@ -393,7 +436,7 @@ impl Worker {
 /// Lowers this thread's scheduling priority to nice `nice` (Linux only; never raises it).
 /// On a CPU rasterizer the window's drawing then wins the cores it needs and the
 /// simulation takes what is left, instead of both running at half speed.
-fn lower_priority(nice: i32) {
+pub fn lower_priority(nice: i32) {
     #[cfg(target_os = "linux")]
     if nice > 0 {
         // SAFETY: gettid and setpriority take and return plain integers; the call changes

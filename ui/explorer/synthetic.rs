@@ -53,7 +53,7 @@ pub fn preset_names() -> Vec<String> {
 }
 
 /// The stand-in simulation (state in struct-of-arrays, SI units).
-#[derive(Debug)]
+#[derive(Clone, Debug)]
 pub struct SyntheticSim {
     pos: Vec<[f64; 3]>,
     vel: Vec<[f64; 3]>,
@@ -422,6 +422,10 @@ fn wall(
 }
 
 impl LiveSim for SyntheticSim {
+    fn fork(&self) -> Result<Box<dyn LiveSim>, String> {
+        Ok(Box::new(self.clone()))
+    }
+
     fn advance(&mut self, budget: Duration) -> Result<(), String> {
         let started = Instant::now();
         loop {

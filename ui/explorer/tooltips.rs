@@ -35,6 +35,10 @@ pub const RESUME: &str = "Let simulated time run again.";
 pub const STEP: &str = "Advance the paused simulation by one slice of time steps (at least one step).";
 /// Reset.
 pub const RESET: &str = "Start the scene again from its initial pile (the same scene source, re-opened).";
+/// Fork into compare mode.
+pub const FORK: &str = "Copy the running simulation, bit for bit, at this step: the copy goes on below with the other roller pattern (same v and |ω|), so both meet the same powder from here.";
+/// End compare mode.
+pub const END_COMPARE: &str = "Stop the lower simulation and show the upper one alone.";
 /// Preset scenes.
 pub const PRESET: &str = "Open a built-in scene: a pile generated, settled and then spread by the roller.";
 /// Scene file.

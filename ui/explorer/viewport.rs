@@ -123,10 +123,21 @@ impl Viewport {
         }
     }
 
-    /// Lays out the view in the remaining space: the image, the mouse camera and the
-    /// legends of the last drawn frame.
-    pub fn ui(&mut self, ui: &mut egui::Ui, frame: &RenderFrame, out: &mut Vec<UiAction>) {
-        let (rect, response) = ui.allocate_exact_size(ui.available_size(), Sense::click_and_drag());
+    /// The camera: a preset, or the free orbit camera.
+    pub fn camera_state(&self) -> (Option<ViewPreset>, Option<OrbitCamera>) {
+        (self.preset, self.orbit)
+    }
+
+    /// Takes another view's camera (compare mode's two views share one).
+    pub fn set_camera_state(&mut self, (preset, orbit): (Option<ViewPreset>, Option<OrbitCamera>)) {
+        self.preset = preset;
+        self.orbit = orbit;
+    }
+
+    /// Lays out the view in `rect`: the image, the mouse camera and the legends of the last
+    /// drawn frame. Returns whether the mouse moved the camera.
+    pub fn ui_at(&mut self, ui: &mut egui::Ui, rect: Rect, frame: &RenderFrame, out: &mut Vec<UiAction>) -> bool {
+        let response = ui.allocate_rect(rect, Sense::click_and_drag());
         self.rect = rect;
         self.pixels_per_point = ui.ctx().pixels_per_point();
         if let Some(id) = self.texture_id {
@@ -146,6 +157,7 @@ impl Viewport {
             self.start_orbit(frame);
             out.push(UiAction::SetCamera(None));
         }
+        let before = self.orbit;
         let height_px = self.rect_px()[3].max(1);
         if let Some(orbit) = &mut self.orbit {
             if response.dragged_by(egui::PointerButton::Primary) {
@@ -160,6 +172,7 @@ impl Viewport {
             }
         }
         legends_ui(ui.painter(), rect, self.renderer.legends());
+        moving || self.orbit != before
     }
 
     /// Draws `frame` (snapshot number `sequence`) into the view's texture when something

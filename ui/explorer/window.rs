@@ -28,8 +28,8 @@ pub struct WindowState {
     pub egui_state: egui_winit::State,
     /// egui's wgpu renderers and the cached panel layer.
     pub layers: Layers,
-    /// The 3D view.
-    pub viewport: Viewport,
+    /// The 3D views: one, or two in compare mode (top first).
+    pub viewports: Vec<Viewport>,
     /// Wall seconds spent in the stages of [`WindowState::draw`], summed over frames:
     /// acquire, 3D prepare + record, egui tessellate + upload + record, submit, present.
     pub stage_s: [f64; 5],
@@ -120,22 +120,42 @@ impl WindowState {
         } else {
             Composite::Image
         };
-        let viewport = Viewport::new(&gpu.device, &gpu.queue, composite);
+        let viewports = vec![Viewport::new(&gpu.device, &gpu.queue, composite)];
         Ok(Self {
             window,
             gpu,
             egui_ctx,
             egui_state,
             layers,
-            viewport,
+            viewports,
             stage_s: [0.0; 5],
             frames: FramePair::default(),
             ready: None,
         })
     }
 
-    /// Draws one frame from egui's `output`, the 3D `frame` (snapshot number `sequence`)
-    /// seen with `opts`, and presents; `refresh_panels` redraws the cached panels (input,
+    /// `n` views (a new one takes the first one's camera; extra ones are dropped).
+    pub fn ensure_viewports(&mut self, n: usize) {
+        let n = n.max(1);
+        while self.viewports.len() < n {
+            let composite = self.viewports[0].composite();
+            let mut v = Viewport::new(&self.gpu.device, &self.gpu.queue, composite);
+            v.set_camera_state(self.viewports[0].camera_state());
+            self.viewports.push(v);
+        }
+        self.viewports.truncate(n);
+    }
+
+    /// The rect (points) the 3D views cover together.
+    fn views_rect(&self) -> egui::Rect {
+        self.viewports
+            .iter()
+            .map(Viewport::rect)
+            .fold(egui::Rect::NOTHING, |a, b| a.union(b))
+    }
+
+    /// Draws one frame from egui's `output`, the 3D `views` (a frame and its snapshot
+    /// number, one per viewport) seen with `opts`, and presents; `refresh_panels` redraws the cached panels (input,
     /// animation, new numbers). With `capture`, also returns the frame as drawn.
     /// `Ok(None)`: the surface skipped this frame (try again next one).
     ///
@@ -145,8 +165,7 @@ impl WindowState {
     pub fn draw(
         &mut self,
         mut output: egui::FullOutput,
-        frame: &RenderFrame,
-        sequence: u64,
+        views: &[(&RenderFrame, u64)],
         opts: &ViewOptions,
         refresh_panels: bool,
         capture: bool,
@@ -154,7 +173,7 @@ impl WindowState {
         let (device, queue) = (&self.gpu.device, &self.gpu.queue);
         // egui's texture changes are applied even when the surface skips the frame.
         self.layers.set_textures(device, queue, &mut output.textures_delta);
-        let layered = matches!(self.viewport.composite(), Composite::Copy(_));
+        let layered = matches!(self.viewports[0].composite(), Composite::Copy(_));
         let mut surface = None;
         if layered {
             if let Some(i) = self.ready.take() {
@@ -174,15 +193,11 @@ impl WindowState {
         let mut encoder = device.create_command_encoder(&wgpu::CommandEncoderDescriptor {
             label: Some("explorer frame"),
         });
-        self.viewport
-            .render(
-                (device, queue),
-                &mut self.layers.panels,
-                &mut encoder,
-                (frame, sequence),
-                opts,
-            )
-            .map_err(ExplorerError::Gpu)?;
+        for (viewport, view) in self.viewports.iter_mut().zip(views) {
+            viewport
+                .render((device, queue), &mut self.layers.panels, &mut encoder, *view, opts)
+                .map_err(ExplorerError::Gpu)?;
+        }
         self.stage_s[1] += t.elapsed().as_secs_f64();
         let t = Instant::now();
         let ppp = output.pixels_per_point;
@@ -193,7 +208,7 @@ impl WindowState {
             pixels_per_point: ppp,
         };
         let (panels, overlay) = if layered {
-            split(primitives, self.viewport.rect())
+            split(primitives, self.views_rect())
         } else {
             (primitives, Vec::new())
         };
@@ -235,7 +250,7 @@ impl WindowState {
         };
         let (device, queue) = (&self.gpu.device, &self.gpu.queue);
         self.layers
-            .compose(&mut encoder, (&target.0, &target.1), &self.viewport, &prepared);
+            .compose(&mut encoder, (&target.0, &target.1), &self.viewports, &prepared);
         let copy = capture.then(|| {
             let c = Capture::new(device, &config);
             if layered {
@@ -243,7 +258,7 @@ impl WindowState {
                 encoder.copy_texture_to_texture(target.0.as_image_copy(), c.texture.as_image_copy(), c.extent());
             } else {
                 self.layers
-                    .compose(&mut encoder, (&c.texture, &c.view), &self.viewport, &prepared);
+                    .compose(&mut encoder, (&c.texture, &c.view), &self.viewports, &prepared);
             }
             c.copy(&mut encoder);
             c
