@@ -62,6 +62,9 @@ struct ExploreArgs {
     /// side, each on its own thread, drawn one above the other.
     #[arg(long, value_name = "PATTERN,PATTERN")]
     compare: Option<String>,
+    /// Start with the contact-force network drawn.
+    #[arg(long)]
+    forces: bool,
     /// Print the adapter and the frame rate on stderr.
     #[arg(long)]
     verbose: bool,
@@ -643,6 +646,7 @@ fn explore_cmd(args: ExploreArgs) -> Result<i32> {
         size,
         threads,
         compare,
+        forces,
         verbose,
     } = args;
     let (view, size) = (view.name(), size.as_str());
@@ -682,6 +686,7 @@ fn explore_cmd(args: ExploreArgs) -> Result<i32> {
         sim_threads,
         verbose,
         compare,
+        show_forces: forces,
         ..ExplorerOptions::default()
     };
     match explorer::run_explorer(opts, crate::live_spread::opener(sim_threads)) {
@@ -1032,6 +1037,7 @@ fn dispatch(cli: Cli) -> Result<i32> {
             size: "960x540".to_owned(),
             threads: None,
             compare: None,
+            forces: false,
             verbose: false,
         }),
         Some(Command::Explore(args)) => explore_cmd(args),

@@ -61,6 +61,8 @@ pub struct AppSettings {
     pub screenshot: Option<PathBuf>,
     /// Print the adapter and the frame rate on stderr.
     pub verbose: bool,
+    /// Start with the force network on.
+    pub show_forces: bool,
     /// Nice value of the simulation threads a fork starts.
     pub sim_nice: i32,
 }
@@ -74,6 +76,8 @@ pub struct Side {
     sequence: u64,
     history: History,
     controls: Controls,
+    /// Wall seconds from the first frame to the first snapshot of a finished pass.
+    done_after_s: Option<f64>,
 }
 
 impl Side {
@@ -85,6 +89,7 @@ impl Side {
             sequence: 0,
             history: History::default(),
             controls: Controls::new(presets, view),
+            done_after_s: None,
         }
     }
 
@@ -157,7 +162,11 @@ impl App {
     ) -> Self {
         let sides = sims
             .into_iter()
-            .map(|sim| Side::new(sim, presets.clone(), settings.view))
+            .map(|sim| {
+                let mut side = Side::new(sim, presets.clone(), settings.view);
+                side.controls.show_forces = settings.show_forces;
+                side
+            })
             .collect();
         Self {
             settings,
@@ -334,7 +343,12 @@ impl App {
         if self.settings.exit_after.is_some_and(|d| now - started >= d) {
             self.begin_close();
         }
-        self.sides.iter_mut().for_each(Side::take_newest);
+        for side in &mut self.sides {
+            side.take_newest();
+            if side.done_after_s.is_none() && side.published.snapshot.stats.stage == "done" {
+                side.done_after_s = Some((now - started).as_secs_f64());
+            }
+        }
         let mut actions = Vec::new();
         let fps = self.fps();
         let Some(win) = &mut self.win else {
@@ -451,9 +465,16 @@ impl App {
             } else {
                 String::new()
             };
+            let stats = &side.published.snapshot.stats;
+            let done = side
+                .done_after_s
+                .map_or(String::new(), |t| format!(", pass done after {t:.1} s"));
             eprint!(
-                "; simulation{which} {:.0} steps/s, {:.2e} simulated s per wall s",
-                run.steps_per_s, run.sim_s_per_wall_s
+                "; simulation{which} {:.0} steps/s, {:.2e} simulated s per wall s, {} at {:.3} ms{done}",
+                run.steps_per_s,
+                run.sim_s_per_wall_s,
+                stats.stage,
+                stats.time_s * 1e3
             );
         }
         eprintln!();

@@ -88,6 +88,8 @@ pub struct ExplorerOptions {
     pub sim_nice: i32,
     /// Print the adapter and the final frame rate on stderr.
     pub verbose: bool,
+    /// Start with the contact-force network drawn (`--forces`).
+    pub show_forces: bool,
     /// Test and script hooks (None for normal use).
     pub test_hooks: Option<TestHooks>,
     /// Compare mode from the start (`--compare A,B`): the scene is opened once, copied bit
@@ -108,6 +110,7 @@ impl Default for ExplorerOptions {
             sim_threads: default_sim_threads(),
             sim_nice: DEFAULT_SIM_NICE,
             verbose: false,
+            show_forces: false,
             test_hooks: None,
             compare: None,
         }
@@ -203,6 +206,7 @@ pub fn run_explorer(opts: ExplorerOptions, opener: Opener) -> Result<(), Explore
         exit_after,
         screenshot: opts.screenshot,
         verbose: opts.verbose,
+        show_forces: opts.show_forces,
         sim_nice: opts.sim_nice,
     };
     let mut app = app::App::new(settings, threads, opener, opts.test_hooks, opts.presets);
