@@ -87,6 +87,21 @@ fn compare_window_draws_two_views_and_a_pattern_change_reaches_one_side() {
         }
     };
     let later = driver.latest().expect("reports");
+    // Paused, the views stand still: switching the teaching marks off is then the only
+    // change, and it shows in both views (the arrows at the rollers' lowest lines).
+    assert!(driver.act(UiAction::Pause));
+    driver
+        .wait_for(secs(30), |r| r.paused && r.others.first().is_some_and(|o| o.paused))
+        .expect("both sides pause");
+    std::thread::sleep(Duration::from_millis(500));
+    let marks_on = driver.screenshot(secs(30)).expect("screenshot, marks on");
+    assert!(driver.act(UiAction::SetTeachingMarks(false)));
+    std::thread::sleep(Duration::from_millis(500));
+    let marks_off = driver.screenshot(secs(30)).expect("screenshot, marks off");
+    for r in &marks_on.viewports_px {
+        let (c, _) = window::changed_pixels(&marks_on.image, &marks_off.image, *r);
+        assert!(c > 50, "the teaching marks changed only {c} pixels of view {r:?}");
+    }
     driver.quit();
     window
         .join()

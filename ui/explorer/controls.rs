@@ -63,6 +63,9 @@ pub enum UiAction {
     Fork(Pattern),
     /// Back to one simulation (the top one).
     EndCompare,
+    /// Teaching marks on or off: arrows at each roller's lowest line for its travel and its
+    /// surface velocity, and its sense of rotation.
+    SetTeachingMarks(bool),
 }
 
 impl UiAction {
@@ -94,6 +97,8 @@ pub struct Controls {
     pub force_threshold_n: f32,
     /// The camera preset in use (`None`: free orbit).
     pub camera: Option<ViewPreset>,
+    /// Teaching marks drawn over the views.
+    pub teaching_marks: bool,
     presets: Vec<String>,
     file_text: String,
     state_text: String,
@@ -123,6 +128,7 @@ impl Controls {
             show_forces: false,
             force_threshold_n: 0.0,
             camera: Some(view),
+            teaching_marks: true,
             presets,
             file_text: String::new(),
             state_text: String::new(),
@@ -183,6 +189,7 @@ impl Controls {
             UiAction::SetForces(on) => self.show_forces = *on,
             UiAction::SetForceThresholdN(f) => self.force_threshold_n = *f,
             UiAction::SetCamera(c) => self.camera = *c,
+            UiAction::SetTeachingMarks(on) => self.teaching_marks = *on,
             UiAction::Reset
             | UiAction::Open(_)
             | UiAction::Screenshot(_)
@@ -326,6 +333,14 @@ impl Controls {
             })
             .response
             .on_hover_text(tooltips::color_mode(mode));
+        let mut marks = self.teaching_marks;
+        if ui
+            .checkbox(&mut marks, "teaching marks")
+            .on_hover_text(tooltips::TEACHING_MARKS)
+            .changed()
+        {
+            out.push(UiAction::SetTeachingMarks(marks));
+        }
         let mut on = self.show_forces;
         if ui
             .checkbox(&mut on, "force network")

@@ -90,6 +90,10 @@ pub fn layout_ui(ui: &mut egui::Ui, parts: UiParts<'_>, out: &mut Vec<UiAction>)
             if n > 1 {
                 caption(ui.painter(), rect, side);
             }
+            if sides[0].controls.teaching_marks {
+                let camera = viewport.camera_for(&side.published.snapshot.frame);
+                teaching_marks(ui.painter(), rect, &camera, side);
+            }
         }
         // One camera for both views: the one the mouse moved leads.
         if let Some(k) = moved {
@@ -167,6 +171,100 @@ fn caption(painter: &egui::Painter, rect: egui::Rect, side: &SidePart<'_>) {
     let panel = egui::Rect::from_min_size(min, size);
     painter.rect_filled(panel, 2.0, Color32::from_rgba_unmultiplied(255, 255, 255, 220));
     painter.galley(min + egui::vec2(pad, pad), galley, Color32::BLACK);
+}
+
+/// Arrows at the roller's lowest line: the travel (v along +x, dark), the surface velocity
+/// there relative to the axis (−R ω_y x̂, teal, the roller marker's colour), and a curved
+/// arrow turning as the roller does, each labelled; lengths in proportion, the larger of
+/// the two speeds 60 points long.
+fn teaching_marks(
+    painter: &egui::Painter,
+    rect: egui::Rect,
+    camera: &spreadscope::render::Camera,
+    side: &SidePart<'_>,
+) {
+    use glam::DVec3;
+    let frame = &side.published.snapshot.frame;
+    let Some(roller) = frame.roller else {
+        return;
+    };
+    let c = &side.controls;
+    let (v, omega_y, r) = (
+        c.speed_mm_s * 1e-3,
+        c.pattern.sign() * c.omega_abs_rad_s,
+        f64::from(roller.radius_m),
+    );
+    let size = (rect.width().max(1.0) as u32, rect.height().max(1.0) as u32);
+    let y = 0.5 * f64::from(frame.domain.y_width_m);
+    let axis = DVec3::new(f64::from(roller.centre_x_m), y, f64::from(roller.centre_z_m));
+    let bottom = axis - DVec3::Z * r;
+    let to_screen = |p: DVec3| {
+        spreadscope::render::world_to_pixel(camera, p, size).map(|q| rect.min + egui::vec2(q.x as f32, q.y as f32))
+    };
+    let (Some(b), Some(bx), Some(ax)) = (
+        to_screen(bottom),
+        to_screen(bottom + DVec3::X * r * 0.01),
+        to_screen(axis),
+    ) else {
+        return;
+    };
+    if !rect.expand(-4.0).contains(b) {
+        return;
+    }
+    let dx = (bx - b).normalized();
+    if !dx.x.is_finite() {
+        return;
+    }
+    let surface = -r * omega_y;
+    let scale = 60.0 / v.abs().max(surface.abs()).max(1e-9) as f32;
+    let dark = Color32::from_rgb(30, 34, 44);
+    let teal = Color32::from_rgb(0, 170, 190);
+    let font = egui::FontId::proportional(11.0);
+    let arrow = |from: egui::Pos2, vec: egui::Vec2, color: Color32, label: String| {
+        if vec.length() < 2.0 {
+            return;
+        }
+        painter.arrow(from, vec, egui::Stroke::new(2.5, color));
+        let at = from + vec + egui::vec2(0.0, -2.0);
+        let align = if vec.x >= 0.0 {
+            egui::Align2::LEFT_BOTTOM
+        } else {
+            egui::Align2::RIGHT_BOTTOM
+        };
+        painter.text(at, align, label, font.clone(), color);
+    };
+    // The travel just above the lowest line, the surface velocity at it.
+    let up = egui::vec2(0.0, -14.0);
+    arrow(
+        b + up,
+        dx * (v as f32 * scale),
+        dark,
+        format!("travel {:.0} mm/s", v * 1e3),
+    );
+    arrow(
+        b,
+        dx * (surface as f32 * scale),
+        teal,
+        format!("surface {:+.1} mm/s", surface * 1e3),
+    );
+    if omega_y != 0.0 {
+        // The screen's sense of rotation: the bottom point moves along `dx * surface`
+        // about the axis's image; its cross product with (bottom − axis) gives the sign.
+        let rel = b - ax;
+        let motion = dx * surface as f32;
+        let sense = (rel.x * motion.y - rel.y * motion.x).signum();
+        let centre = b + egui::vec2(0.0, -42.0);
+        let radius = 10.0;
+        let points: Vec<egui::Pos2> = (0..=20)
+            .map(|k| {
+                let t = 0.25 * std::f32::consts::PI + sense * k as f32 / 20.0 * 1.5 * std::f32::consts::PI;
+                centre + radius * egui::vec2(t.cos(), t.sin())
+            })
+            .collect();
+        let (tip, prev) = (points[20], points[19]);
+        painter.add(egui::Shape::line(points, egui::Stroke::new(2.0, teal)));
+        painter.arrow(prev, (tip - prev).normalized() * 6.0, egui::Stroke::new(2.0, teal));
+    }
 }
 
 fn controls_column(ui: &mut egui::Ui, sides: &mut [SidePart<'_>], fps: f64, out: &mut Vec<UiAction>) {

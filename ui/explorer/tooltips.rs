@@ -35,6 +35,8 @@ pub const RESUME: &str = "Let simulated time run again.";
 pub const STEP: &str = "Advance the paused simulation by one slice of time steps (at least one step).";
 /// Reset.
 pub const RESET: &str = "Start the scene again from its initial pile (the same scene source, re-opened).";
+/// Teaching marks.
+pub const TEACHING_MARKS: &str = "Arrows at the roller's lowest line: its travel (v, along +x) and the velocity of its surface there relative to its axis (−R ω_y: against the travel for forward rotation), and a curved arrow for its sense of rotation.";
 /// Fork into compare mode.
 pub const FORK: &str = "Copy the running simulation, bit for bit, at this step: the copy goes on below with the other roller pattern (same v and |ω|), so both meet the same powder from here.";
 /// End compare mode.

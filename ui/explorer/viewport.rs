@@ -123,6 +123,18 @@ impl Viewport {
         }
     }
 
+    /// The camera this view draws `frame` with (a preset is fitted to the frame and to the
+    /// view's aspect, as the renderer fits it).
+    pub fn camera_for(&self, frame: &RenderFrame) -> spreadscope::render::Camera {
+        let [_, _, w, h] = self.rect_px();
+        let aspect = f64::from(w.max(1)) / f64::from(h.max(1));
+        match (self.preset, self.orbit) {
+            (Some(p), _) => spreadscope::render::camera_for(&p, frame, aspect),
+            (None, Some(o)) => o.to_camera(),
+            (None, None) => spreadscope::render::camera_for(&ViewPreset::Side, frame, aspect),
+        }
+    }
+
     /// The camera: a preset, or the free orbit camera.
     pub fn camera_state(&self) -> (Option<ViewPreset>, Option<OrbitCamera>) {
         (self.preset, self.orbit)
