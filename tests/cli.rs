@@ -130,6 +130,7 @@ fn bad_flags_exit_2_with_a_message_naming_them() {
         ),
         (vec!["explore", "--preset", "quick", "--threads", "0"], "--threads"),
         (vec!["explore", "--compare", "forward"], "--compare"),
+        (vec!["explore", "--sim-nice", "25"], "--sim-nice"),
         (vec!["explore", "--compare", "forward,sideways"], "--compare"),
         (
             vec!["render", "--preset", "quick", "--compare", "a,b,c", "--out", "x.png"],

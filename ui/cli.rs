@@ -65,6 +65,10 @@ struct ExploreArgs {
     /// Start with the contact-force network drawn.
     #[arg(long)]
     forces: bool,
+    /// Nice value (0–19) of the simulation threads: higher leaves a CPU rasterizer more of
+    /// the cores (more frames/s, fewer steps/s).
+    #[arg(long, default_value_t = crate::explorer::DEFAULT_SIM_NICE)]
+    sim_nice: i32,
     /// Print the adapter and the frame rate on stderr.
     #[arg(long)]
     verbose: bool,
@@ -647,6 +651,7 @@ fn explore_cmd(args: ExploreArgs) -> Result<i32> {
         threads,
         compare,
         forces,
+        sim_nice,
         verbose,
     } = args;
     let (view, size) = (view.name(), size.as_str());
@@ -663,6 +668,9 @@ fn explore_cmd(args: ExploreArgs) -> Result<i32> {
         }
     };
     let compare = compare.as_deref().map(parse_compare).transpose()?;
+    if !(0..=19).contains(&sim_nice) {
+        return Err(SimError::invalid("--sim-nice", format!("{sim_nice}: a nice value is 0 to 19")).into());
+    }
     let view = ViewPreset::from_name(view)
         .ok_or_else(|| SimError::invalid("--view", format!("`{view}` is not one of side, top, gap, iso")))?;
     let (w, h) = parse_size(size)?;
@@ -687,6 +695,7 @@ fn explore_cmd(args: ExploreArgs) -> Result<i32> {
         verbose,
         compare,
         show_forces: forces,
+        sim_nice,
         ..ExplorerOptions::default()
     };
     match explorer::run_explorer(opts, crate::live_spread::opener(sim_threads)) {
@@ -1038,6 +1047,7 @@ fn dispatch(cli: Cli) -> Result<i32> {
             threads: None,
             compare: None,
             forces: false,
+            sim_nice: crate::explorer::DEFAULT_SIM_NICE,
             verbose: false,
         }),
         Some(Command::Explore(args)) => explore_cmd(args),
