@@ -5,7 +5,7 @@ use crate::contact::{resolve, ContactHistory, ContactInput, ContactModel};
 use crate::material::{effective_mass, PairParams, PairTable};
 use crate::neighbours::NeighbourList;
 use crate::particles::Wrench;
-use crate::sim::farther;
+use crate::sim::{farther, integrate};
 use crate::walls::WallShape;
 use glam::DVec3;
 use rayon::prelude::*;
@@ -57,9 +57,13 @@ impl ElementView<'_> {
         } else if !self.movable[i] {
             (DVec3::ZERO, DVec3::ZERO)
         } else {
-            let wr = &self.wrench_prev[i];
-            let dv = (wr.force * self.inv_mass[i] + self.g) * self.half;
-            let dw = wr.torque * (self.inv_inertia[i] * self.half);
+            let (dv, dw) = integrate::kick_increment(
+                &self.wrench_prev[i],
+                self.inv_mass[i],
+                self.inv_inertia[i],
+                self.g,
+                self.half,
+            );
             let (v, w) = win.half_step(i);
             (v + dv, w + dw)
         }
@@ -546,7 +550,7 @@ fn kick_part(
     vel: &mut [DVec3],
     omega: &mut [DVec3],
 ) -> f64 {
-    let dv0 = (DVec3::ZERO + v.g) * v.half;
+    let dv0 = integrate::gravity_increment(v.g, v.half);
     let len = vel.len();
     let r = first..first + len;
     let (body, movable) = (&v.body[r.clone()], &v.movable[r.clone()]);
@@ -556,16 +560,17 @@ fn kick_part(
     for k in 0..len {
         if body[k] == crate::particles::NO_BODY && movable[k] {
             let dv = if mark[k] {
-                let wr = &wrench[k];
-                omega[k] += wr.torque * (inv_inertia[k] * v.half);
-                (wr.force * inv_mass[k] + v.g) * v.half
+                let (dv, dw) = integrate::kick_increment(&wrench[k], inv_mass[k], inv_inertia[k], v.g, v.half);
+                omega[k] += dw;
+                dv
             } else {
                 omega[k] += DVec3::ZERO;
                 dv0
             };
             let v1 = vel[k] + dv;
             vel[k] = v1;
-            let next = pos[k] + (v1 + dv) * v.dt;
+            // The next step's first half kick adds the same increment, then drifts.
+            let next = integrate::drift(pos[k], v1 + dv, v.dt);
             worst = farther(worst, next.distance_squared(ref_pos[k]));
         }
     }
@@ -586,7 +591,7 @@ fn drift_part(
     vel: &mut [DVec3],
     omega: &mut [DVec3],
 ) -> f64 {
-    let dv0 = (DVec3::ZERO + v.g) * v.half;
+    let dv0 = integrate::gravity_increment(v.g, v.half);
     let len = pos.len();
     let r = first..first + len;
     let (body, movable, wrench) = (&v.body[r.clone()], &v.movable[r.clone()], &v.wrench_prev[r.clone()]);
@@ -598,17 +603,13 @@ fn drift_part(
             continue;
         }
         let (dv, dw) = if mark[k] {
-            let wr = &wrench[k];
-            (
-                (wr.force * inv_mass[k] + v.g) * v.half,
-                wr.torque * (inv_inertia[k] * v.half),
-            )
+            integrate::kick_increment(&wrench[k], inv_mass[k], inv_inertia[k], v.g, v.half)
         } else {
             (dv0, DVec3::ZERO)
         };
         let w = vel[k] + dv;
         omega[k] += dw;
-        let p = pos[k] + w * v.dt;
+        let p = integrate::drift(pos[k], w, v.dt);
         vel[k] = w;
         pos[k] = p;
         if cfg!(debug_assertions) {

@@ -11,6 +11,7 @@
 mod energy;
 pub(crate) mod forces;
 mod health;
+mod integrate;
 mod manage;
 mod report;
 mod snapshot;
@@ -1069,7 +1070,7 @@ fn advance(
 ) -> f64 {
     let half = 0.5 * dt;
     // What a +0 wrench gives: (+0·(1/m) + g)·½Δt, and +0 for the angular increment.
-    let dv0 = (DVec3::ZERO + g) * half;
+    let dv0 = integrate::gravity_increment(g, half);
     let chunks: Vec<_> = e
         .pos
         .chunks_mut(CHUNK)
@@ -1094,14 +1095,13 @@ fn advance(
                 continue;
             }
             let (dv, dw) = if mark[k] {
-                let wr = &wrench[k];
-                ((wr.force * inv_mass[k] + g) * half, wr.torque * (inv_inertia[k] * half))
+                integrate::kick_increment(&wrench[k], inv_mass[k], inv_inertia[k], g, half)
             } else {
                 (dv0, DVec3::ZERO)
             };
             let v = vel[k] + dv;
             let w = omega[k] + dw;
-            let p = pos[k] + v * dt;
+            let p = integrate::drift(pos[k], v, dt);
             vel[k] = v;
             omega[k] = w;
             pos[k] = p;
