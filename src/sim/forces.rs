@@ -243,6 +243,39 @@ pub(crate) struct WallLoad {
 /// whose wrench it wrote, and its largest predicted squared drift.
 type SlabResult = (Vec<WallLoad>, Vec<u32>, f64);
 
+/// The per-element and per-wall-contact arrays the force pass reads and writes (see
+/// [`contact_forces`] for what each holds on entry and on return).
+pub(crate) struct ForceArrays<'a> {
+    /// Wrenches, zeroed and summed.
+    pub wrench: &'a mut [Wrench],
+    /// Positions (drifted here with `drift`).
+    pub pos: &'a mut [DVec3],
+    /// Half-step velocities (kicked here with `kick`).
+    pub vel: &'a mut [DVec3],
+    /// Half-step angular velocities (as `vel`).
+    pub omega: &'a mut [DVec3],
+    /// Marks of the wrenches written.
+    pub mark: &'a mut [bool],
+    /// Summed dashpot coefficients per element (fibres read them).
+    pub damping: &'a mut [f64],
+    /// Tangential histories of the wall contacts, element-major.
+    pub wall_hist: &'a mut [ContactHistory],
+    /// Which element touched a wall this step.
+    pub wall_touch: &'a mut [bool],
+}
+
+/// How one force pass runs: what it fuses in and on which threads.
+pub(crate) struct PassRun<'a> {
+    /// Kick the free spheres to the end of the step after their wrenches are complete.
+    pub kick: bool,
+    /// Do the step's first half kick and drift inside the pass.
+    pub drift: bool,
+    /// The threads and their slabs.
+    pub team: &'a crate::sim::team::Team,
+    /// The only indices where `wrench` may hold anything but +0, when known.
+    pub nonzero: Option<Vec<u32>>,
+}
+
 /// Computes every contact force: zeroes `wrench`, then runs the slab tasks (pairs of the
 /// slab's rows, then the walls of the slab's elements). Returns the load on each wall,
 /// summed in task order (so independent of the thread count), and the indices of the
@@ -279,23 +312,28 @@ type SlabResult = (Vec<WallLoad>, Vec<u32>, f64);
 ///
 /// Returns also, with `kick`, the largest squared displacement from the build positions
 /// that the next step's drift will give the free spheres (0 without `kick`).
-#[allow(clippy::too_many_arguments)]
 pub(crate) fn contact_forces(
     pass: &PairPass,
     nl: &mut NeighbourList,
-    wrench: &mut [Wrench],
-    pos: &mut [DVec3],
-    vel: &mut [DVec3],
-    omega: &mut [DVec3],
-    mark: &mut [bool],
-    kick: bool,
-    drift: bool,
-    team: &crate::sim::team::Team,
-    damping: &mut [f64],
-    wall_hist: &mut [ContactHistory],
-    wall_touch: &mut [bool],
-    nonzero: Option<Vec<u32>>,
-) -> (Vec<WallLoad>, Vec<u32>, f64) {
+    arrays: ForceArrays<'_>,
+    run: PassRun<'_>,
+) -> SlabResult {
+    let ForceArrays {
+        wrench,
+        pos,
+        vel,
+        omega,
+        mark,
+        damping,
+        wall_hist,
+        wall_touch,
+    } = arrays;
+    let PassRun {
+        kick,
+        drift,
+        team,
+        nonzero,
+    } = run;
     let nw = pass.walls.len();
     let mut wall_total = vec![WallLoad::default(); nw];
     let mut written = Vec::new();

@@ -760,10 +760,23 @@ impl Simulation {
             _ => *mark = vec![false; n],
         }
         let (loads, written, next_worst) = self.pool.install(|| {
-            forces::contact_forces(
-                &pass, nl, wrench, pos, vel, omega, mark, !stored, drift, &self.team, damping, wall_hist, wall_touch,
+            let arrays = forces::ForceArrays {
+                wrench,
+                pos,
+                vel,
+                omega,
+                mark,
+                damping,
+                wall_hist,
+                wall_touch,
+            };
+            let run = forces::PassRun {
+                kick: !stored,
+                drift,
+                team: &self.team,
                 nonzero,
-            )
+            };
+            forces::contact_forces(&pass, nl, arrays, run)
         });
         self.next_drift = (!stored).then_some(NextDrift {
             worst: next_worst,
