@@ -131,6 +131,11 @@ fn bad_flags_exit_2_with_a_message_naming_them() {
         (vec!["explore", "--preset", "quick", "--threads", "0"], "--threads"),
         (vec!["explore", "--compare", "forward"], "--compare"),
         (vec!["explore", "--sim-nice", "25"], "--sim-nice"),
+        (
+            vec!["figure", "fig4", "--state", "/no/such.state", "--out", "/tmp/x"],
+            "--state",
+        ),
+        (vec!["render", "--state", "/no/such.state", "--out", "x.png"], "--state"),
         (vec!["explore", "--compare", "forward,sideways"], "--compare"),
         (
             vec!["render", "--preset", "quick", "--compare", "a,b,c", "--out", "x.png"],

@@ -846,7 +846,7 @@ fn render_cmd(args: &RenderArgs, threads: usize) -> Result<i32> {
         .map_err(too_large)?;
     let mut run = match state {
         Some(p) => {
-            let pile = PileState::load(p)?;
+            let pile = PileState::load_as(p, "--state")?;
             let name = preset.map(str::to_string).unwrap_or_else(|| pile.scene.clone());
             let scene = load_scene(scene_file, if scene_file.is_some() { None } else { Some(&name) }, sets)?;
             SpreadRun::from_state(scene, pile, threads)?
@@ -1404,7 +1404,7 @@ fn export_vtk_cmd(state: &Path, scene_file: Option<&Path>, preset: Option<&str>,
             })?
             .0
     } else {
-        let pile = PileState::load(state)?;
+        let pile = PileState::load_as(state, "--state")?;
         let name = preset.map(str::to_string).unwrap_or_else(|| pile.scene.clone());
         let scene = load_scene(scene_file, if scene_file.is_some() { None } else { Some(&name) }, &[])?;
         SpreadRun::from_state(scene, pile, 1)?
@@ -1447,7 +1447,7 @@ fn figure_cmd(
     let threads = (cores / workers).max(1);
     let (scene, pile) = match state {
         Some(p) => {
-            let pile = PileState::load(p)?;
+            let pile = PileState::load_as(p, "--state")?;
             let name = preset.map(str::to_string).unwrap_or_else(|| pile.scene.clone());
             let scene = load_scene(scene_file, if scene_file.is_some() { None } else { Some(&name) }, sets)?;
             (scene, pile)

@@ -126,7 +126,7 @@ pub fn opener(threads: usize) -> Opener {
                 Scene::from_toml_named(&text, &path.display().to_string()).and_then(|s| SpreadRun::generate(s, threads))
             }
             SceneSource::State(path) => {
-                let pile = PileState::load(path).map_err(|e| e.to_string())?;
+                let pile = PileState::load_as(path, "--state").map_err(|e| e.to_string())?;
                 let scene = presets::preset(&pile.scene).unwrap_or_else(|_| presets::default_scene());
                 SpreadRun::from_state(scene, pile, threads)
             }

@@ -283,17 +283,22 @@ impl PileState {
 
     /// Reads a state file, refusing anything that is not one.
     pub fn load(path: &std::path::Path) -> Result<PileState, SimError> {
-        let text = std::fs::read_to_string(path)
-            .map_err(|e| SimError::invalid("--from-state", format!("{}: {e}", path.display())))?;
+        Self::load_as(path, "--from-state")
+    }
+
+    /// [`PileState::load`] for a command whose flag for the file is `field` (`--state`).
+    pub fn load_as(path: &std::path::Path, field: &str) -> Result<PileState, SimError> {
+        let text =
+            std::fs::read_to_string(path).map_err(|e| SimError::invalid(field, format!("{}: {e}", path.display())))?;
         let s: PileState = serde_json::from_str(&text).map_err(|e| {
             SimError::invalid(
-                "--from-state",
+                field,
                 format!("{} is not a spreadscope pile state: {e}", path.display()),
             )
         })?;
         if s.format != FORMAT {
             return Err(SimError::invalid(
-                "--from-state",
+                field,
                 format!("format `{}` is not {FORMAT}", s.format),
             ));
         }
