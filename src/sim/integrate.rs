@@ -1,5 +1,5 @@
 //! The free spheres' velocity-Verlet arithmetic, in one place. Every pass that kicks,
-//! drifts or predicts a free sphere — the fused first kick and drift ([`super::advance`]),
+//! drifts or predicts a free sphere — the fused first kick and drift (`step.rs`: `advance`),
 //! the force pass's drift and second kick (`forces.rs`: `drift_part`, `kick_part`, which
 //! also predicts the next drift to decide on rebuilds) and the predicted velocity the
 //! contact law reads (`ElementView::pred`) — calls these functions, so the bits they
