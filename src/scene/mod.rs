@@ -777,6 +777,12 @@ impl Scene {
         self.roller.pattern.omega_y(self.roller.omega_rad_s)
     }
 
+    /// The roller's translation velocity (m/s, along +x): the one place the scene's mm/s
+    /// becomes the engine's SI.
+    pub fn roller_velocity_m_s(&self) -> glam::DVec3 {
+        glam::DVec3::new(self.roller.speed_mm_s * 1e-3, 0.0, 0.0)
+    }
+
     /// Simulated species materials (SI): E and W scaled by the stiffness rule, E capped.
     pub fn simulated_species(&self) -> [Material; 2] {
         let p = &self.physics;

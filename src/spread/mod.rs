@@ -378,9 +378,10 @@ impl SpreadRun {
         self.scene.roller.omega_rad_s = omega_rad_s;
         self.scene.roller.pattern = pattern;
         if self.stage == Stage::Spreading {
+            let (v, w) = (self.scene.roller_velocity_m_s(), self.scene.roller_omega_y());
             if let Some(WallShape::Roller(r)) = self.sim.wall_shape_mut(ROLLER) {
-                r.velocity_m_s = DVec3::new(speed_mm_s * 1e-3, 0.0, 0.0);
-                r.omega_y_rad_s = pattern.omega_y(omega_rad_s);
+                r.velocity_m_s = v;
+                r.omega_y_rad_s = w;
             }
         }
         Ok(())
@@ -396,7 +397,7 @@ impl SpreadRun {
     }
 
     fn start_spreading(&mut self) {
-        let v = self.scene.roller.speed_mm_s * 1e-3;
+        let v = self.scene.roller_velocity_m_s();
         let w = self.scene.roller_omega_y();
         // Move the roller up to the settled pile: its surface just clear of the powder top
         // (or of the pile's rear edge), so it does not travel far over empty substrate.
@@ -411,7 +412,7 @@ impl SpreadRun {
         let x0 = (rear - self.scene.roller_front_m(top) - 20e-6).max(self.layout.roller_x0_m);
         if let Some(WallShape::Roller(r)) = self.sim.wall_shape_mut(ROLLER) {
             r.centre_x_m = x0;
-            r.velocity_m_s = DVec3::new(v, 0.0, 0.0);
+            r.velocity_m_s = v;
             r.omega_y_rad_s = w;
         }
         self.stage = Stage::Spreading;
