@@ -76,5 +76,12 @@ mod tests {
         let want = -5.0 / 6.0 * PI * w * r;
         assert!((f - want).abs() / want.abs() < 1e-4, "{f} {want}");
         assert!(jkr_contact_radius(dc * 1.001, r, e, w).is_none());
+        // At δ_c itself the contact still holds (it breaks below): the radius there is
+        // a_c = (πWR*²/(8E*))^{1/3}, where dδ/da = 0 (the end of the pull-off branch;
+        // Newton converges only linearly onto that double root, hence 1e-6). (A `<=` in place of the
+        // `<` of the test survived the physics suite, which never lands on δ_c exactly.)
+        let a_c = jkr_contact_radius(dc, r, e, w).expect("held at δ_c");
+        let want_a = (PI * w * r * r / (8.0 * e)).cbrt();
+        assert!((a_c - want_a).abs() < 1e-6 * want_a, "{a_c} {want_a}");
     }
 }
