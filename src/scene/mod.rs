@@ -488,8 +488,21 @@ impl Scene {
         Ok(scene)
     }
 
-    /// Checks every value, naming the field and the allowed range.
+    /// Checks every value, naming the field and the allowed range (section by section, in
+    /// this order; the first value refused is reported).
     pub fn validate(&self) -> Result<(), SimError> {
+        self.validate_materials()?;
+        self.validate_physics()?;
+        self.validate_powder()?;
+        self.validate_domain()?;
+        self.validate_roller()?;
+        self.validate_substrate_region_output()?;
+        self.layout()?;
+        Ok(())
+    }
+
+    /// `material_set` and `[materials]`.
+    fn validate_materials(&self) -> Result<(), SimError> {
         if self.material_set != "default" && self.material_set != "paper-as-printed" {
             material_set(&self.material_set)?;
         }
@@ -516,6 +529,11 @@ impl Scene {
             0.499,
             "",
         )?;
+        Ok(())
+    }
+
+    /// `[physics]`.
+    fn validate_physics(&self) -> Result<(), SimError> {
         let p = &self.physics;
         check_range("physics.stiffness_scale", p.stiffness_scale, 1.0, 1e6, "")?;
         check_range("physics.modulus_cap_gpa", p.modulus_cap_gpa, 0.0, 1e4, "GPa")?;
@@ -539,6 +557,11 @@ impl Scene {
                 ),
             ));
         }
+        Ok(())
+    }
+
+    /// `[powder]`.
+    fn validate_powder(&self) -> Result<(), SimError> {
         let w = &self.powder;
         if w.pa12_distribution != "uniform" {
             return Err(SimError::invalid(
@@ -611,6 +634,12 @@ impl Scene {
             "J",
         )?;
         check_positive("powder.settle_max_time_ms", w.settle_max_time_ms, "ms")?;
+        Ok(())
+    }
+
+    /// `[domain]`: its width against the longest fibre and the largest sphere's range.
+    fn validate_domain(&self) -> Result<(), SimError> {
+        let (w, p) = (&self.powder, &self.physics);
         let d = &self.domain;
         check_positive("domain.length_mm", d.length_mm, "mm")?;
         check_positive("domain.width_mm", d.width_mm, "mm")?;
@@ -632,6 +661,11 @@ impl Scene {
                 ),
             ));
         }
+        Ok(())
+    }
+
+    /// `[roller]`: speeds, the pattern against |ω|, the gap against the smallest body.
+    fn validate_roller(&self) -> Result<(), SimError> {
         let r = &self.roller;
         let pattern = r.pattern;
         check_range("roller.speed_mm_s", r.speed_mm_s, 0.0, 1e5, "mm/s")?;
@@ -664,6 +698,11 @@ impl Scene {
         }
         check_range("roller.gap_um", r.gap_um, 0.0, 1e5, "µm")?;
         check_range("roller.friction_factor", r.friction_factor, 0.0, 100.0, "")?;
+        Ok(())
+    }
+
+    /// `[substrate]`, `[active_region]`, `[output]`.
+    fn validate_substrate_region_output(&self) -> Result<(), SimError> {
         let s = &self.substrate;
         check_range("substrate.friction_factor", s.friction_factor, 0.0, 100.0, "")?;
         check_range(
@@ -693,7 +732,6 @@ impl Scene {
                 ),
             ));
         }
-        self.layout()?;
         Ok(())
     }
 
