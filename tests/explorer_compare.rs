@@ -102,6 +102,21 @@ fn compare_window_draws_two_views_and_a_pattern_change_reaches_one_side() {
         let (c, _) = window::changed_pixels(&marks_on.image, &marks_off.image, *r);
         assert!(c > 50, "the teaching marks changed only {c} pixels of view {r:?}");
     }
+    // Back to one view, then the fork button's path: the top side copied, going on below
+    // with counter-rotation.
+    assert!(driver.act(UiAction::EndCompare));
+    driver
+        .wait_for(secs(30), |r| r.others.is_empty())
+        .expect("compare ends");
+    assert!(driver.act(UiAction::Fork(Pattern::Counter)));
+    let forked = driver
+        .wait_for(secs(60), |r| {
+            r.others
+                .first()
+                .is_some_and(|o| o.stats.roller_omega_y_rad_s < 0.0 && o.stats.steps > r.stats.steps)
+        })
+        .unwrap_or_else(|last| panic!("no counter-rotating fork ran below: {last}"));
+    assert!(forked.stats.roller_omega_y_rad_s > 0.0, "the parent's pattern changed");
     driver.quit();
     window
         .join()

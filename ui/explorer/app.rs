@@ -277,10 +277,8 @@ impl App {
         }
         let first = &self.sides[0];
         let forked = first.sim.fork().and_then(|mut sim| {
-            if pattern == Pattern::None {
-                sim.apply(&SimCommand::SetOmegaRadS(0.0))?;
-            }
-            sim.apply(&SimCommand::SetPattern(pattern))?;
+            super::set_pattern(sim.as_mut(), pattern)?;
+            // From a non-rotating parent, the |ω| its controls kept.
             if pattern != Pattern::None && first.controls.omega_abs_rad_s > 0.0 {
                 sim.apply(&SimCommand::SetOmegaRadS(first.controls.omega_abs_rad_s))?;
             }
