@@ -432,3 +432,53 @@ fn a_fork_is_the_running_simulation_at_the_fork_step_bit_for_bit() {
     let child = SimThread::spawn_sim(one, default_scene(), opener, 0).expect("the fork runs");
     wait_snapshot(&child, |p| p.snapshot.stats.steps > paused.snapshot.stats.steps + 100).expect("the fork advances");
 }
+
+/// First impression (the explorer's opening view): on the shipped `default` pile the
+/// explorer opens on the pass view, which holds the roller's lowest line (where the
+/// teaching marks are) and the pile the roller is about to meet, at the 3D view's aspect of
+/// a 960 × 540 window; the gap view shows no powder at all then. The packing density is not
+/// reported at opening (the bed behind the roller is empty), and the snapshot says from
+/// where it will be.
+#[test]
+fn the_explorer_opens_on_a_view_of_the_gap_and_the_pile() {
+    let opener = window_opener();
+    let sim = opener(&default_scene()).expect("default opens");
+    let snap = sim.snapshot();
+    let frame = &snap.frame;
+    let view = ExplorerOptions::default().view;
+    assert_eq!(view, spreadscope::render::ViewPreset::Pass);
+    let aspect = 698.0 / 330.0;
+    let x_range = |preset| {
+        let o = spreadscope::render::orbit_for(&preset, frame, aspect);
+        let spreadscope::render::Projection::Orthographic { height_m } = o.projection else {
+            panic!("side views are orthographic");
+        };
+        let w = height_m * aspect;
+        (o.target_m.x - 0.5 * w, o.target_m.x + 0.5 * w)
+    };
+    let lowest = f64::from(frame.roller.expect("a roller").centre_x_m);
+    let xs: Vec<f64> = (0..frame.elements.len())
+        .map(|i| f64::from(frame.elements.position_m[i][0]))
+        .collect();
+    let in_view = |(a, b): (f64, f64)| xs.iter().filter(|&&x| (a..=b).contains(&x)).count();
+    let pass = x_range(view);
+    assert!(
+        pass.0 < lowest && lowest < pass.1,
+        "lowest line {lowest} outside {pass:?}"
+    );
+    assert!(
+        in_view(pass) >= 100,
+        "{} of {} elements in the pass view {pass:?}",
+        in_view(pass),
+        xs.len()
+    );
+    assert_eq!(in_view(x_range(spreadscope::render::ViewPreset::Gap)), 0);
+    let s = &snap.stats;
+    assert!(s.packing_density.is_nan(), "{}", s.packing_density);
+    assert!(
+        s.packing_from_x_m > s.roller_x_m,
+        "{} vs {}",
+        s.packing_from_x_m,
+        s.roller_x_m
+    );
+}

@@ -670,7 +670,7 @@ fn golden_images_match() {
         particle_fade: 0.6,
         ..view(ViewPreset::Gap, ColorMode::Species)
     };
-    let cases: [(&str, &RenderFrame, ViewOptions); 9] = [
+    let cases: [(&str, &RenderFrame, ViewOptions); 10] = [
         ("pile_species_iso", &pile, view(ViewPreset::Iso, ColorMode::Species)),
         ("pile_speed_iso", &pile, view(ViewPreset::Iso, ColorMode::Speed)),
         ("pile_ux_side", &pile, view(ViewPreset::Side, ColorMode::Ux)),
@@ -684,6 +684,7 @@ fn golden_images_match() {
         ("gap_species", &gap, view(ViewPreset::Gap, ColorMode::Species)),
         ("gap_forces", &gap, forces),
         ("gap_speed_side", &gap, view(ViewPreset::Side, ColorMode::Speed)),
+        ("gap_species_pass", &gap, view(ViewPreset::Pass, ColorMode::Species)),
     ];
     let failures: Vec<String> = cases
         .iter()

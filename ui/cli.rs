@@ -48,7 +48,7 @@ struct ExploreArgs {
     #[arg(long, value_name = "PNG")]
     screenshot: Option<PathBuf>,
     /// Starting camera.
-    #[arg(long, value_enum, default_value_t = ViewArg::Gap)]
+    #[arg(long, value_enum, default_value_t = ViewArg::Pass)]
     view: ViewArg,
     /// Window size WxH in logical pixels.
     #[arg(long, default_value = "960x540")]
@@ -363,6 +363,8 @@ enum ViewArg {
     Top,
     /// Close on the gap under the roller.
     Gap,
+    /// Along y, following the roller: its gap and the powder in front of it.
+    Pass,
     /// Oblique.
     Iso,
 }
@@ -373,6 +375,7 @@ impl ViewArg {
             ViewArg::Side => "side",
             ViewArg::Top => "top",
             ViewArg::Gap => "gap",
+            ViewArg::Pass => "pass",
             ViewArg::Iso => "iso",
         }
     }

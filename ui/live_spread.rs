@@ -66,12 +66,13 @@ impl LiveSim for LiveSpread {
             roller_x_m: r.centre_x_m,
             roller_v_m_s: r.velocity_m_s.x,
             roller_omega_y_rad_s: r.omega_y_rad_s,
-            // Not yet reported (the bed is too short): drawn as 0 in the live plot.
-            packing_density: if row.packing_density.is_finite() {
-                row.packing_density
+            // NaN until the bed is long enough to mean something (not drawn).
+            packing_density: if self.run.timeseries.is_empty() {
+                f64::NAN
             } else {
-                0.0
+                row.packing_density
             },
+            packing_from_x_m: self.run.packing_reported_from_x_m(),
             coordination: row.coordination,
             mass_flow_mg_s: row.mass_flow_kg_s * 1e6,
             kinetic_energy_j: row.kinetic_energy_j,

@@ -343,6 +343,14 @@ impl SpreadRun {
         self.sim.prepare()
     }
 
+    /// The roller x from which a time series row reports the packing density: the bed
+    /// behind the roller (less the margins at both ends) is [`MIN_BED_DIAMETERS`] large
+    /// diameters long. Before, `packing_density` is NaN (written empty).
+    pub fn packing_reported_from_x_m(&self) -> f64 {
+        let l = &self.layout;
+        l.bed_x0_m + 2.0 * l.bed_margin_m + MIN_BED_DIAMETERS * self.scene.powder.pa12_diameter_max_um * 1e-6
+    }
+
     /// Roller state (lowest-line x, velocity, ω_y).
     pub fn roller(&self) -> Roller {
         match self.sim.wall_shape(ROLLER) {
@@ -694,9 +702,7 @@ impl SpreadRun {
             roller_x_m: xr,
             // Only over a bed at least two large diameters long: over a sliver the ratio
             // means nothing (the first sample of `quick` read 1.08). NaN: written empty.
-            packing_density: if x_end - (l.bed_x0_m + l.bed_margin_m)
-                >= MIN_BED_DIAMETERS * self.scene.powder.pa12_diameter_max_um * 1e-6
-            {
+            packing_density: if xr >= self.packing_reported_from_x_m() {
                 rho
             } else {
                 f64::NAN

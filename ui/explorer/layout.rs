@@ -12,7 +12,7 @@ use super::viewport::Viewport;
 /// Width of the controls panel, points.
 pub const CONTROLS_W: f32 = 262.0;
 /// Height of each live plot, points.
-pub const PLOT_H: f32 = 74.0;
+pub const PLOT_H: f32 = 62.0;
 
 /// What the UI shows and edits of one simulation.
 pub struct SidePart<'a> {

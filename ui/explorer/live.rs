@@ -68,8 +68,11 @@ pub struct SimStats {
     pub roller_v_m_s: f64,
     /// Angular velocity of the roller about +y, rad/s (> 0 forward-rotating, SPEC §1).
     pub roller_omega_y_rad_s: f64,
-    /// Packing density of the bed laid so far (Eq. 8, a fraction).
+    /// Packing density of the bed laid so far (Eq. 8, a fraction); NaN while the bed is
+    /// too short to measure (the roller behind `packing_from_x_m`).
     pub packing_density: f64,
+    /// The roller x from which the packing density is measured, metres.
+    pub packing_from_x_m: f64,
     /// Mean coordination number in the region of interest.
     pub coordination: f64,
     /// Mass flow under the roller, mg/s.

@@ -105,7 +105,7 @@ impl Default for ExplorerOptions {
             presets: vec!["default".to_owned(), "quick".to_owned(), "paper".to_owned()],
             exit_after_s: None,
             screenshot: None,
-            view: spreadscope::render::ViewPreset::Gap,
+            view: spreadscope::render::ViewPreset::Pass,
             window_size: DEFAULT_WINDOW_SIZE,
             sim_threads: default_sim_threads(),
             sim_nice: DEFAULT_SIM_NICE,

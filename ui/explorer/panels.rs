@@ -18,6 +18,10 @@ pub struct History {
     generation: Option<u64>,
     time_ms: Vec<f64>,
     series: [Vec<f64>; 4],
+    /// The newest snapshot's roller x and the x from which it measures the packing
+    /// density, metres (the packing density's title says how far the roller has to go).
+    roller_x_m: f64,
+    packing_from_x_m: f64,
 }
 
 /// Title, unit and colour of each plotted series.
@@ -47,6 +51,7 @@ impl History {
             self.thin();
         }
         self.time_ms.push(t_ms);
+        (self.roller_x_m, self.packing_from_x_m) = (s.roller_x_m, s.packing_from_x_m);
         let values = [s.packing_density, s.coordination, s.mass_flow_mg_s, s.kinetic_energy_j];
         for (series, v) in self.series.iter_mut().zip(values) {
             series.push(v);
@@ -66,16 +71,33 @@ impl History {
         self.series.iter_mut().for_each(keep);
     }
 
-    /// The newest value of series `k`.
+    /// The newest value of series `k` (NaN: not measured yet).
     fn last(&self, k: usize) -> Option<f64> {
         self.series[k].last().copied()
     }
 
-    /// Series `k` as plot points (time in ms, value).
+    /// The newest value of series `k` as its title shows it: "–" before the first point; a
+    /// packing density not measured yet says from where it will be.
+    fn shown(&self, k: usize, unit: &str) -> String {
+        match self.last(k) {
+            None => "–".to_owned(),
+            Some(v) if v.is_finite() => format_number(v, unit),
+            Some(_) if k == 0 && self.packing_from_x_m.is_finite() => format!(
+                "from roller x = {:.2} mm (now {:.2})",
+                self.packing_from_x_m * 1e3,
+                self.roller_x_m * 1e3
+            ),
+            Some(_) => "–".to_owned(),
+        }
+    }
+
+    /// Series `k` as plot points (time in ms, value); values not measured (NaN) are left
+    /// out.
     fn points(&self, k: usize) -> Vec<[f64; 2]> {
         self.time_ms
             .iter()
             .zip(&self.series[k])
+            .filter(|(_, v)| v.is_finite())
             .map(|(t, v)| [*t, *v])
             .collect()
     }
@@ -87,21 +109,26 @@ pub const SIDE_COLORS: [egui::Color32; 2] = [
     egui::Color32::from_rgb(215, 95, 20),
 ];
 
-/// The four plots in a row, each `height` points tall, time in ms along x: one line per
-/// run (one run: each series in its own colour; two: one colour per run, a legend, and both
-/// newest values in the title).
+/// The four plots in two rows of two, each `height` points tall, time in ms along x: one
+/// line per run (one run: each series in its own colour; two: one colour per run, a legend,
+/// and both newest values in the title). Two rows rather than one leave the 3D view a wider
+/// aspect (less of it is roller above the gap) and each plot twice the width.
 pub fn plots_ui(ui: &mut egui::Ui, height: f32, runs: &[(&History, String)]) {
+    for row in [0..2, 2..4] {
+        plots_row(ui, height, runs, row);
+    }
+}
+
+fn plots_row(ui: &mut egui::Ui, height: f32, runs: &[(&History, String)], ks: std::ops::Range<usize>) {
     let gap = ui.spacing().item_spacing.x;
-    let width = ((ui.available_width() - 3.0 * gap) / 4.0).max(60.0);
+    let width = ((ui.available_width() - gap) / 2.0).max(60.0);
     let compare = runs.len() > 1;
     ui.horizontal(|ui| {
-        for (k, (title, unit, color)) in SERIES.iter().enumerate() {
+        for k in ks {
+            let (title, unit, color) = &SERIES[k];
             ui.vertical(|ui| {
                 ui.set_width(width);
-                let values: Vec<String> = runs
-                    .iter()
-                    .map(|(h, _)| h.last(k).map_or("–".to_owned(), |v| format_number(v, unit)))
-                    .collect();
+                let values: Vec<String> = runs.iter().map(|(h, _)| h.shown(k, unit)).collect();
                 ui.label(egui::RichText::new(format!("{title}: {}", values.join(" / "))).small());
                 let mut plot = Plot::new(("plot", k))
                     .width(width)

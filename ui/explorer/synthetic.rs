@@ -307,7 +307,7 @@ impl SyntheticSim {
                 .sum();
             solid / ((bed.1 - bed.0) * WIDTH_M * LAYER_M)
         } else {
-            0.0
+            f64::NAN
         };
         let roi: Vec<usize> = (0..self.pos.len())
             .filter(|&i| (self.pos[i][0] - rx).abs() < 0.5e-3)
@@ -339,6 +339,7 @@ impl SyntheticSim {
             },
             roller_omega_y_rad_s: self.omega_y(),
             packing_density: packing,
+            packing_from_x_m: 1.0e-3,
             coordination,
             mass_flow_mg_s: self.flow.2 * 1e6,
             kinetic_energy_j: kinetic,

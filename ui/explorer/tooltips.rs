@@ -74,6 +74,9 @@ pub fn view(p: ViewPreset) -> &'static str {
         ViewPreset::Side => "Look along the roller's axis at the whole domain (the paper's Fig. 2b).",
         ViewPreset::Top => "Look down on the bed: the laid layer and its gaps (the paper's Fig. 4).",
         ViewPreset::Gap => "Close-up of the gap under the roller, following it: where the layer is formed (Fig. 6).",
+        ViewPreset::Pass => {
+            "Side view following the roller: its gap and the powder in front of it (the pile it is about to meet, then the heap)."
+        }
         ViewPreset::Iso => "A perspective view from the front left, above.",
     }
 }

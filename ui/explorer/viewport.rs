@@ -62,7 +62,7 @@ impl Viewport {
             renderer: Renderer::new(device, queue, format),
             target: None,
             texture_id: None,
-            preset: Some(ViewPreset::Gap),
+            preset: Some(ViewPreset::Pass),
             orbit: None,
             rect: Rect::NOTHING,
             pixels_per_point: 1.0,
