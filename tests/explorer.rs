@@ -334,6 +334,17 @@ fn window_takes_roller_commands_keeps_drawing_and_its_3d_view_changes() {
     );
     // Frames kept coming while the simulation ran (a loose bound: CI machines vary).
     assert!(fps >= 5.0, "only {fps:.1} frames/s");
+    // The panels are a cached layer, redrawn on input, for a screenshot or 5× a second — not
+    // every frame (egui's repaint request for the frame's own RedrawRequested event once
+    // counted as input and redrew them every frame). At ≥ 15 frames/s that is at most every
+    // other frame, screenshots (one per 2 s) included; slower, 5× a second is most frames.
+    let panel_draws = later.panel_draws - took.panel_draws;
+    if fps >= 15.0 {
+        assert!(
+            panel_draws * 2 <= frames,
+            "the panels were redrawn {panel_draws} times in {frames} frames"
+        );
+    }
     assert!(later.stats.steps > took.stats.steps, "the simulation stopped");
 
     let [x, y, w, h] = shot_b.viewport_px;

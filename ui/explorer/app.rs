@@ -143,6 +143,8 @@ pub struct App {
     ui_s: [f64; 2],
     /// Frame count and time when the warm-up (shader compilation) was over.
     warm: Option<(u64, Instant)>,
+    /// Frame count and time when the last running pass finished (every side done).
+    all_done: Option<(u64, Instant)>,
     /// egui saw input since the panels were last drawn.
     ui_input: bool,
     /// When the cached panels were last drawn.
@@ -185,6 +187,7 @@ impl App {
             status: None,
             ui_s: [0.0; 2],
             warm: None,
+            all_done: None,
             ui_input: true,
             panels_drawn: None,
             max_fps: MAX_FPS,
@@ -347,6 +350,9 @@ impl App {
                 side.done_after_s = Some((now - started).as_secs_f64());
             }
         }
+        if self.all_done.is_none() && self.sides.iter().all(|s| s.done_after_s.is_some()) {
+            self.all_done = Some((self.frames, now));
+        }
         let mut actions = Vec::new();
         let fps = self.fps();
         let Some(win) = &mut self.win else {
@@ -437,12 +443,16 @@ impl App {
             (self.frames - f) as f64 / t.elapsed().as_secs_f64().max(1e-9)
         });
         eprint!(
-            "explorer: {} frames, {mean:.1} frames/s after the first {}s ({:.1} in the last second); per frame: egui pass {:.1} ms",
+            "explorer: {} frames, {mean:.1} frames/s after the first {}s ({:.1} in the last second)",
             self.frames,
             WARM_UP.as_secs(),
             self.fps(),
-            ms(ui)
         );
+        if let (Some((f0, t0)), Some((f1, t1))) = (self.warm, self.all_done) {
+            let running = (f1.saturating_sub(f0)) as f64 / (t1 - t0).as_secs_f64().max(1e-9);
+            eprint!(" ({running:.1} frames/s until the last pass was done)");
+        }
+        eprint!("; per frame: egui pass {:.1} ms", ms(ui));
         if let Some(w) = &self.win {
             let st = w.stage_s;
             eprint!(
@@ -454,6 +464,7 @@ impl App {
                 ms(st[4]),
                 w.viewports[0].frames_drawn()
             );
+            eprint!(", {} frames re-presented unchanged", w.reused);
         }
         eprint!(", whole frame {:.1} ms", ms(total));
         for (k, side) in self.sides.iter().enumerate() {
@@ -468,11 +479,13 @@ impl App {
                 .done_after_s
                 .map_or(String::new(), |t| format!(", pass done after {t:.1} s"));
             eprint!(
-                "; simulation{which} {:.0} steps/s, {:.2e} simulated s per wall s, {} at {:.3} ms{done}",
+                "; simulation{which} {:.0} steps/s, {:.2e} simulated s per wall s, {} at {:.3} ms{done}, {} snapshots ({:.1} ms each)",
                 run.steps_per_s,
                 run.sim_s_per_wall_s,
                 stats.stage,
-                stats.time_s * 1e3
+                stats.time_s * 1e3,
+                run.snapshots,
+                1e3 * run.snapshot_s / run.snapshots.max(1) as f64
             );
         }
         eprintln!();
@@ -492,6 +505,8 @@ impl App {
             paused: p.run.paused,
             notice: p.run.notice.as_ref().map(|n| n.text.clone()),
             scene_draws: self.win.as_ref().map_or(0, |w| w.viewports[0].frames_drawn()),
+            panel_draws: self.win.as_ref().map_or(0, |w| w.layers.refreshes),
+            reused_frames: self.win.as_ref().map_or(0, |w| w.reused),
             others: self.sides[1..]
                 .iter()
                 .map(|s| SideReport {
@@ -567,7 +582,11 @@ impl ApplicationHandler for App {
         let Some(win) = &mut self.win else {
             return;
         };
-        if win.egui_state.on_window_event(&win.window, &event).repaint {
+        // egui asks for a repaint on every event it does not handle, RedrawRequested among
+        // them: that one is the frame itself, not input (counting it redrew the panels
+        // every frame).
+        let repaint = win.egui_state.on_window_event(&win.window, &event).repaint;
+        if repaint && !matches!(event, WindowEvent::RedrawRequested) {
             self.ui_input = true;
         }
         match event {

@@ -59,6 +59,10 @@ pub struct FrameReport {
     pub notice: Option<String>,
     /// Times the 3D scene itself was redrawn (it is skipped when nothing changed).
     pub scene_draws: u64,
+    /// Times the cached panel layer was redrawn (on input, a screenshot, or 5× a second).
+    pub panel_draws: u64,
+    /// Frames that presented the last composed picture again (nothing in it changed).
+    pub reused_frames: u64,
     /// The other sides of compare mode (the fields above are the top one's).
     pub others: Vec<SideReport>,
 }

@@ -73,6 +73,10 @@ pub struct RunStatus {
     pub steps_per_s: f64,
     /// Simulated seconds per wall second over the last second (0 while paused).
     pub sim_s_per_wall_s: f64,
+    /// Snapshots built since the thread started, and the wall time they took, seconds
+    /// (the 3D view is redrawn once per new snapshot).
+    pub snapshots: u64,
+    pub snapshot_s: f64,
     /// The scene being simulated.
     pub source: SceneSource,
     /// Incremented each time a scene is (re-)opened: 0 for the first.
@@ -399,6 +403,8 @@ impl Worker {
             self.last_snapshot = Arc::new(snapshot);
         }
         let cost = started.elapsed();
+        self.run.snapshots += 1;
+        self.run.snapshot_s += cost.as_secs_f64();
         self.update_rates();
         let published = Published {
             snapshot: Arc::clone(&self.last_snapshot),

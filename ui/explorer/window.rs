@@ -36,6 +36,12 @@ pub struct WindowState {
     frames: FramePair,
     /// The offscreen frame drawn last time, shown at the start of the next.
     ready: Option<usize>,
+    /// The offscreen frame composed last, and a hash of the overlay drawn into it: a frame
+    /// whose panels, 3D views and overlay are all unchanged presents it again instead of
+    /// composing the same picture (on a CPU adapter composing is most of a frame's cost).
+    composed: Option<(usize, Option<u64>)>,
+    /// Frames that re-presented the last composed picture.
+    pub reused: u64,
 }
 
 /// Two offscreen frames of the surface's size and format, drawn into in turn.
@@ -131,6 +137,8 @@ impl WindowState {
             stage_s: [0.0; 5],
             frames: FramePair::default(),
             ready: None,
+            composed: None,
+            reused: 0,
         })
     }
 
@@ -193,8 +201,9 @@ impl WindowState {
         let mut encoder = device.create_command_encoder(&wgpu::CommandEncoderDescriptor {
             label: Some("explorer frame"),
         });
+        let mut drawn_3d = false;
         for (viewport, view) in self.viewports.iter_mut().zip(views) {
-            viewport
+            drawn_3d |= viewport
                 .render((device, queue), &mut self.layers.panels, &mut encoder, *view, opts)
                 .map_err(ExplorerError::Gpu)?;
         }
@@ -213,6 +222,19 @@ impl WindowState {
             (primitives, Vec::new())
         };
         let redraw = !layered || refresh_panels || capture || self.layers.cache_stale(&config);
+        let overlay_hash = hash_primitives(&overlay);
+        if layered && !redraw && !drawn_3d {
+            if let Some((last, hash)) = self.composed {
+                if hash.is_some() && hash == overlay_hash && self.frames.texture(last, &config).is_some() {
+                    // The same picture as the last composed one: present that again.
+                    self.stage_s[2] += t.elapsed().as_secs_f64();
+                    self.ready = Some(last);
+                    self.reused += 1;
+                    self.layers.free_textures(&mut output.textures_delta);
+                    return Ok(Some(None));
+                }
+            }
+        }
         let (device, queue) = (&self.gpu.device, &self.gpu.queue);
         let mut extra = Vec::new();
         if redraw {
@@ -274,6 +296,7 @@ impl WindowState {
             self.stage_s[4] += t.elapsed().as_secs_f64();
         } else {
             let drawn = self.frames.advance();
+            self.composed = Some((drawn, overlay_hash));
             if self.frames.shown == 0 {
                 // The very first frame is shown at once.
                 self.show(drawn);
@@ -313,5 +336,62 @@ impl WindowState {
         self.gpu.queue.present(surface);
         self.frames.shown += 1;
         self.stage_s[4] += t.elapsed().as_secs_f64();
+    }
+}
+
+/// A hash of egui primitives (clip rects, vertices, indices, textures): equal hashes, the
+/// same overlay drawn. None where a paint callback may draw anything.
+fn hash_primitives(primitives: &[egui::ClippedPrimitive]) -> Option<u64> {
+    use std::hash::{Hash, Hasher};
+    let mut h = std::collections::hash_map::DefaultHasher::new();
+    for p in primitives {
+        let r = p.clip_rect;
+        [r.min.x, r.min.y, r.max.x, r.max.y].map(f32::to_bits).hash(&mut h);
+        match &p.primitive {
+            egui::epaint::Primitive::Mesh(m) => {
+                m.texture_id.hash(&mut h);
+                m.indices.hash(&mut h);
+                for v in &m.vertices {
+                    [v.pos.x, v.pos.y, v.uv.x, v.uv.y].map(f32::to_bits).hash(&mut h);
+                    v.color.to_array().hash(&mut h);
+                }
+            }
+            egui::epaint::Primitive::Callback(_) => return None,
+        }
+    }
+    Some(h.finish())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::hash_primitives;
+
+    fn mesh(color: egui::Color32) -> egui::ClippedPrimitive {
+        let mut m = egui::Mesh::default();
+        m.add_colored_rect(
+            egui::Rect::from_min_size(egui::pos2(1.0, 2.0), egui::vec2(3.0, 4.0)),
+            color,
+        );
+        egui::ClippedPrimitive {
+            clip_rect: egui::Rect::from_min_size(egui::pos2(0.0, 0.0), egui::vec2(10.0, 10.0)),
+            primitive: egui::epaint::Primitive::Mesh(m),
+        }
+    }
+
+    #[test]
+    fn the_overlay_hash_sees_every_change_of_what_is_drawn() {
+        let a = [mesh(egui::Color32::RED)];
+        assert_eq!(hash_primitives(&a), hash_primitives(&[mesh(egui::Color32::RED)]));
+        assert!(hash_primitives(&a).is_some());
+        assert_ne!(hash_primitives(&a), hash_primitives(&[mesh(egui::Color32::BLUE)]));
+        let mut moved = mesh(egui::Color32::RED);
+        if let egui::epaint::Primitive::Mesh(m) = &mut moved.primitive {
+            m.vertices[0].pos.x += 0.5;
+        }
+        assert_ne!(hash_primitives(&a), hash_primitives(&[moved]));
+        let mut clipped = mesh(egui::Color32::RED);
+        clipped.clip_rect.max.x = 9.0;
+        assert_ne!(hash_primitives(&a), hash_primitives(&[clipped]));
+        assert_ne!(hash_primitives(&a), hash_primitives(&[]));
     }
 }
