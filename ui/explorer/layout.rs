@@ -36,6 +36,9 @@ pub struct UiParts<'a> {
     pub status: Option<&'a str>,
 }
 
+/// Height kept free for a view's caption (two lines) in compare mode, points.
+const CAPTION_ROOM: f32 = 52.0;
+
 /// Gap between the stacked views of compare mode, points.
 pub const VIEW_GAP: f32 = 2.0;
 
@@ -125,8 +128,10 @@ pub fn layout_ui(ui: &mut egui::Ui, parts: UiParts<'_>, out: &mut Vec<UiAction>)
             lines.push((s.to_owned(), Color32::from_rgb(20, 90, 40)));
         }
         let painter = ui.painter();
+        // Below the top view's caption in compare mode.
+        let first = if n > 1 { CAPTION_ROOM } else { 6.0 };
         for (k, (text, color)) in lines.into_iter().enumerate() {
-            let at = all.left_top() + egui::vec2(8.0, 6.0 + 15.0 * k as f32);
+            let at = all.left_top() + egui::vec2(8.0, first + 15.0 * k as f32);
             painter.text(
                 at,
                 egui::Align2::LEFT_TOP,
@@ -148,8 +153,8 @@ fn side_label(k: usize, n: usize, controls: &Controls) -> String {
     }
 }
 
-/// The roller's motion of one view in words, at its bottom-left corner (compare mode; the
-/// legends take the top-right, the messages the top-left).
+/// The roller's motion of one view in words, at its top-left corner (compare mode; the
+/// legends take the top-right, the messages go below the top view's caption).
 fn caption(painter: &egui::Painter, rect: egui::Rect, side: &SidePart<'_>) {
     let c = &side.controls;
     let radius = side
@@ -167,7 +172,9 @@ fn caption(painter: &egui::Painter, rect: egui::Rect, side: &SidePart<'_>) {
     );
     let pad = 5.0;
     let size = galley.size() + egui::vec2(2.0 * pad, 2.0 * pad);
-    let min = egui::pos2(rect.left() + 6.0, rect.bottom() - size.y - 6.0);
+    // Top left: the pass and gap views keep the powder and the gap at the bottom, the
+    // legends take the top right.
+    let min = egui::pos2(rect.left() + 6.0, rect.top() + 6.0);
     let panel = egui::Rect::from_min_size(min, size);
     painter.rect_filled(panel, 2.0, Color32::from_rgba_unmultiplied(255, 255, 255, 220));
     painter.galley(min + egui::vec2(pad, pad), galley, Color32::BLACK);

@@ -76,19 +76,27 @@ impl History {
         self.series[k].last().copied()
     }
 
-    /// The newest value of series `k` as its title shows it: "–" before the first point; a
-    /// packing density not measured yet says from where it will be.
+    /// The newest value of series `k` as its title shows it ("–" before the first point
+    /// and while not measured).
     fn shown(&self, k: usize, unit: &str) -> String {
         match self.last(k) {
             None => "–".to_owned(),
             Some(v) if v.is_finite() => format_number(v, unit),
-            Some(_) if k == 0 && self.packing_from_x_m.is_finite() => format!(
-                "from roller x = {:.2} mm (now {:.2})",
-                self.packing_from_x_m * 1e3,
-                self.roller_x_m * 1e3
-            ),
             Some(_) => "–".to_owned(),
         }
+    }
+
+    /// Why series `k` has no value yet, if it is the packing density before the bed is
+    /// long enough: from where it is measured and where the roller is.
+    fn pending(&self, k: usize) -> Option<String> {
+        let waiting = k == 0 && self.last(k).is_some_and(f64::is_nan) && self.packing_from_x_m.is_finite();
+        waiting.then(|| {
+            format!(
+                "measured once the roller passes x = {:.2} mm; now at {:.2}",
+                self.packing_from_x_m * 1e3,
+                self.roller_x_m * 1e3
+            )
+        })
     }
 
     /// Series `k` as plot points (time in ms, value); values not measured (NaN) are left
@@ -129,7 +137,9 @@ fn plots_row(ui: &mut egui::Ui, height: f32, runs: &[(&History, String)], ks: st
             ui.vertical(|ui| {
                 ui.set_width(width);
                 let values: Vec<String> = runs.iter().map(|(h, _)| h.shown(k, unit)).collect();
-                ui.label(egui::RichText::new(format!("{title}: {}", values.join(" / "))).small());
+                let pending = runs.iter().find_map(|(h, _)| h.pending(k));
+                let why = pending.map_or(String::new(), |p| format!(" ({p})"));
+                ui.label(egui::RichText::new(format!("{title}: {}{why}", values.join(" / "))).small());
                 let mut plot = Plot::new(("plot", k))
                     .width(width)
                     .height(height)
