@@ -91,11 +91,29 @@ fn setting(label: &str, sets: &[String], pile: bool, pair: bool) -> Setting {
 
 /// The knobs, one at a time from the pile case's baseline (quick's settings).
 pub fn knobs(quick: bool) -> Vec<Knob> {
-    let b = pile_case();
-    let p = &b.physics;
-    let set = |k: &str, v: &str| vec![format!("{k}={v}")];
     let mut out = Vec::new();
+    dt_knob(quick, &mut out);
+    stiffness_knobs(quick, &mut out);
+    cap_knob(quick, &mut out);
+    if !quick {
+        // Fibre element spacing, domain length and width: not in --quick (each costs
+        // 1.5-4× a baseline pile per seed).
+        geometry_knobs(&mut out);
+    }
+    skin_knob(quick, &mut out);
+    active_knob(quick, &mut out);
+    model_knobs(quick, &mut out);
+    out
+}
 
+/// One `--set KEY=VALUE`.
+fn setter(k: &str, v: &str) -> Vec<String> {
+    vec![format!("{k}={v}")]
+}
+
+/// The time step, as a fraction of the Rayleigh step.
+fn dt_knob(quick: bool, out: &mut Vec<Knob>) {
+    let set = setter;
     // Time step.
     let dts: &[(f64, bool)] = if quick {
         &[
@@ -131,7 +149,11 @@ pub fn knobs(quick: bool) -> Vec<Knob> {
             fmt(finest_pile)
         ),
     });
+}
 
+/// The stiffness scale under each rule for W.
+fn stiffness_knobs(quick: bool, out: &mut Vec<Knob>) {
+    let set = setter;
     // Stiffness under each W rule.
     for rule in ["E", "E^2/5"] {
         let scales: &[(f64, bool)] = if quick && rule == "E" {
@@ -174,7 +196,11 @@ pub fn knobs(quick: bool) -> Vec<Knob> {
             ),
         });
     }
+}
 
+/// The per-species modulus cap.
+fn cap_knob(quick: bool, out: &mut Vec<Knob>) {
+    let set = setter;
     // Modulus cap.
     let caps: &[(&str, f64, bool)] = if quick {
         &[
@@ -203,55 +229,58 @@ pub fn knobs(quick: bool) -> Vec<Knob> {
         pair_ref: Some("230 (none)".into()),
         reference_note: format!("pile: cap {cap_ref} GPa, the stiffest affordable (uncapped, the CF step is 10× smaller than at 2.3 GPa: out of reach, trend shown); two-body: no cap"),
     });
+}
 
-    // Fibre element spacing, domain length and width: not in --quick (each costs 1.5-4× a
-    // baseline pile per seed).
+/// Fibre element spacing, domain length and width (not in --quick).
+fn geometry_knobs(out: &mut Vec<Knob>) {
+    let set = setter;
     let spacings: &[(&str, f64, bool)] = &[("D_f/4", 2.5, true), ("D_f/2", 5.0, true), ("D_f", 10.0, true)];
-    let geometry = !quick;
-    if geometry {
-        out.push(Knob {
-            name: "fibre_spacing".into(),
-            what: "distance between a fibre's element centres".into(),
-            settings: spacings
-                .iter()
-                .map(|&(l, v, pile)| setting(l, &set("powder.fibre_spacing_um", &fmt(v)), pile, false))
-                .collect(),
-            pile_ref: spacings[0].0.into(),
-            pair_ref: None,
-            reference_note: format!("the finest spacing run ({})", spacings[0].0),
-        });
+    out.push(Knob {
+        name: "fibre_spacing".into(),
+        what: "distance between a fibre's element centres".into(),
+        settings: spacings
+            .iter()
+            .map(|&(l, v, pile)| setting(l, &set("powder.fibre_spacing_um", &fmt(v)), pile, false))
+            .collect(),
+        pile_ref: spacings[0].0.into(),
+        pair_ref: None,
+        reference_note: format!("the finest spacing run ({})", spacings[0].0),
+    });
 
-        // Domain length and width.
-        let lengths: &[f64] = &[0.25, 0.35, 0.5];
-        out.push(Knob {
-            name: "domain_length_mm".into(),
-            what: "bed length (mm), powder mass in proportion".into(),
-            settings: lengths
-                .iter()
-                .map(|&v| {
-                    let mut s = set("domain.length_mm", &fmt(v));
-                    s.push(format!("powder.pile_length_mm={}", fmt(0.6 * v)));
-                    setting(&fmt(v), &s, true, false)
-                })
-                .collect(),
-            pile_ref: fmt(*lengths.last().unwrap_or(&0.25)),
-            pair_ref: None,
-            reference_note: "the longest bed run (the paper's 100 mm is out of reach: trend)".into(),
-        });
-        let widths: &[f64] = &[0.21, 0.3, 0.42];
-        out.push(Knob {
-            name: "width_mm".into(),
-            what: "periodic width (mm)".into(),
-            settings: widths
-                .iter()
-                .map(|&v| setting(&fmt(v), &set("domain.width_mm", &fmt(v)), true, false))
-                .collect(),
-            pile_ref: fmt(*widths.last().unwrap_or(&0.21)),
-            pair_ref: None,
-            reference_note: "the widest run (the paper's 0.5 mm is out of reach: trend)".into(),
-        });
-    }
+    // Domain length and width.
+    let lengths: &[f64] = &[0.25, 0.35, 0.5];
+    out.push(Knob {
+        name: "domain_length_mm".into(),
+        what: "bed length (mm), powder mass in proportion".into(),
+        settings: lengths
+            .iter()
+            .map(|&v| {
+                let mut s = set("domain.length_mm", &fmt(v));
+                s.push(format!("powder.pile_length_mm={}", fmt(0.6 * v)));
+                setting(&fmt(v), &s, true, false)
+            })
+            .collect(),
+        pile_ref: fmt(*lengths.last().unwrap_or(&0.25)),
+        pair_ref: None,
+        reference_note: "the longest bed run (the paper's 100 mm is out of reach: trend)".into(),
+    });
+    let widths: &[f64] = &[0.21, 0.3, 0.42];
+    out.push(Knob {
+        name: "width_mm".into(),
+        what: "periodic width (mm)".into(),
+        settings: widths
+            .iter()
+            .map(|&v| setting(&fmt(v), &set("domain.width_mm", &fmt(v)), true, false))
+            .collect(),
+        pile_ref: fmt(*widths.last().unwrap_or(&0.21)),
+        pair_ref: None,
+        reference_note: "the widest run (the paper's 0.5 mm is out of reach: trend)".into(),
+    });
+}
 
+/// The Verlet skin.
+fn skin_knob(quick: bool, out: &mut Vec<Knob>) {
+    let set = setter;
     // Skin.
     let skins: &[f64] = if quick { &[2.0, 5.0] } else { &[1.0, 2.0, 5.0, 10.0] };
     out.push(Knob {
@@ -265,7 +294,11 @@ pub fn knobs(quick: bool) -> Vec<Knob> {
         pair_ref: None,
         reference_note: format!("the smallest skin run ({} µm; the skin changes no physics: differences are chaos, expected within the spread)", fmt(skins[0])),
     });
+}
 
+/// The active region's freeze distance, and no freezing.
+fn active_knob(quick: bool, out: &mut Vec<Knob>) {
+    let set = setter;
     // Active region.
     let mut active = vec![setting("off", &set("active_region.enabled", "false"), true, false)];
     let dists: &[f64] = if quick { &[0.3] } else { &[0.6, 0.3, 0.15] };
@@ -288,7 +321,11 @@ pub fn knobs(quick: bool) -> Vec<Knob> {
         pair_ref: None,
         reference_note: "no freezing (every body integrated)".into(),
     });
+}
 
+/// Cohesion, rolling resistance and the normal-force clip.
+fn model_knobs(quick: bool, out: &mut Vec<Knob>) {
+    let set = setter;
     // Cohesion, rolling, clip.
     let mut cohesion = vec![setting(
         "table W",
@@ -335,8 +372,6 @@ pub fn knobs(quick: bool) -> Vec<Knob> {
         pair_ref: Some("off".into()),
         reference_note: "unclipped (the restitution law as derived)".into(),
     });
-    debug_assert!(p.dt_fraction > 0.0);
-    out
 }
 
 /// A compact decimal for labels and `--set` values.
@@ -602,6 +637,23 @@ enum Outcome {
     Pair(Result<PairResult, String>),
 }
 
+/// The jobs of a report: each knob setting's two-body run, and every distinct pile scene
+/// once per seed (a scene that several knobs share, the baseline above all, runs once).
+struct Plan {
+    jobs: Vec<Job>,
+    /// Distinct pile scenes: (the scene as TOML, the first knob and setting that has it).
+    unique: Vec<(String, usize, usize)>,
+    /// Per knob and setting: its entry of `unique`, if it runs piles.
+    scene_of: Vec<Vec<Option<usize>>>,
+}
+
+/// What the jobs gave, per knob and setting.
+struct Gathered {
+    piles: Vec<Vec<Vec<PileResult>>>,
+    pairs: Vec<Vec<Option<PairResult>>>,
+    failures: Vec<Vec<Option<String>>>,
+}
+
 /// Runs the report, calling `progress(done, total, what)` after each job.
 pub fn run_report(opts: &AccuracyOptions, progress: &(dyn Fn(usize, usize, &str) + Sync)) -> Result<Report, SimError> {
     if opts.seeds < 3 {
@@ -618,8 +670,39 @@ pub fn run_report(opts: &AccuracyOptions, progress: &(dyn Fn(usize, usize, &str)
     }
     let start = Instant::now();
     let knobs = knobs(opts.quick);
+    let plan = plan_jobs(&knobs, opts.seeds)?;
+    let results = run_jobs(&plan.jobs, &knobs, opts.workers, progress);
+    let gathered = gather(&knobs, &plan, results);
+    let base = pile_case();
+    let mut rows = Vec::new();
+    for (ki, k) in knobs.iter().enumerate() {
+        knob_rows(k, ki, &gathered, &base, &mut rows);
+    }
+    Ok(Report {
+        rows,
+        options: opts.clone(),
+        wall_s: start.elapsed().as_secs_f64(),
+        baseline: format!(
+            "pile case: quick's settings (Δt = {} Δt_R, E/{} with W rule {}, CF cap {} GPa, fibre spacing {} µm, skin {} µm, active region {} mm, cohesion table W, rolling on, clip off) on a {} mm × {} mm bed",
+            base.physics.dt_fraction,
+            base.physics.stiffness_scale,
+            base.physics.work_rule,
+            base.physics.modulus_cap_gpa,
+            base.powder.fibre_spacing_um,
+            base.physics.skin_um,
+            base.active_region.freeze_distance_mm,
+            base.domain.length_mm,
+            base.domain.width_mm
+        ),
+        real_pair_duration_s: real_pair_duration_s(),
+        knobs,
+    })
+}
+
+/// Every setting's scene checked, then the jobs listed.
+fn plan_jobs(knobs: &[Knob], seeds: usize) -> Result<Plan, SimError> {
     // Check every setting's scene up front: a bad one is a bug here, not a run failure.
-    for k in &knobs {
+    for k in knobs {
         for s in &k.settings {
             apply_sets(&pile_case(), &s.sets)?;
         }
@@ -654,7 +737,7 @@ pub fn run_report(opts: &AccuracyOptions, progress: &(dyn Fn(usize, usize, &str)
             }
         }
     }
-    for seed in 1..=opts.seeds as u64 {
+    for seed in 1..=seeds as u64 {
         for &(_, ki, si) in &unique {
             jobs.push(Job::Pile {
                 knob: ki,
@@ -663,12 +746,22 @@ pub fn run_report(opts: &AccuracyOptions, progress: &(dyn Fn(usize, usize, &str)
             });
         }
     }
+    Ok(Plan { jobs, unique, scene_of })
+}
+
+/// Runs the jobs on `workers` threads, in the order they are taken.
+fn run_jobs(
+    jobs: &[Job],
+    knobs: &[Knob],
+    workers: usize,
+    progress: &(dyn Fn(usize, usize, &str) + Sync),
+) -> Vec<Option<Outcome>> {
     let total = jobs.len();
     let next = AtomicUsize::new(0);
     let done = AtomicUsize::new(0);
     let results: Mutex<Vec<Option<Outcome>>> = Mutex::new((0..total).map(|_| None).collect());
     std::thread::scope(|scope| {
-        for _ in 0..opts.workers.min(total.max(1)) {
+        for _ in 0..workers.min(total.max(1)) {
             scope.spawn(|| loop {
                 let j = next.fetch_add(1, Ordering::SeqCst);
                 if j >= total {
@@ -698,9 +791,13 @@ pub fn run_report(opts: &AccuracyOptions, progress: &(dyn Fn(usize, usize, &str)
             });
         }
     });
-    let results = results.into_inner().unwrap_or_default();
+    results.into_inner().unwrap_or_default()
+}
 
-    // Gather per (knob, setting).
+/// The jobs' outcomes per knob and setting (a pile scene's runs go to every setting that
+/// shares it, and so does its first failure).
+fn gather(knobs: &[Knob], plan: &Plan, results: Vec<Option<Outcome>>) -> Gathered {
+    let Plan { jobs, unique, scene_of } = plan;
     let mut piles: Vec<Vec<Vec<PileResult>>> = knobs.iter().map(|k| vec![Vec::new(); k.settings.len()]).collect();
     let mut pairs: Vec<Vec<Option<PairResult>>> = knobs.iter().map(|k| vec![None; k.settings.len()]).collect();
     let mut failures: Vec<Vec<Option<String>>> = knobs.iter().map(|k| vec![None; k.settings.len()]).collect();
@@ -743,114 +840,97 @@ pub fn run_report(opts: &AccuracyOptions, progress: &(dyn Fn(usize, usize, &str)
         }
     }
 
-    let base = pile_case();
-    let mut rows = Vec::new();
-    for (ki, k) in knobs.iter().enumerate() {
-        let find = |label: &str| k.settings.iter().position(|s| s.label == label);
-        let pile_ref = find(&k.pile_ref).map(|i| &piles[ki][i]).filter(|v| !v.is_empty());
-        // The pair reference: a setting, or the Richardson extrapolation of the two finest steps.
-        let pair_ref: Option<[f64; 3]> = match k.pair_ref.as_deref() {
-            Some("richardson") => {
-                let (a, b) = (find("0.05"), find("0.1"));
-                match (a.and_then(|i| pairs[ki][i]), b.and_then(|i| pairs[ki][i])) {
-                    (Some(fine), Some(coarse)) => {
-                        let x = |k: usize| (4.0 * fine.metric(k) - coarse.metric(k)) / 3.0;
-                        Some([x(0), x(1), x(2)])
-                    }
-                    _ => None,
+    Gathered { piles, pairs, failures }
+}
+
+/// The rows of knob `ki`: each setting's errors against the knob's references.
+fn knob_rows(k: &Knob, ki: usize, g: &Gathered, base: &Scene, rows: &mut Vec<Row>) {
+    let Gathered { piles, pairs, failures } = g;
+    let find = |label: &str| k.settings.iter().position(|s| s.label == label);
+    let pile_ref = find(&k.pile_ref).map(|i| &piles[ki][i]).filter(|v| !v.is_empty());
+    // The pair reference: a setting, or the Richardson extrapolation of the two finest steps.
+    let pair_ref: Option<[f64; 3]> = match k.pair_ref.as_deref() {
+        Some("richardson") => {
+            let (a, b) = (find("0.05"), find("0.1"));
+            match (a.and_then(|i| pairs[ki][i]), b.and_then(|i| pairs[ki][i])) {
+                (Some(fine), Some(coarse)) => {
+                    let x = |k: usize| (4.0 * fine.metric(k) - coarse.metric(k)) / 3.0;
+                    Some([x(0), x(1), x(2)])
                 }
+                _ => None,
             }
-            Some(l) => find(l)
-                .and_then(|i| pairs[ki][i])
-                .map(|p| [p.metric(0), p.metric(1), p.metric(2)]),
-            None => None,
-        };
-        for (si, s) in k.settings.iter().enumerate() {
-            let runs = &piles[ki][si];
-            let pile = (!runs.is_empty()).then(|| {
-                (0..PILE_METRICS.len())
-                    .map(|m| {
-                        let xs: Vec<f64> = runs.iter().map(|r| r.metric(m)).collect();
-                        let (mean, sd) = mean_sd(&xs);
-                        let (error, spread) = match pile_ref {
-                            Some(rr) => {
-                                let rx: Vec<f64> = rr.iter().map(|r| r.metric(m)).collect();
-                                let (rm, rsd) = mean_sd(&rx);
-                                let se = (sd * sd / xs.len() as f64 + rsd * rsd / rx.len() as f64).sqrt();
-                                if rm.abs() > 0.0 {
-                                    ((mean - rm) / rm.abs(), se / rm.abs())
-                                } else {
-                                    (mean - rm, se)
-                                }
-                            }
-                            None => (f64::NAN, f64::NAN),
-                        };
-                        MetricError {
-                            mean,
-                            sd,
-                            error,
-                            spread,
-                        }
-                    })
-                    .collect::<Vec<_>>()
-            });
-            let pair = pairs[ki][si].map(|p| {
-                (0..PAIR_METRICS.len())
-                    .map(|m| {
-                        let v = p.metric(m);
-                        let error = match pair_ref {
-                            Some(r) if r[m].abs() > 0.0 => (v - r[m]) / r[m].abs(),
-                            _ => f64::NAN,
-                        };
-                        MetricError {
-                            mean: v,
-                            sd: 0.0,
-                            error,
-                            spread: 0.0,
-                        }
-                    })
-                    .collect::<Vec<_>>()
-            });
-            let mut walls: Vec<f64> = runs.iter().map(|r| r.wall_s).collect();
-            let mut speeds: Vec<f64> = runs.iter().map(|r| r.element_steps / r.wall_s.max(1e-9)).collect();
-            rows.push(Row {
-                knob: k.name.clone(),
-                value: s.label.clone(),
-                baseline: is_baseline(&base, s),
-                is_pile_ref: s.label == k.pile_ref,
-                is_pair_ref: k.pair_ref.as_deref() == Some(s.label.as_str()),
-                reference_note: k.reference_note.clone(),
-                pile_wall_s: (!runs.is_empty()).then(|| median(&mut walls)),
-                element_steps_per_s: (!runs.is_empty()).then(|| median(&mut speeds)),
-                elements: runs.first().map(|r| r.elements),
-                seeds: runs.len(),
-                pile,
-                pair_wall_s: pairs[ki][si].map(|p| p.wall_s),
-                pair,
-                energy_drift: pairs[ki][si].and_then(|p| p.energy_drift),
-                failure: failures[ki][si].clone(),
-            });
         }
+        Some(l) => find(l)
+            .and_then(|i| pairs[ki][i])
+            .map(|p| [p.metric(0), p.metric(1), p.metric(2)]),
+        None => None,
+    };
+    for (si, s) in k.settings.iter().enumerate() {
+        let runs = &piles[ki][si];
+        let pile = (!runs.is_empty()).then(|| {
+            (0..PILE_METRICS.len())
+                .map(|m| {
+                    let xs: Vec<f64> = runs.iter().map(|r| r.metric(m)).collect();
+                    let (mean, sd) = mean_sd(&xs);
+                    let (error, spread) = match pile_ref {
+                        Some(rr) => {
+                            let rx: Vec<f64> = rr.iter().map(|r| r.metric(m)).collect();
+                            let (rm, rsd) = mean_sd(&rx);
+                            let se = (sd * sd / xs.len() as f64 + rsd * rsd / rx.len() as f64).sqrt();
+                            if rm.abs() > 0.0 {
+                                ((mean - rm) / rm.abs(), se / rm.abs())
+                            } else {
+                                (mean - rm, se)
+                            }
+                        }
+                        None => (f64::NAN, f64::NAN),
+                    };
+                    MetricError {
+                        mean,
+                        sd,
+                        error,
+                        spread,
+                    }
+                })
+                .collect::<Vec<_>>()
+        });
+        let pair = pairs[ki][si].map(|p| {
+            (0..PAIR_METRICS.len())
+                .map(|m| {
+                    let v = p.metric(m);
+                    let error = match pair_ref {
+                        Some(r) if r[m].abs() > 0.0 => (v - r[m]) / r[m].abs(),
+                        _ => f64::NAN,
+                    };
+                    MetricError {
+                        mean: v,
+                        sd: 0.0,
+                        error,
+                        spread: 0.0,
+                    }
+                })
+                .collect::<Vec<_>>()
+        });
+        let mut walls: Vec<f64> = runs.iter().map(|r| r.wall_s).collect();
+        let mut speeds: Vec<f64> = runs.iter().map(|r| r.element_steps / r.wall_s.max(1e-9)).collect();
+        rows.push(Row {
+            knob: k.name.clone(),
+            value: s.label.clone(),
+            baseline: is_baseline(base, s),
+            is_pile_ref: s.label == k.pile_ref,
+            is_pair_ref: k.pair_ref.as_deref() == Some(s.label.as_str()),
+            reference_note: k.reference_note.clone(),
+            pile_wall_s: (!runs.is_empty()).then(|| median(&mut walls)),
+            element_steps_per_s: (!runs.is_empty()).then(|| median(&mut speeds)),
+            elements: runs.first().map(|r| r.elements),
+            seeds: runs.len(),
+            pile,
+            pair_wall_s: pairs[ki][si].map(|p| p.wall_s),
+            pair,
+            energy_drift: pairs[ki][si].and_then(|p| p.energy_drift),
+            failure: failures[ki][si].clone(),
+        });
     }
-    Ok(Report {
-        rows,
-        options: opts.clone(),
-        wall_s: start.elapsed().as_secs_f64(),
-        baseline: format!(
-            "pile case: quick's settings (Δt = {} Δt_R, E/{} with W rule {}, CF cap {} GPa, fibre spacing {} µm, skin {} µm, active region {} mm, cohesion table W, rolling on, clip off) on a {} mm × {} mm bed",
-            base.physics.dt_fraction,
-            base.physics.stiffness_scale,
-            base.physics.work_rule,
-            base.physics.modulus_cap_gpa,
-            base.powder.fibre_spacing_um,
-            base.physics.skin_um,
-            base.active_region.freeze_distance_mm,
-            base.domain.length_mm,
-            base.domain.width_mm
-        ),
-        real_pair_duration_s: real_pair_duration_s(),
-        knobs,
-    })
 }
 
 /// True when the setting leaves the pile case as it is.
