@@ -8,7 +8,7 @@ pub mod normal;
 pub mod rolling;
 pub mod tangential;
 
-use crate::material::PairParams;
+use crate::material::{effective_mass, PairParams};
 use glam::DVec3;
 
 /// Switches of the contact model that a scene chooses.
@@ -63,6 +63,67 @@ pub struct ContactInput {
     pub omega_rel: DVec3,
     /// 1/I_i + 1/I_j, for the rolling limiter (1/(kg·m²)).
     pub inv_inertia_sum: f64,
+}
+
+/// One element of a pair as the contact input needs it: radius, mass, 1/I, and its
+/// velocities predicted to the end of the step and at the half step.
+#[derive(Clone, Copy, Debug)]
+pub struct PairSide {
+    /// Radius (m).
+    pub radius: f64,
+    /// Mass (kg): a fibre element carries its whole fibre's.
+    pub mass: f64,
+    /// 1/I (1/(kg·m²)).
+    pub inv_inertia: f64,
+    /// Velocity predicted to the end of the step (m/s).
+    pub vel: DVec3,
+    /// Angular velocity predicted to the end of the step (rad/s).
+    pub omega: DVec3,
+    /// Velocity at the half step (m/s).
+    pub vel_half: DVec3,
+    /// Angular velocity at the half step (rad/s).
+    pub omega_half: DVec3,
+}
+
+impl PairSide {
+    /// An element at rest (a frozen or fixed one).
+    pub fn at_rest(radius: f64, mass: f64, inv_inertia: f64) -> Self {
+        Self {
+            radius,
+            mass,
+            inv_inertia,
+            vel: DVec3::ZERO,
+            omega: DVec3::ZERO,
+            vel_half: DVec3::ZERO,
+            omega_half: DVec3::ZERO,
+        }
+    }
+}
+
+/// The law's input for the pair (i, j) — j's centre at `d` from i's, `dist` = |d| > 0 —
+/// and the lever arms l_i = r_i − δ/2, l_j = r_j − δ/2 from each centre to the contact
+/// point. The one assembly of a pair's input: the force pass and every report of contacts
+/// call it.
+#[inline(always)]
+pub fn pair_input(i: &PairSide, j: &PairSide, d: DVec3, dist: f64) -> (ContactInput, f64, f64) {
+    let sum_r = i.radius + j.radius;
+    let n = d / dist;
+    let overlap = sum_r - dist;
+    let li = i.radius - 0.5 * overlap;
+    let lj = j.radius - 0.5 * overlap;
+    let v_rel = (i.vel + i.omega.cross(n * li)) - (j.vel - j.omega.cross(n * lj));
+    let v_rel_half = (i.vel_half + i.omega_half.cross(n * li)) - (j.vel_half - j.omega_half.cross(n * lj));
+    let input = ContactInput {
+        normal: n,
+        overlap,
+        r_eff: i.radius * j.radius / sum_r,
+        m_eff: effective_mass(i.mass, j.mass),
+        v_rel,
+        v_rel_half,
+        omega_rel: i.omega - j.omega,
+        inv_inertia_sum: i.inv_inertia + j.inv_inertia,
+    };
+    (input, li, lj)
 }
 
 /// Per-contact state carried between steps.

@@ -1,8 +1,8 @@
 //! The force pass: pair contacts by slab tasks in two interleaved phases, then wall
 //! contacts per element.
 
-use crate::contact::{resolve, ContactHistory, ContactInput, ContactModel};
-use crate::material::{effective_mass, PairParams, PairTable};
+use crate::contact::{pair_input, resolve, ContactHistory, ContactInput, ContactModel, PairSide};
+use crate::material::{PairParams, PairTable};
 use crate::neighbours::NeighbourList;
 use crate::particles::Wrench;
 use crate::sim::{farther, integrate};
@@ -712,28 +712,22 @@ fn slab_rows(pass: &PairPass, i: usize, others: &[u32], shifts: &[u8], hist: &mu
         if dist2 == 0.0 {
             continue; // coincident centres: no defined normal this step
         }
-        let (vi, wi) = v.pred(win, i);
-        let (vj, oj) = v.pred(win, j);
-        let (mi, ii, mat_i) = (v.mass[i], v.inv_inertia[i], v.material[i]);
-        let dist = dist2.sqrt();
-        let n = d / dist;
-        let overlap = sum_r - dist;
-        let li = ri - 0.5 * overlap;
-        let lj = rj - 0.5 * overlap;
-        let v_rel = (vi + wi.cross(n * li)) - (vj - oj.cross(n * lj));
-        let ((vhi, whi), (vhj, whj)) = (win.half_step(i), win.half_step(j));
-        let v_rel_half = (vhi + whi.cross(n * li)) - (vhj - whj.cross(n * lj));
-        let params: &PairParams = pass.pairs.get(mat_i, v.material[j]);
-        let input = ContactInput {
-            normal: n,
-            overlap,
-            r_eff: ri * rj / sum_r,
-            m_eff: effective_mass(mi, v.mass[j]),
-            v_rel,
-            v_rel_half,
-            omega_rel: wi - oj,
-            inv_inertia_sum: ii + v.inv_inertia[j],
+        let side = |k: usize, win: &Window| {
+            let ((vel, omega), (vel_half, omega_half)) = (v.pred(win, k), win.half_step(k));
+            PairSide {
+                radius: v.radius[k],
+                mass: v.mass[k],
+                inv_inertia: v.inv_inertia[k],
+                vel,
+                omega,
+                vel_half,
+                omega_half,
+            }
         };
+        let (side_i, side_j) = (side(i, win), side(j, win));
+        let (input, li, lj) = pair_input(&side_i, &side_j, d, dist2.sqrt());
+        let n = input.normal;
+        let params: &PairParams = pass.pairs.get(v.material[i], v.material[j]);
         if let Some(out) = resolve(&input, params, pass.model, pass.dt, h) {
             any = true;
             let t_i = (n * li).cross(out.tangential) + out.rolling_torque;

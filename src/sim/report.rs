@@ -2,8 +2,7 @@
 //! evaluated with the same laws as the step on a copy of the history (nothing changes).
 
 use super::Simulation;
-use crate::contact::{resolve, ContactHistory, ContactInput};
-use crate::material::effective_mass;
+use crate::contact::{pair_input, resolve, ContactHistory, PairSide};
 use crate::particles::NO_BODY;
 use glam::DVec3;
 
@@ -157,16 +156,9 @@ impl Simulation {
             if dist >= sum_r || dist == 0.0 {
                 continue;
             }
-            let input = ContactInput {
-                normal: d / dist,
-                overlap: sum_r - dist,
-                r_eff: e.radius[i] * e.radius[j] / sum_r,
-                m_eff: effective_mass(e.mass[i], e.mass[j]),
-                v_rel: DVec3::ZERO,
-                v_rel_half: DVec3::ZERO,
-                omega_rel: DVec3::ZERO,
-                inv_inertia_sum: e.inv_inertia[i] + e.inv_inertia[j],
-            };
+            // Two frozen (or fixed) elements: at rest.
+            let at_rest = |k: usize| PairSide::at_rest(e.radius[k], e.mass[k], e.inv_inertia[k]);
+            let (input, _, _) = pair_input(&at_rest(i), &at_rest(j), d, dist);
             let p = self.pairs.get(e.material[i], e.material[j]);
             let mut h = ContactHistory::default();
             if let Some(o) = resolve(&input, p, self.cfg.model, self.cfg.dt_s, &mut h) {
@@ -234,22 +226,19 @@ impl Simulation {
         let e = &self.elements;
         let mut out = Vec::new();
         self.for_each_listed_candidate(|i, j, k, pj, d, dist| {
-            let sum_r = e.radius[i] + e.radius[j];
             let mut h = self.nl.hist[k];
-            let n = d / dist;
-            let overlap = sum_r - dist;
-            let (li, lj) = (e.radius[i] - 0.5 * overlap, e.radius[j] - 0.5 * overlap);
-            let v_rel = (e.vel[i] + e.omega[i].cross(n * li)) - (e.vel[j] - e.omega[j].cross(n * lj));
-            let input = ContactInput {
-                normal: n,
-                overlap,
-                r_eff: e.radius[i] * e.radius[j] / sum_r,
-                m_eff: effective_mass(e.mass[i], e.mass[j]),
-                v_rel,
-                v_rel_half: v_rel,
-                omega_rel: e.omega[i] - e.omega[j],
-                inv_inertia_sum: e.inv_inertia[i] + e.inv_inertia[j],
+            // The state between two steps: one velocity for both the step's end and its half.
+            let side = |k: usize| PairSide {
+                radius: e.radius[k],
+                mass: e.mass[k],
+                inv_inertia: e.inv_inertia[k],
+                vel: e.vel[k],
+                omega: e.omega[k],
+                vel_half: e.vel[k],
+                omega_half: e.omega[k],
             };
+            let (input, _, _) = pair_input(&side(i), &side(j), d, dist);
+            let (n, overlap) = (input.normal, input.overlap);
             let p = self.pairs.get(e.material[i], e.material[j]);
             if let Some(o) = resolve(&input, p, self.cfg.model, self.cfg.dt_s, &mut h) {
                 out.push(ContactRecord {
