@@ -6,8 +6,6 @@
 
 #![recursion_limit = "256"]
 
-pub mod accuracy;
-pub mod bench;
 pub mod bodies;
 pub mod contact;
 pub mod error;
@@ -22,7 +20,7 @@ pub mod sim;
 pub mod spread;
 pub mod study;
 pub mod table;
-pub mod validate;
+pub mod verify;
 pub mod walls;
 
 pub use error::SimError;

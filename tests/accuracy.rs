@@ -18,7 +18,7 @@ fn parse_csv(text: &str) -> (Vec<String>, Vec<HashMap<String, String>>) {
         .split(',')
         .map(str::to_string)
         .collect();
-    let rows = spreadscope::accuracy::parse_csv(text);
+    let rows = spreadscope::verify::accuracy::parse_csv(text);
     assert_eq!(rows.len(), text.lines().count() - 1, "a row of another width");
     (head, rows)
 }
@@ -178,7 +178,7 @@ fn bad_options_exit_2_naming_them() {
 fn the_committed_report_prices_every_shortcut_of_the_default_scene() {
     let csv = include_str!("../ui/assets/accuracy.csv");
     let scene = spreadscope::scene::presets::default_scene();
-    let lines = spreadscope::accuracy::shortcut_costs(&scene, csv);
+    let lines = spreadscope::verify::accuracy::shortcut_costs(&scene, csv);
     for needle in [
         "stiffness E/1000",
         "CF modulus capped",
@@ -205,10 +205,10 @@ fn the_committed_report_prices_every_shortcut_of_the_default_scene() {
 fn no_width_shortcut_is_listed_at_the_papers_width() {
     let csv = include_str!("../ui/assets/accuracy.csv");
     let study = spreadscope::scene::presets::preset("study").expect("study preset");
-    assert_eq!(study.domain.width_mm, spreadscope::accuracy::PAPER_WIDTH_MM);
-    let lines = spreadscope::accuracy::shortcut_costs(&study, csv);
+    assert_eq!(study.domain.width_mm, spreadscope::verify::accuracy::PAPER_WIDTH_MM);
+    let lines = spreadscope::verify::accuracy::shortcut_costs(&study, csv);
     assert!(!lines.iter().any(|l| l.contains("periodic width")), "{lines:#?}");
-    let default = spreadscope::accuracy::shortcut_costs(&spreadscope::scene::presets::default_scene(), csv);
+    let default = spreadscope::verify::accuracy::shortcut_costs(&spreadscope::scene::presets::default_scene(), csv);
     assert!(
         default.iter().any(|l| l.starts_with("periodic width 0.21 mm")),
         "{default:#?}"

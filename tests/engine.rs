@@ -4,7 +4,7 @@
 use glam::DVec3;
 use spreadscope::contact::ContactModel;
 use spreadscope::material::Material;
-use spreadscope::validate::impact::pa12;
+use spreadscope::verify::validate::impact::pa12;
 use spreadscope::{SimConfig, SimError, Simulation};
 
 fn cfg() -> SimConfig {
@@ -152,7 +152,7 @@ fn history_survives_rebuilds() {
 /// The suite can fail: a deliberately wrong expectation is reported as failing.
 #[test]
 fn a_wrong_expectation_fails() {
-    let c = spreadscope::validate::Check::rel("x", 1.02, 1.0, 0.01);
+    let c = spreadscope::verify::validate::Check::rel("x", 1.02, 1.0, 0.01);
     assert!(!c.pass);
     let m: Material = pa12();
     assert!(m.validate("m").is_ok());
@@ -247,7 +247,7 @@ fn a_panic_inside_a_multi_thread_run_reaches_the_caller() {
 /// bit for bit whichever way it ran.
 #[test]
 fn small_steps_run_on_fewer_threads_with_the_same_results() {
-    use spreadscope::bench::SettleCase;
+    use spreadscope::verify::bench::SettleCase;
     let run = |n: usize, threads: usize, min_work: u64| {
         let case = SettleCase {
             n,
@@ -283,7 +283,7 @@ fn small_steps_run_on_fewer_threads_with_the_same_results() {
 /// change the bits.
 #[test]
 fn the_drift_fused_into_the_force_pass_changes_nothing() {
-    use spreadscope::bench::SettleCase;
+    use spreadscope::verify::bench::SettleCase;
     let run = |threads: usize, fibres: f64, fused: bool| {
         let case = SettleCase {
             n: 3000,

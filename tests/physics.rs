@@ -1,10 +1,10 @@
 //! Physics verification (issue #2): every case of `spreadscope validate`, asserted.
 //!
-//! Each case states its tolerances in `src/validate/`; a failing check prints the table.
+//! Each case states its tolerances in `src/verify/validate/`; a failing check prints the table.
 //! Element-step budgets (run optimised, `cargo test --release`): the impacts are two-body
 //! (≤ 2e6 element-steps in all), the energy gas ~2e7, the determinism pour 5 × 2e6.
 
-use spreadscope::validate::{self, Check};
+use spreadscope::verify::validate::{self, Check};
 
 fn assert_all(name: &str, checks: Vec<Check>) {
     assert!(!checks.is_empty(), "{name}: no checks ran");

@@ -11,7 +11,7 @@ use spreadscope::material::WallMaterial;
 use spreadscope::metrics::{coordination, packing, BodySample, FlowTracker, HeightMap};
 use spreadscope::scene::{overrides::apply_sets, presets, Scene};
 use spreadscope::spread::{SpreadRun, Stage};
-use spreadscope::validate::impact::{pa12, steel_wall};
+use spreadscope::verify::validate::impact::{pa12, steel_wall};
 use spreadscope::walls::{Roller, WallShape};
 use spreadscope::{SimConfig, Simulation};
 use std::process::Command;

@@ -2,11 +2,11 @@
 
 use anyhow::Result;
 use clap::{Parser, Subcommand};
-use spreadscope::bench::{run_settle, SettleCase};
 use spreadscope::scene::{overrides::apply_sets, presets, Scene};
 use spreadscope::spread::checkpoint::Driver;
 use spreadscope::spread::{PileState, SpreadRun, Stage};
-use spreadscope::validate;
+use spreadscope::verify::bench::{run_settle, SettleCase};
+use spreadscope::verify::validate;
 use spreadscope::SimError;
 use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
@@ -575,7 +575,7 @@ fn drive_run(mut run: SpreadRun, mut driver: Driver, out: &Path, start: std::tim
 }
 
 fn replot_cmd(csv: &Path, out: &Path) -> Result<i32> {
-    use spreadscope::accuracy::output::{pareto_points_from_csv, pareto_points_png};
+    use spreadscope::verify::accuracy::output::{pareto_points_from_csv, pareto_points_png};
     let text =
         std::fs::read_to_string(csv).map_err(|e| SimError::invalid("--replot", format!("{}: {e}", csv.display())))?;
     let pts = pareto_points_from_csv(&text);
@@ -593,7 +593,7 @@ fn replot_cmd(csv: &Path, out: &Path) -> Result<i32> {
 }
 
 fn accuracy_cmd(quick: bool, out: &Path, seeds: usize, workers: Option<usize>) -> Result<i32> {
-    use spreadscope::accuracy::{output::write_report, run_report, AccuracyOptions};
+    use spreadscope::verify::accuracy::{output::write_report, run_report, AccuracyOptions};
     let workers = match workers {
         Some(w) if w == 0 || w > 256 => {
             return Err(SimError::invalid("--workers", format!("{w} must be in 1..=256")).into())
@@ -1099,7 +1099,7 @@ fn dispatch(cli: Cli) -> Result<i32> {
                 }
             };
             let tty = std::io::stderr().is_terminal();
-            let r = spreadscope::bench::run_spread(&mut run, ms, settle_wall_s, |f| {
+            let r = spreadscope::verify::bench::run_spread(&mut run, ms, settle_wall_s, |f| {
                 if tty {
                     eprint!("\rspread {:.0} %", 100.0 * f.min(1.0));
                 }
@@ -1166,7 +1166,7 @@ fn dispatch(cli: Cli) -> Result<i32> {
                     )
                     .into());
                 }
-                spreadscope::bench::write_lammps_data(&case.build()?, &p)?;
+                spreadscope::verify::bench::write_lammps_data(&case.build()?, &p)?;
             }
             let tty = std::io::stderr().is_terminal();
             let r = run_settle(&case, steps, |s| {
@@ -1333,7 +1333,7 @@ fn sweep_cmd(
     bar.finish_and_clear();
     let runtime = start.elapsed().as_secs_f64();
     let cmdline: Vec<String> = std::env::args().collect();
-    let shortcuts = spreadscope::accuracy::shortcut_costs(&def.base_scene()?, crate::live_spread::ACCURACY_CSV);
+    let shortcuts = spreadscope::verify::accuracy::shortcut_costs(&def.base_scene()?, crate::live_spread::ACCURACY_CSV);
     let base = def.base_scene()?;
     let mut header = format!(
         "# Claims of SPEC §7: sweep `{}`\n\n- scene: `{}` ({}); substrate: {}\n- seeds: {} (scene seeds {} … {}), one shared pile per seed\n- command: `{}`\n- runtime of this invocation: {:.1} s ({} cases run now, {} in all)\n",

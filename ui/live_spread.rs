@@ -34,7 +34,7 @@ pub const ACCURACY_CSV: &str = include_str!("assets/accuracy.csv");
 /// What a scene leaves out and what each shortcut costs in error, from the committed
 /// accuracy report (SPEC §6), plus the substrate model.
 pub fn shortcuts_of(s: &Scene) -> Vec<String> {
-    let mut out = spreadscope::accuracy::shortcut_costs(s, ACCURACY_CSV);
+    let mut out = spreadscope::verify::accuracy::shortcut_costs(s, ACCURACY_CSV);
     out.push(format!(
         "substrate: {} ({}× the species' friction)",
         s.substrate.kind, s.substrate.friction_factor

@@ -379,7 +379,7 @@ mod tests {
     /// alone would not show it.)
     #[test]
     fn the_kick_predicts_the_next_drift_exactly() {
-        let case = crate::bench::SettleCase {
+        let case = crate::verify::bench::SettleCase {
             n: 2000,
             threads: 2,
             cohesion: true,

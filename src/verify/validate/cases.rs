@@ -3,11 +3,11 @@
 
 use super::impact::{pa12, steel_wall};
 use super::Check;
-use crate::bench::SettleCase;
 use crate::contact::{cohesion, ContactModel};
 use crate::material::{damping_beta, effective_shear_modulus, effective_youngs_modulus, rayleigh_time_step, Material};
 use crate::rng::Rng;
 use crate::sim::{SimConfig, Simulation};
+use crate::verify::bench::SettleCase;
 use crate::walls::WallShape;
 use glam::DVec3;
 use std::f64::consts::PI;

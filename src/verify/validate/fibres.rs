@@ -3,12 +3,12 @@
 
 use super::impact::{pa12, steel_wall};
 use super::Check;
-use crate::bench::{cf_default, SettleCase};
 use crate::bodies::inertia::{quadrature, union_properties};
 use crate::bodies::{axis, omega_of};
 use crate::contact::ContactModel;
 use crate::material::{effective_youngs_modulus, rayleigh_time_step, Material};
 use crate::sim::{SimConfig, Simulation};
+use crate::verify::bench::{cf_default, SettleCase};
 use crate::walls::WallShape;
 use glam::DVec3;
 use std::f64::consts::PI;
