@@ -111,51 +111,115 @@ struct RenderArgs {
     threads: Option<usize>,
 }
 
+/// `run`'s options.
+#[derive(clap::Args, Debug)]
+struct RunArgs {
+    /// Scene file (TOML).
+    scene: Option<PathBuf>,
+    /// A built-in scene instead of a file.
+    #[arg(long)]
+    preset: Option<String>,
+    /// Output directory.
+    #[arg(long, required_unless_present = "resume")]
+    out: Option<PathBuf>,
+    /// Threads of the simulation pool (default: all cores).
+    #[arg(long)]
+    threads: Option<usize>,
+    /// Override a scene field by its dotted path, e.g. roller.pattern=counter.
+    #[arg(long = "set", value_name = "KEY=VALUE")]
+    sets: Vec<String>,
+    /// Write the settled pile (before spreading) to this file.
+    #[arg(long)]
+    save_state: Option<PathBuf>,
+    /// Write DIR/checkpoint.state (atomically) every this many ms of simulated time,
+    /// settling included; `--resume DIR` continues from it.
+    #[arg(long, value_name = "MS", allow_negative_numbers = true)]
+    checkpoint_interval_ms: Option<f64>,
+    /// Continue the run in DIR from its checkpoint.state, into DIR: the outputs equal
+    /// the uninterrupted run's, bit for bit (wall-clock fields aside). Takes --threads
+    /// only; the scene, pile and options are the checkpoint's.
+    #[arg(
+        long,
+        value_name = "DIR",
+        conflicts_with_all = ["scene", "preset", "out", "sets", "save_state", "from_state", "vtk_interval_ms", "checkpoint_interval_ms"]
+    )]
+    resume: Option<PathBuf>,
+    /// Start from a settled pile saved by --save-state instead of generating one.
+    #[arg(long)]
+    from_state: Option<PathBuf>,
+    /// Write a ParaView time series (vtk/*.vtp, *.pvd) every this many ms of simulated
+    /// time during the pass, and at its end (sets output.vtk_interval_ms).
+    #[arg(long, value_name = "MS", allow_negative_numbers = true)]
+    vtk_interval_ms: Option<f64>,
+}
+
+/// `bench spread`'s options.
+#[derive(clap::Args, Debug)]
+struct SpreadArgs {
+    /// Scene file (TOML).
+    scene: Option<PathBuf>,
+    /// A built-in scene instead of a file (default: quick).
+    #[arg(long)]
+    preset: Option<String>,
+    /// Start from this settled pile (else the scene's powder is generated and settled
+    /// first, untimed but reported).
+    #[arg(long)]
+    from_state: Option<PathBuf>,
+    /// Simulated milliseconds of the pass to time.
+    #[arg(long)]
+    ms: f64,
+    /// Threads of the simulation pool (default: all cores).
+    #[arg(long)]
+    threads: Option<usize>,
+    /// Override a scene field, as for `run`.
+    #[arg(long = "set", value_name = "KEY=VALUE")]
+    sets: Vec<String>,
+    /// Print JSON.
+    #[arg(long)]
+    json: bool,
+}
+
+/// `bench settle`'s options.
+#[derive(clap::Args, Debug)]
+struct SettleArgs {
+    /// Number of spheres.
+    #[arg(long)]
+    n: usize,
+    /// Steps to time.
+    #[arg(long)]
+    steps: u64,
+    /// Threads of the simulation pool (default: all cores).
+    #[arg(long)]
+    threads: Option<usize>,
+    /// JKR cohesion.
+    #[arg(long, value_enum, default_value = "off")]
+    cohesion: OnOff,
+    /// Print JSON.
+    #[arg(long)]
+    json: bool,
+    /// Seed of the lattice jitter and diameters.
+    #[arg(long, default_value_t = 1)]
+    seed: u64,
+    /// Fraction of the total mass in carbon fibres (0.3 = the paper's 7:3 mix).
+    #[arg(long, default_value_t = 0.0)]
+    fibre_mass_fraction: f64,
+    /// Work (elements + neighbour-list pairs) each thread needs before a step is split
+    /// for it; 0 splits every step. Only the speed depends on it.
+    #[arg(long, default_value_t = spreadscope::sim::MIN_WORK_PER_THREAD)]
+    min_work_per_thread: u64,
+    /// Also write the initial state as a LIGGGHTS data file (spheres only), for
+    /// benches/liggghts_settle.sh.
+    #[arg(long)]
+    export_lammps: Option<PathBuf>,
+}
+
 #[derive(Subcommand, Debug)]
 enum Command {
     /// Opens the interactive explorer (the default with no command).
     /// Without a scene: `default`, from its shipped pile.
     Explore(ExploreArgs),
     /// Runs a spreading case headless and writes summary.json, CSVs and plots.
-    Run {
-        /// Scene file (TOML).
-        scene: Option<PathBuf>,
-        /// A built-in scene instead of a file.
-        #[arg(long)]
-        preset: Option<String>,
-        /// Output directory.
-        #[arg(long, required_unless_present = "resume")]
-        out: Option<PathBuf>,
-        /// Threads of the simulation pool (default: all cores).
-        #[arg(long)]
-        threads: Option<usize>,
-        /// Override a scene field by its dotted path, e.g. roller.pattern=counter.
-        #[arg(long = "set", value_name = "KEY=VALUE")]
-        sets: Vec<String>,
-        /// Write the settled pile (before spreading) to this file.
-        #[arg(long)]
-        save_state: Option<PathBuf>,
-        /// Write DIR/checkpoint.state (atomically) every this many ms of simulated time,
-        /// settling included; `--resume DIR` continues from it.
-        #[arg(long, value_name = "MS", allow_negative_numbers = true)]
-        checkpoint_interval_ms: Option<f64>,
-        /// Continue the run in DIR from its checkpoint.state, into DIR: the outputs equal
-        /// the uninterrupted run's, bit for bit (wall-clock fields aside). Takes --threads
-        /// only; the scene, pile and options are the checkpoint's.
-        #[arg(
-            long,
-            value_name = "DIR",
-            conflicts_with_all = ["scene", "preset", "out", "sets", "save_state", "from_state", "vtk_interval_ms", "checkpoint_interval_ms"]
-        )]
-        resume: Option<PathBuf>,
-        /// Start from a settled pile saved by --save-state instead of generating one.
-        #[arg(long)]
-        from_state: Option<PathBuf>,
-        /// Write a ParaView time series (vtk/*.vtp, *.pvd) every this many ms of simulated
-        /// time during the pass, and at its end (sets output.vtk_interval_ms).
-        #[arg(long, value_name = "MS", allow_negative_numbers = true)]
-        vtk_interval_ms: Option<f64>,
-    },
+    Run(RunArgs),
     /// Writes one state (a settled pile, a run's final.state or its checkpoint.state) as
     /// ParaView files.
     ExportVtk {
@@ -265,61 +329,9 @@ enum Command {
 #[derive(Subcommand, Debug)]
 enum BenchCase {
     /// The roller pass itself: T ms of simulated spreading from a settled pile.
-    Spread {
-        /// Scene file (TOML).
-        scene: Option<PathBuf>,
-        /// A built-in scene instead of a file (default: quick).
-        #[arg(long)]
-        preset: Option<String>,
-        /// Start from this settled pile (else the scene's powder is generated and settled
-        /// first, untimed but reported).
-        #[arg(long)]
-        from_state: Option<PathBuf>,
-        /// Simulated milliseconds of the pass to time.
-        #[arg(long)]
-        ms: f64,
-        /// Threads of the simulation pool (default: all cores).
-        #[arg(long)]
-        threads: Option<usize>,
-        /// Override a scene field, as for `run`.
-        #[arg(long = "set", value_name = "KEY=VALUE")]
-        sets: Vec<String>,
-        /// Print JSON.
-        #[arg(long)]
-        json: bool,
-    },
-    /// N PA12 spheres settling in a periodic box (issue #2's case).
-    Settle {
-        /// Number of spheres.
-        #[arg(long)]
-        n: usize,
-        /// Steps to time.
-        #[arg(long)]
-        steps: u64,
-        /// Threads of the simulation pool (default: all cores).
-        #[arg(long)]
-        threads: Option<usize>,
-        /// JKR cohesion.
-        #[arg(long, value_enum, default_value = "off")]
-        cohesion: OnOff,
-        /// Print JSON.
-        #[arg(long)]
-        json: bool,
-        /// Seed of the lattice jitter and diameters.
-        #[arg(long, default_value_t = 1)]
-        seed: u64,
-        /// Fraction of the total mass in carbon fibres (0.3 = the paper's 7:3 mix).
-        #[arg(long, default_value_t = 0.0)]
-        fibre_mass_fraction: f64,
-        /// Work (elements + neighbour-list pairs) each thread needs before a step is split
-        /// for it; 0 splits every step. Only the speed depends on it.
-        #[arg(long, default_value_t = spreadscope::sim::MIN_WORK_PER_THREAD)]
-        min_work_per_thread: u64,
-        /// Also write the initial state as a LIGGGHTS data file (spheres only), for
-        /// benches/liggghts_settle.sh.
-        #[arg(long)]
-        export_lammps: Option<PathBuf>,
-    },
+    Spread(SpreadArgs),
+    /// N PA12 spheres settling in a periodic box (the case beside LIGGGHTS).
+    Settle(SettleArgs),
 }
 
 #[derive(clap::ValueEnum, Clone, Copy, Debug, PartialEq)]
@@ -933,57 +945,185 @@ fn render_cmd(args: &RenderArgs, threads: usize) -> Result<i32> {
     Ok(0)
 }
 
+/// `run`: a case into --out, or `--resume DIR`.
+fn run_entry(args: RunArgs) -> Result<i32> {
+    let RunArgs {
+        scene,
+        preset,
+        out,
+        threads,
+        sets,
+        save_state,
+        from_state,
+        vtk_interval_ms,
+        checkpoint_interval_ms,
+        resume,
+    } = args;
+    let threads = default_threads(threads)?;
+    if let Some(dir) = resume {
+        return resume_cmd(&dir, threads);
+    }
+    let out = out.ok_or_else(|| SimError::invalid("--out", "give the output directory (or --resume DIR)"))?;
+    let mut scene = load_scene(scene.as_deref(), preset.as_deref(), &sets)?;
+    if let Some(t) = vtk_interval_ms {
+        if !(t.is_finite() && t > 0.0) {
+            return Err(
+                SimError::invalid("--vtk-interval-ms", format!("{t} must be a finite number of ms > 0")).into(),
+            );
+        }
+        scene.output.vtk_interval_ms = t;
+    }
+    let checkpoint_s = match checkpoint_interval_ms {
+        Some(t) if !(t.is_finite() && t > 0.0) => {
+            return Err(SimError::invalid(
+                "--checkpoint-interval-ms",
+                format!("{t} must be a finite number of ms > 0"),
+            )
+            .into())
+        }
+        Some(t) => t * 1e-3,
+        None => 0.0,
+    };
+    run_cmd(
+        scene,
+        &out,
+        threads,
+        save_state.as_deref(),
+        from_state.as_deref(),
+        &sets,
+        checkpoint_s,
+    )
+}
+
+/// `bench spread`: T ms of the pass timed, text or JSON.
+fn bench_spread_cmd(args: SpreadArgs) -> Result<i32> {
+    let SpreadArgs {
+        scene,
+        preset,
+        from_state,
+        ms,
+        threads,
+        sets,
+        json,
+    } = args;
+    let preset = if scene.is_none() && preset.is_none() {
+        Some("quick".to_string())
+    } else {
+        preset
+    };
+    if !(ms.is_finite() && ms > 0.0) {
+        return Err(SimError::invalid("--ms", format!("{ms} must be a positive number of ms")).into());
+    }
+    let scene = load_scene(scene.as_deref(), preset.as_deref(), &sets)?;
+    let threads = default_threads(threads)?;
+    let (mut run, settle_wall_s) = match from_state.as_deref() {
+        Some(p) => (SpreadRun::from_state(scene, PileState::load(p)?, threads)?, None),
+        None => {
+            let t = std::time::Instant::now();
+            let mut run = SpreadRun::generate(scene, threads)?;
+            while run.stage == Stage::Settling {
+                run.advance(2000)?;
+            }
+            (run, Some(t.elapsed().as_secs_f64()))
+        }
+    };
+    let tty = std::io::stderr().is_terminal();
+    let r = spreadscope::verify::bench::run_spread(&mut run, ms, settle_wall_s, |f| {
+        if tty {
+            eprint!("\rspread {:.0} %", 100.0 * f.min(1.0));
+        }
+    })?;
+    if tty {
+        eprintln!();
+    }
+    if json {
+        println!("{}", serde_json::to_string_pretty(&r)?);
+    } else {
+        let t = r.timings;
+        println!(
+                "elements {}  steps {}  threads {} (used {})  wall {:.3} s  simulated {:.3} ms  {:.4} sim ms per wall s  {:.3e} integrated element-steps/s ({:.3e} all)  contacts/element {:.3}  dt {:.3e} s",
+                r.elements, r.steps, r.threads, r.threads_used, r.wall_s, r.simulated_ms, r.sim_ms_per_wall_s, r.element_steps_per_s, r.all_element_steps_per_s, r.contacts_per_element, r.dt_s
+            );
+        println!(
+                "time: neighbour builds {:.3} s, contact forces {:.3} s, integration {:.3} s, measurements and rest {:.3} s (measurements {:.3} s, {:.1} % of the wall time){}",
+                t.neighbour_builds_s,
+                t.contact_forces_s,
+                t.integration_s,
+                t.measurements_and_rest_s,
+                t.measurements_s,
+                100.0 * t.measurements_fraction,
+                settle_wall_s.map(|s| format!("; settling the pile took {s:.1} s (untimed)")).unwrap_or_default()
+            );
+    }
+    Ok(0)
+}
+
+/// `bench settle`: the pour into a periodic box, timed.
+fn bench_settle_cmd(args: SettleArgs) -> Result<i32> {
+    let SettleArgs {
+        n,
+        steps,
+        threads,
+        cohesion,
+        json,
+        seed,
+        fibre_mass_fraction,
+        min_work_per_thread,
+        export_lammps,
+    } = args;
+    let threads = threads.unwrap_or_else(|| std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1));
+    if threads == 0 {
+        return Err(SimError::invalid("--threads", "must be at least 1").into());
+    }
+    if n == 0 {
+        return Err(SimError::invalid("--n", "must be at least 1").into());
+    }
+    let case = SettleCase {
+        n,
+        threads,
+        cohesion: cohesion == OnOff::On,
+        velocity_jitter_m_s: 0.0,
+        seed,
+        fibre_mass_fraction,
+        min_work_per_thread,
+    };
+    if let Some(p) = export_lammps {
+        if fibre_mass_fraction > 0.0 {
+            return Err(
+                SimError::invalid("--export-lammps", "exports spheres only: use --fibre-mass-fraction 0").into(),
+            );
+        }
+        spreadscope::verify::bench::write_lammps_data(&case.build()?, &p)?;
+    }
+    let tty = std::io::stderr().is_terminal();
+    let r = run_settle(&case, steps, |s| {
+        if tty {
+            eprint!("\rstep {s}/{steps}");
+        }
+    })?;
+    if tty {
+        eprintln!();
+    }
+    if json {
+        println!("{}", serde_json::to_string_pretty(&r)?);
+    } else {
+        println!(
+                "elements {}  fibres {}  steps {}  threads {}  wall {:.3} s  {:.3e} element-steps/s  contacts/element {:.3}  list pairs/element {:.3}  z_com {:.3e} m  {:.0} B/element  builds {}  dt {:.3e} s  {:.3e} s per (kg·simulated s)",
+                r.elements, r.fibres, r.steps, r.threads, r.wall_s, r.element_steps_per_s, r.contacts_per_element, r.neighbour_pairs_per_element, r.centre_of_mass_z_m,
+                r.heap_bytes_per_element, r.neighbour_builds, r.dt_s, r.wall_s / (r.powder_mass_kg * r.steps as f64 * r.dt_s)
+            );
+        let t = r.timings;
+        println!(
+            "time: rebuild {:.3} s, forces {:.3} s, integrate {:.3} s",
+            t.rebuild_s, t.forces_s, t.integrate_s
+        );
+    }
+    Ok(0)
+}
+
 fn dispatch(cli: Cli) -> Result<i32> {
     match cli.command {
-        Some(Command::Run {
-            scene,
-            preset,
-            out,
-            threads,
-            sets,
-            save_state,
-            from_state,
-            vtk_interval_ms,
-            checkpoint_interval_ms,
-            resume,
-        }) => {
-            let threads = default_threads(threads)?;
-            if let Some(dir) = resume {
-                return resume_cmd(&dir, threads);
-            }
-            let out = out.ok_or_else(|| SimError::invalid("--out", "give the output directory (or --resume DIR)"))?;
-            let mut scene = load_scene(scene.as_deref(), preset.as_deref(), &sets)?;
-            if let Some(t) = vtk_interval_ms {
-                if !(t.is_finite() && t > 0.0) {
-                    return Err(SimError::invalid(
-                        "--vtk-interval-ms",
-                        format!("{t} must be a finite number of ms > 0"),
-                    )
-                    .into());
-                }
-                scene.output.vtk_interval_ms = t;
-            }
-            let checkpoint_s = match checkpoint_interval_ms {
-                Some(t) if !(t.is_finite() && t > 0.0) => {
-                    return Err(SimError::invalid(
-                        "--checkpoint-interval-ms",
-                        format!("{t} must be a finite number of ms > 0"),
-                    )
-                    .into())
-                }
-                Some(t) => t * 1e-3,
-                None => 0.0,
-            };
-            run_cmd(
-                scene,
-                &out,
-                threads,
-                save_state.as_deref(),
-                from_state.as_deref(),
-                &sets,
-                checkpoint_s,
-            )
-        }
+        Some(Command::Run(args)) => run_entry(args),
         Some(Command::ExportVtk {
             state,
             scene,
@@ -1041,18 +1181,12 @@ fn dispatch(cli: Cli) -> Result<i32> {
             }
             Ok(0)
         }
-        None => explore_cmd(ExploreArgs {
-            source: SceneArgs::default(),
-            exit_after: None,
-            screenshot: None,
-            view: ViewArg::Gap,
-            size: "960x540".to_owned(),
-            threads: None,
-            compare: None,
-            forces: false,
-            sim_nice: crate::explorer::DEFAULT_SIM_NICE,
-            verbose: false,
-        }),
+        // No command: `explore` with every default, as clap declares them.
+        None => {
+            use clap::{Args as _, FromArgMatches as _};
+            let matches = ExploreArgs::augment_args(clap::Command::new("explore")).get_matches_from(["explore"]);
+            explore_cmd(ExploreArgs::from_arg_matches(&matches)?)
+        }
         Some(Command::Explore(args)) => explore_cmd(args),
         Some(Command::Validate { json, only }) => validate_cmd(json, only),
         Some(Command::Accuracy {
@@ -1066,133 +1200,11 @@ fn dispatch(cli: Cli) -> Result<i32> {
             None => accuracy_cmd(quick, &out, seeds, workers),
         },
         Some(Command::Bench {
-            case:
-                BenchCase::Spread {
-                    scene,
-                    preset,
-                    from_state,
-                    ms,
-                    threads,
-                    sets,
-                    json,
-                },
-        }) => {
-            let preset = if scene.is_none() && preset.is_none() {
-                Some("quick".to_string())
-            } else {
-                preset
-            };
-            if !(ms.is_finite() && ms > 0.0) {
-                return Err(SimError::invalid("--ms", format!("{ms} must be a positive number of ms")).into());
-            }
-            let scene = load_scene(scene.as_deref(), preset.as_deref(), &sets)?;
-            let threads = default_threads(threads)?;
-            let (mut run, settle_wall_s) = match from_state.as_deref() {
-                Some(p) => (SpreadRun::from_state(scene, PileState::load(p)?, threads)?, None),
-                None => {
-                    let t = std::time::Instant::now();
-                    let mut run = SpreadRun::generate(scene, threads)?;
-                    while run.stage == Stage::Settling {
-                        run.advance(2000)?;
-                    }
-                    (run, Some(t.elapsed().as_secs_f64()))
-                }
-            };
-            let tty = std::io::stderr().is_terminal();
-            let r = spreadscope::verify::bench::run_spread(&mut run, ms, settle_wall_s, |f| {
-                if tty {
-                    eprint!("\rspread {:.0} %", 100.0 * f.min(1.0));
-                }
-            })?;
-            if tty {
-                eprintln!();
-            }
-            if json {
-                println!("{}", serde_json::to_string_pretty(&r)?);
-            } else {
-                let t = r.timings;
-                println!(
-                    "elements {}  steps {}  threads {} (used {})  wall {:.3} s  simulated {:.3} ms  {:.4} sim ms per wall s  {:.3e} integrated element-steps/s ({:.3e} all)  contacts/element {:.3}  dt {:.3e} s",
-                    r.elements, r.steps, r.threads, r.threads_used, r.wall_s, r.simulated_ms, r.sim_ms_per_wall_s, r.element_steps_per_s, r.all_element_steps_per_s, r.contacts_per_element, r.dt_s
-                );
-                println!(
-                    "time: neighbour builds {:.3} s, contact forces {:.3} s, integration {:.3} s, measurements and rest {:.3} s (measurements {:.3} s, {:.1} % of the wall time){}",
-                    t.neighbour_builds_s,
-                    t.contact_forces_s,
-                    t.integration_s,
-                    t.measurements_and_rest_s,
-                    t.measurements_s,
-                    100.0 * t.measurements_fraction,
-                    settle_wall_s.map(|s| format!("; settling the pile took {s:.1} s (untimed)")).unwrap_or_default()
-                );
-            }
-            Ok(0)
-        }
+            case: BenchCase::Spread(args),
+        }) => bench_spread_cmd(args),
         Some(Command::Bench {
-            case:
-                BenchCase::Settle {
-                    n,
-                    steps,
-                    threads,
-                    cohesion,
-                    json,
-                    seed,
-                    fibre_mass_fraction,
-                    min_work_per_thread,
-                    export_lammps,
-                },
-        }) => {
-            let threads = threads.unwrap_or_else(|| std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1));
-            if threads == 0 {
-                return Err(SimError::invalid("--threads", "must be at least 1").into());
-            }
-            if n == 0 {
-                return Err(SimError::invalid("--n", "must be at least 1").into());
-            }
-            let case = SettleCase {
-                n,
-                threads,
-                cohesion: cohesion == OnOff::On,
-                velocity_jitter_m_s: 0.0,
-                seed,
-                fibre_mass_fraction,
-                min_work_per_thread,
-            };
-            if let Some(p) = export_lammps {
-                if fibre_mass_fraction > 0.0 {
-                    return Err(SimError::invalid(
-                        "--export-lammps",
-                        "exports spheres only: use --fibre-mass-fraction 0",
-                    )
-                    .into());
-                }
-                spreadscope::verify::bench::write_lammps_data(&case.build()?, &p)?;
-            }
-            let tty = std::io::stderr().is_terminal();
-            let r = run_settle(&case, steps, |s| {
-                if tty {
-                    eprint!("\rstep {s}/{steps}");
-                }
-            })?;
-            if tty {
-                eprintln!();
-            }
-            if json {
-                println!("{}", serde_json::to_string_pretty(&r)?);
-            } else {
-                println!(
-                    "elements {}  fibres {}  steps {}  threads {}  wall {:.3} s  {:.3e} element-steps/s  contacts/element {:.3}  list pairs/element {:.3}  z_com {:.3e} m  {:.0} B/element  builds {}  dt {:.3e} s  {:.3e} s per (kg·simulated s)",
-                    r.elements, r.fibres, r.steps, r.threads, r.wall_s, r.element_steps_per_s, r.contacts_per_element, r.neighbour_pairs_per_element, r.centre_of_mass_z_m,
-                    r.heap_bytes_per_element, r.neighbour_builds, r.dt_s, r.wall_s / (r.powder_mass_kg * r.steps as f64 * r.dt_s)
-                );
-                let t = r.timings;
-                println!(
-                    "time: rebuild {:.3} s, forces {:.3} s, integrate {:.3} s",
-                    t.rebuild_s, t.forces_s, t.integrate_s
-                );
-            }
-            Ok(0)
-        }
+            case: BenchCase::Settle(args),
+        }) => bench_settle_cmd(args),
     }
 }
 
