@@ -378,50 +378,19 @@ pub(crate) fn contact_forces(
             .collect()
     };
     // What the first-phase task of a slab hands on to its second-phase task.
-    let parts: Vec<Mutex<Option<Part>>> = {
-        let mut wrench = split_slabs(wrench, &bounds, 1).into_iter();
-        let mut pos = split_slabs(pos, &bounds, 1).into_iter();
-        let mut vel = split_slabs(vel, &bounds, 1).into_iter();
-        let mut omega = split_slabs(omega, &bounds, 1).into_iter();
-        let mut mark = split_slabs(mark, &bounds, 1).into_iter();
-        let mut damp = split_slabs(damping, &bounds, 1).into_iter();
-        (0..n_slabs)
-            .map(|s| {
-                let mut take = || -> Option<Part> {
-                    Some(Part {
-                        base: bounds[s],
-                        wrench: wrench.next()?,
-                        pos: pos.next()?,
-                        vel: vel.next()?,
-                        omega: omega.next()?,
-                        mark: mark.next()?,
-                        damp: damp.next()?,
-                    })
-                };
-                Mutex::new(take())
-            })
-            .collect()
-    };
-    // Slab s's task works on slabs s and `next_of(s)`; the tasks of even slabs (the first
-    // phase) run before those of odd slabs (the second) that share a slab with them.
-    let next_of = |s: usize| -> Option<usize> {
-        if s + 1 < n_slabs {
-            Some(s + 1)
-        } else if wraps && s % 2 == 1 {
-            Some(0)
-        } else {
-            None
-        }
-    };
-    // The first-phase task covering slab x.
-    let first_of = |x: usize| x - x % 2;
-    let deps = |s: usize| -> [Option<usize>; 2] {
-        if s.is_multiple_of(2) {
-            [None, None]
-        } else {
-            [Some(first_of(s)), next_of(s).map(first_of)]
-        }
-    };
+    let parts = slab_parts(
+        &bounds,
+        SlabArrays {
+            wrench,
+            pos,
+            vel,
+            omega,
+            mark,
+            damping,
+        },
+    );
+    let sched = Schedule { n_slabs, wraps };
+    let (next_of, deps) = (|s| sched.next_of(s), |s| sched.deps(s));
     let take_part = |x: usize| -> Part {
         parts[x]
             .lock()
@@ -434,45 +403,7 @@ pub(crate) fn contact_forces(
             *slot = Some(part);
         }
     };
-    // The owners' slab ranges; one owner of all when the team does not describe these
-    // slabs (it is made at every build, so only a caller that skipped one could see that).
-    let whole = [0, n_slabs];
-    let ranges: &[usize] = match team.slabs.as_slice() {
-        r if r.len() >= 2 && r.first() == Some(&0) && r.last() == Some(&n_slabs) => r,
-        _ => &whole,
-    };
-    // Thread t's tasks: its slabs' first-phase tasks in order, each second-phase task right
-    // after the later of its two first-phase tasks (its data still in cache), and at the
-    // end those that wait for another thread's slabs.
-    let orders: Vec<Vec<usize>> = ranges
-        .windows(2)
-        .map(|w| {
-            let (a, b) = (w[0], w[1]);
-            let inside = |d: Option<usize>| d.is_none_or(|d| (a..b).contains(&d));
-            let mut order = Vec::with_capacity(b - a);
-            let mut tail = Vec::new();
-            for s in a..b {
-                if s % 2 == 0 {
-                    order.push(s);
-                }
-                // The second-phase task of slab s − 1 once its first-phase tasks (s − 2 and
-                // s) are listed.
-                if s % 2 == 0 && s > a {
-                    let p = s - 1;
-                    if deps(p).iter().all(|&d| inside(d)) && next_of(p) == Some(s) {
-                        order.push(p);
-                    } else {
-                        tail.push(p);
-                    }
-                }
-            }
-            if b > a && (b - 1) % 2 == 1 {
-                tail.push(b - 1);
-            }
-            order.extend(tail);
-            order
-        })
-        .collect();
+    let orders = sched.task_orders(&team.slabs);
     let results = crate::sim::team::run_wavefront(&orders, n_slabs, deps, |s| {
         let phase = s % 2;
         let next = next_of(s);
@@ -542,22 +473,7 @@ pub(crate) fn contact_forces(
         }
         (on_walls, touched, worst)
     });
-    // Summed in the order of the two phases (even slabs, then odd), as they ran before
-    // the wavefront: the wall loads' bits do not depend on the schedule.
-    let mut results: Vec<Option<SlabResult>> = results.into_iter().map(Some).collect();
-    for phase in 0..2 {
-        for s in (phase..n_slabs).step_by(2) {
-            let Some((part, touched, worst)) = results[s].take() else {
-                continue;
-            };
-            next_worst = farther(next_worst, worst);
-            written.extend_from_slice(&touched);
-            for (t, p) in wall_total.iter_mut().zip(part) {
-                t.force += p.force;
-                t.power += p.power;
-            }
-        }
-    }
+    sum_slab_results(results, &mut wall_total, &mut written, &mut next_worst);
     if kick && !wraps {
         // Slab 0 is in no second-phase window; its wrenches were complete after the first.
         let p = take_part(0);
@@ -567,6 +483,149 @@ pub(crate) fn contact_forces(
         );
     }
     (wall_total, written, next_worst)
+}
+
+/// The arrays a pass hands out to its slab tasks, slab by slab.
+struct SlabArrays<'a> {
+    wrench: &'a mut [Wrench],
+    pos: &'a mut [DVec3],
+    vel: &'a mut [DVec3],
+    omega: &'a mut [DVec3],
+    mark: &'a mut [bool],
+    damping: &'a mut [f64],
+}
+
+/// Each slab's [`Part`] (what its first-phase task hands on to its second-phase task),
+/// split at `bounds`.
+fn slab_parts<'a>(bounds: &[usize], arrays: SlabArrays<'a>) -> Vec<Mutex<Option<Part<'a>>>> {
+    let n_slabs = bounds.len().saturating_sub(1);
+    let mut wrench = split_slabs(arrays.wrench, bounds, 1).into_iter();
+    let mut pos = split_slabs(arrays.pos, bounds, 1).into_iter();
+    let mut vel = split_slabs(arrays.vel, bounds, 1).into_iter();
+    let mut omega = split_slabs(arrays.omega, bounds, 1).into_iter();
+    let mut mark = split_slabs(arrays.mark, bounds, 1).into_iter();
+    let mut damp = split_slabs(arrays.damping, bounds, 1).into_iter();
+    (0..n_slabs)
+        .map(|s| {
+            let mut take = || -> Option<Part> {
+                Some(Part {
+                    base: bounds[s],
+                    wrench: wrench.next()?,
+                    pos: pos.next()?,
+                    vel: vel.next()?,
+                    omega: omega.next()?,
+                    mark: mark.next()?,
+                    damp: damp.next()?,
+                })
+            };
+            Mutex::new(take())
+        })
+        .collect()
+}
+
+/// The two-phase order of a pass's slab tasks: slab s's task works on slabs s and
+/// `next_of(s)`; the tasks of even slabs (the first phase) run before those of odd slabs
+/// (the second) that share a slab with them.
+#[derive(Clone, Copy)]
+struct Schedule {
+    n_slabs: usize,
+    wraps: bool,
+}
+
+impl Schedule {
+    /// The slab that slab s's task shares with the next task.
+    fn next_of(&self, s: usize) -> Option<usize> {
+        if s + 1 < self.n_slabs {
+            Some(s + 1)
+        } else if self.wraps && s % 2 == 1 {
+            Some(0)
+        } else {
+            None
+        }
+    }
+
+    /// The first-phase task covering slab x.
+    fn first_of(x: usize) -> usize {
+        x - x % 2
+    }
+
+    /// The first-phase tasks that slab s's task waits for.
+    fn deps(&self, s: usize) -> [Option<usize>; 2] {
+        if s.is_multiple_of(2) {
+            [None, None]
+        } else {
+            [Some(Self::first_of(s)), self.next_of(s).map(Self::first_of)]
+        }
+    }
+
+    /// Each owner's tasks, from the team's slab ranges (one owner of all when they do not
+    /// describe these slabs: the team is made at every build, so only a caller that skipped
+    /// one could see that): its slabs' first-phase tasks in order, each second-phase task
+    /// right after the later of its two first-phase tasks (its data still in cache), and at
+    /// the end those that wait for another thread's slabs.
+    fn task_orders(&self, team_slabs: &[usize]) -> Vec<Vec<usize>> {
+        let n_slabs = self.n_slabs;
+        let whole = [0, n_slabs];
+        let ranges: &[usize] = match team_slabs {
+            r if r.len() >= 2 && r.first() == Some(&0) && r.last() == Some(&n_slabs) => r,
+            _ => &whole,
+        };
+        ranges
+            .windows(2)
+            .map(|w| {
+                let (a, b) = (w[0], w[1]);
+                let inside = |d: Option<usize>| d.is_none_or(|d| (a..b).contains(&d));
+                let mut order = Vec::with_capacity(b - a);
+                let mut tail = Vec::new();
+                for s in a..b {
+                    if s % 2 == 0 {
+                        order.push(s);
+                    }
+                    // The second-phase task of slab s − 1 once its first-phase tasks (s − 2
+                    // and s) are listed.
+                    if s % 2 == 0 && s > a {
+                        let p = s - 1;
+                        if self.deps(p).iter().all(|&d| inside(d)) && self.next_of(p) == Some(s) {
+                            order.push(p);
+                        } else {
+                            tail.push(p);
+                        }
+                    }
+                }
+                if b > a && (b - 1) % 2 == 1 {
+                    tail.push(b - 1);
+                }
+                order.extend(tail);
+                order
+            })
+            .collect()
+    }
+}
+
+/// The slab tasks' wall loads, touched wrenches and next-drift bounds, summed in the order
+/// of the two phases (even slabs, then odd), as they ran before the wavefront: the wall
+/// loads' bits do not depend on the schedule.
+fn sum_slab_results(
+    results: Vec<SlabResult>,
+    wall_total: &mut [WallLoad],
+    written: &mut Vec<u32>,
+    next_worst: &mut f64,
+) {
+    let n_slabs = results.len();
+    let mut results: Vec<Option<SlabResult>> = results.into_iter().map(Some).collect();
+    for phase in 0..2 {
+        for s in (phase..n_slabs).step_by(2) {
+            let Some((part, touched, worst)) = results[s].take() else {
+                continue;
+            };
+            *next_worst = farther(*next_worst, worst);
+            written.extend_from_slice(&touched);
+            for (t, p) in wall_total.iter_mut().zip(part) {
+                t.force += p.force;
+                t.power += p.power;
+            }
+        }
+    }
 }
 
 /// Second half kick, v ← v + ½Δt a_{n+1}, of the free spheres among elements
