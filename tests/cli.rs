@@ -351,3 +351,108 @@ fn a_bad_jam_rule_exits_2_naming_the_field_and_its_values() {
         "{err}"
     );
 }
+
+#[test]
+fn bad_time_step_settings_exit_2_naming_the_field() {
+    let cases = [
+        ("physics.time_step=adaptive", "physics.time_step"),
+        ("physics.steps_per_contact=2", "physics.steps_per_contact"),
+        ("physics.steps_per_contact=nan", "physics.steps_per_contact"),
+        ("physics.impact_speed_m_s=-1", "physics.impact_speed_m_s"),
+        ("physics.impact_speed_m_s=inf", "physics.impact_speed_m_s"),
+    ];
+    for (set, field) in cases {
+        let out = bin()
+            .args(["run", "--preset", "quick", "--out", "/nonexistent-spreadscope", "--set"])
+            .arg(set)
+            .output()
+            .expect("runs");
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{set}: {err}");
+        assert!(err.contains(field), "{set}: {err}");
+    }
+    // A contact-time step needs a speed: a roller that neither moves nor turns gives none.
+    let out = bin()
+        .args(["bench", "spread", "--preset", "quick", "--ms", "0.01"])
+        .args([
+            "--set",
+            "physics.time_step=contact_time",
+            "--set",
+            "roller.speed_mm_s=0",
+        ])
+        .args(["--set", "roller.omega_rad_s=0", "--set", "roller.pattern=none"])
+        .output()
+        .expect("runs");
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{err}");
+    assert!(err.contains("physics.impact_speed_m_s"), "{err}");
+}
+
+/// `physics.time_step = "contact_time"`: Δt is the shortest Hertz contact time of the
+/// scene's pair classes at the impact speed over `steps_per_contact`, computed here again
+/// from the `default` preset's fields with the textbook t_c = 2.868 (m*²/(R* E*² v))^{1/5}
+/// (2.868 is rounded: 2e-4), and the Rayleigh rule is untouched.
+#[test]
+fn the_contact_time_step_is_the_shortest_pair_contact_time_over_its_steps() {
+    let dt_of = |sets: &[&str]| -> f64 {
+        let mut cmd = bin();
+        cmd.args([
+            "bench",
+            "spread",
+            "--preset",
+            "default",
+            "--from-state",
+            "ui/assets/default_pile.json",
+        ]);
+        cmd.args(["--ms", "0.001", "--threads", "1", "--json"]);
+        for s in sets {
+            cmd.args(["--set", s]);
+        }
+        let out = cmd.current_dir(env!("CARGO_MANIFEST_DIR")).output().expect("runs");
+        assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+        let v: serde_json::Value = serde_json::from_slice(&out.stdout).expect("json");
+        v["dt_s"].as_f64().expect("dt_s")
+    };
+    // The default preset's values (`presets --show default`), SI.
+    let (e_s, nu_s, rho_s) = (2.3e9 / 1000.0, 0.4, 1010.0);
+    let (e_f, nu_f, rho_f) = (2.3e9 / 1000.0, 0.3, 1760.0); // capped at PA12's 2.3 GPa
+    let (e_w, nu_w) = (210e9 / 1000.0, 0.3);
+    let (r_s, r_f, len): (f64, f64, f64) = (15e-6, 5e-6, 40e-6);
+    let v = 0.1 + 5e-3 * 7.539_822_368_615_503_5; // |v| + R|ω|
+    let pi = std::f64::consts::PI;
+    let m_s = rho_s * 4.0 / 3.0 * pi * r_s.powi(3);
+    let m_f = rho_f * (pi * r_f * r_f * (len - 2.0 * r_f) + 4.0 / 3.0 * pi * r_f.powi(3));
+    let inv = |e: f64, nu: f64| (1.0 - nu * nu) / e;
+    let t_c = |m: f64, r: f64, e_star: f64| 2.868 * (m * m / (r * e_star * e_star * v)).powf(0.2);
+    let pair = |(m1, r1, e1, n1): (f64, f64, f64, f64), (m2, r2, e2, n2): (f64, f64, f64, f64)| {
+        t_c(
+            m1 * m2 / (m1 + m2),
+            r1 * r2 / (r1 + r2),
+            1.0 / (inv(e1, n1) + inv(e2, n2)),
+        )
+    };
+    let (s, f) = ((m_s, r_s, e_s, nu_s), (m_f, r_f, e_f, nu_f));
+    let wall = |(m, r, e, n): (f64, f64, f64, f64)| t_c(m, r, 1.0 / (inv(e, n) + inv(e_w, nu_w)));
+    let shortest = [pair(s, s), pair(s, f), pair(f, f), wall(s), wall(f)]
+        .into_iter()
+        .fold(f64::INFINITY, f64::min);
+    for (n, extra) in [(20.0, None), (10.0, Some("physics.steps_per_contact=10"))] {
+        let mut sets = vec!["physics.time_step=contact_time"];
+        sets.extend(extra);
+        let dt = dt_of(&sets);
+        assert!(
+            (dt / (shortest / n) - 1.0).abs() < 2e-4,
+            "N = {n}: dt {dt} against {}",
+            shortest / n
+        );
+    }
+    // A given impact speed replaces the roller's: t_c ∝ v^{-1/5}.
+    let dt = dt_of(&["physics.time_step=contact_time", "physics.impact_speed_m_s=1"]);
+    let want = shortest / 20.0 * (v / 1.0f64).powf(0.2);
+    assert!((dt / want - 1.0).abs() < 2e-4, "{dt} {want}");
+    // Rayleigh: 0.25 of the CF elements' step (the smallest).
+    let g_f = e_f / (2.0 * (1.0 + nu_f));
+    let dt_r = pi * r_f / (0.1631 * nu_f + 0.8766) * (rho_f / g_f).sqrt();
+    let dt = dt_of(&[]);
+    assert!((dt / (0.25 * dt_r) - 1.0).abs() < 1e-12, "{dt} {}", 0.25 * dt_r);
+}

@@ -51,6 +51,15 @@ pub fn hertz_contact_duration(m_eff: f64, r_eff: f64, e_star: f64, v0: f64) -> f
     2.868 * (m_eff * m_eff / (r_eff * e_star * e_star * v0)).powf(0.2)
 }
 
+/// ∫₀¹ (1 − x^{5/2})^{−1/2} dx = (2/5) Γ(2/5) Γ(1/2) / Γ(9/10): the exact Hertz duration is
+/// t_c = 2 I δ_max / v₀ (SPEC's 2.868 is this constant times (15/16)^{2/5}, rounded).
+pub const HERTZ_DURATION_INTEGRAL: f64 = 1.471_637_592_162_352_3;
+
+/// Duration of an undamped Hertz impact at normal speed v₀ (s): 2 I δ_max / v₀.
+pub fn hertz_contact_time(m_eff: f64, r_eff: f64, e_star: f64, v0: f64) -> f64 {
+    2.0 * HERTZ_DURATION_INTEGRAL * hertz_max_overlap(m_eff, r_eff, e_star, v0) / v0
+}
+
 /// Closed-form Hertz peak overlap δ_max = (15 m* v₀²/(16 E* √R*))^{2/5} (SPEC §8).
 pub fn hertz_max_overlap(m_eff: f64, r_eff: f64, e_star: f64, v0: f64) -> f64 {
     (15.0 * m_eff * v0 * v0 / (16.0 * e_star * r_eff.sqrt())).powf(0.4)
@@ -59,6 +68,21 @@ pub fn hertz_max_overlap(m_eff: f64, r_eff: f64, e_star: f64, v0: f64) -> f64 {
 #[cfg(test)]
 mod tests {
     use super::*;
+    /// Against the textbook form t_c = 2.868 (m*²/(R* E*² v₀))^{1/5} (SPEC's, whose constant
+    /// is rounded to 4 digits: hence 2e-4).
+    #[test]
+    fn contact_time_is_the_textbook_hertz_duration() {
+        for (m, r, e, v) in [
+            (1e-12, 1e-5, 1e6, 0.1),
+            (3e-9, 2.5e-5, 2.3e7, 1.5),
+            (5e-12, 5e-6, 1.3e6, 0.01),
+        ] {
+            let t = hertz_contact_time(m, r, e, v);
+            let want = 2.868 * (m * m / (r * e * e * v)).powf(0.2);
+            assert!((t / want - 1.0).abs() < 2e-4, "{t} {want}");
+        }
+    }
+
     #[test]
     fn force_is_derivative_of_energy() {
         let (e, r, d) = (1e9, 1e-5, 1e-7);

@@ -97,8 +97,23 @@ pub struct Physics {
     pub work_of_adhesion: WorkOfAdhesion,
     /// Cap on each species' real Young's modulus (GPa); 0 = no cap. E.g. 2.3 sets E_CF = E_PA12.
     pub modulus_cap_gpa: f64,
-    /// Δt as a fraction of the Rayleigh step (≤ 1; above 0.4 is warned about).
+    /// Δt as a fraction of the Rayleigh step (≤ 1; above 0.4 is warned about), under
+    /// `time_step = "rayleigh"`.
     pub dt_fraction: f64,
+    /// How Δt is chosen: `rayleigh` (the default, the paper's: `dt_fraction` × the smallest
+    /// species' Rayleigh step) or `contact_time` (the shortest Hertz contact time of any
+    /// pair class — sphere or fibre element with sphere, fibre element or wall, m* of the
+    /// whole body — at `impact_speed_m_s`, over `steps_per_contact`). Optional in scene files.
+    #[serde(default)]
+    pub time_step: TimeStepRule,
+    /// Steps per shortest contact under `time_step = "contact_time"`, in [5, 1000]. Optional
+    /// (default 20).
+    #[serde(default = "default_steps_per_contact")]
+    pub steps_per_contact: f64,
+    /// The largest impact speed expected (m/s) under `time_step = "contact_time"`, in
+    /// [0, 100]; 0 (the default) takes the roller's fastest surface point, |v| + R|ω|.
+    #[serde(default)]
+    pub impact_speed_m_s: f64,
     /// Verlet skin (µm).
     pub skin_um: f64,
     /// Gravity (m/s²).
@@ -124,6 +139,22 @@ pub struct Physics {
     /// real fibre would break or bend. Optional in scene files.
     #[serde(default)]
     pub on_wall_jam: JamRule,
+}
+
+/// `physics.time_step`: `rayleigh` or `contact_time` (see the field).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum TimeStepRule {
+    /// `dt_fraction` × the smallest Rayleigh step.
+    #[default]
+    Rayleigh,
+    /// The shortest pair contact time at the impact speed, over `steps_per_contact`.
+    ContactTime,
+}
+
+/// Default of `physics.steps_per_contact`.
+pub fn default_steps_per_contact() -> f64 {
+    20.0
 }
 
 /// `physics.on_wall_jam`: `remove` or `stop` (see the field).
@@ -536,6 +567,8 @@ impl Scene {
     fn validate_physics(&self) -> Result<(), SimError> {
         let p = &self.physics;
         check_range("physics.stiffness_scale", p.stiffness_scale, 1.0, 1e6, "")?;
+        check_range("physics.steps_per_contact", p.steps_per_contact, 5.0, 1000.0, "")?;
+        check_range("physics.impact_speed_m_s", p.impact_speed_m_s, 0.0, 100.0, "m/s")?;
         check_range("physics.modulus_cap_gpa", p.modulus_cap_gpa, 0.0, 1e4, "GPa")?;
         if !(p.dt_fraction > 0.0 && p.dt_fraction <= 1.0) {
             return Err(SimError::invalid(
@@ -856,6 +889,52 @@ impl Scene {
         } else {
             self.physics.stiffness_scale.powf(-0.4)
         }
+    }
+
+    /// The impact speed the contact-time step is sized for (m/s): `impact_speed_m_s`, or
+    /// when 0 the roller's fastest surface point |v| + R|ω|.
+    pub fn impact_speed_m_s(&self) -> f64 {
+        let p = &self.physics;
+        if p.impact_speed_m_s > 0.0 {
+            p.impact_speed_m_s
+        } else {
+            self.roller.speed_mm_s.abs() * 1e-3 + self.roller.radius_mm * 1e-3 * self.roller.omega_rad_s.abs()
+        }
+    }
+
+    /// The shortest Hertz contact time (s) of any pair class at the impact speed: the
+    /// smallest PA12 sphere and (with fibres) the shortest fibre — its whole mass, a
+    /// spherocylinder of the fibre diameter, on each of its elements (SPEC §4's m*) —
+    /// against each other and the wall, with the simulated (scaled, capped) moduli. None
+    /// when the speed is 0.
+    pub fn shortest_contact_time_s(&self) -> Option<f64> {
+        use std::f64::consts::PI;
+        let v = self.impact_speed_m_s();
+        if !(v > 0.0 && v.is_finite()) {
+            return None;
+        }
+        let [pa12, cf] = self.simulated_species();
+        let wall = self.simulated_wall();
+        let r_s = 0.5 * self.powder.pa12_diameter_min_um * 1e-6;
+        let m_s = pa12.density_kg_m3 * 4.0 / 3.0 * PI * r_s.powi(3);
+        let mut bodies = vec![(r_s, m_s, pa12)];
+        if self.powder.fibres {
+            let r_f = 0.5 * self.powder.fibre_diameter_um * 1e-6;
+            let len = (self.powder.fibre_length_min_um * 1e-6).max(2.0 * r_f);
+            let volume = PI * r_f * r_f * (len - 2.0 * r_f) + 4.0 / 3.0 * PI * r_f.powi(3);
+            bodies.push((r_f, cf.density_kg_m3 * volume, cf));
+        }
+        let e_star = |a: &Material, b: &Material| crate::material::effective_youngs_modulus(a, b);
+        let t_c = |m: f64, r: f64, e: f64| crate::contact::normal::hertz_contact_time(m, r, e, v);
+        let mut shortest = f64::INFINITY;
+        for (k, a) in bodies.iter().enumerate() {
+            shortest = shortest.min(t_c(a.1, a.0, e_star(&a.2, &wall)));
+            for b in &bodies[k..] {
+                let (m, r) = (a.1 * b.1 / (a.1 + b.1), a.0 * b.0 / (a.0 + b.0));
+                shortest = shortest.min(t_c(m, r, e_star(&a.2, &b.2)));
+            }
+        }
+        Some(shortest)
     }
 
     /// Simulated wall material (steel, scaled like the particles).

@@ -32,6 +32,9 @@ pub fn paper() -> Scene {
             max_overlap_fraction: default_max_overlap_fraction(),
             min_work_per_thread: super::default_min_work_per_thread(),
             on_wall_jam: super::JamRule::Remove,
+            time_step: super::TimeStepRule::Rayleigh,
+            steps_per_contact: super::default_steps_per_contact(),
+            impact_speed_m_s: 0.0,
         },
         powder: Powder {
             pa12_distribution: "uniform".into(),

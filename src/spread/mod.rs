@@ -20,7 +20,7 @@ use crate::material::{rayleigh_time_step, WallMaterial};
 use crate::metrics::{coordination, packing, Bins, BodySample, FlowTracker};
 use crate::particles::NO_BODY;
 use crate::rng::Rng;
-use crate::scene::{JamRule, Layout, Scene};
+use crate::scene::{JamRule, Layout, Scene, TimeStepRule};
 use crate::sim::{BodyKind, HealthLimits, Removed, SimConfig, Simulation};
 use crate::walls::{Roller, WallShape};
 use glam::DVec3;
@@ -243,14 +243,33 @@ impl SpreadRun {
             ));
         }
         let mut warnings = Vec::new();
-        if p.dt_fraction > 0.4 {
+        if p.time_step == TimeStepRule::Rayleigh && p.dt_fraction > 0.4 {
             warnings.push(format!(
                 "physics.dt_fraction = {} is above 0.4: contacts are resolved in few steps and the run may be inaccurate or unstable",
                 p.dt_fraction
             ));
         }
+        let dt_s = match p.time_step {
+            TimeStepRule::Rayleigh => p.dt_fraction * dt_r,
+            TimeStepRule::ContactTime => {
+                let t_c = scene.shortest_contact_time_s().ok_or_else(|| {
+                    SimError::invalid(
+                        "physics.impact_speed_m_s",
+                        "0 with a roller that neither moves nor turns: give the impact speed the contact-time step is sized for",
+                    )
+                })?;
+                let dt = t_c / p.steps_per_contact;
+                if dt > 0.4 * dt_r {
+                    warnings.push(format!(
+                        "physics.time_step = \"contact_time\" gives Δt = {dt:.3e} s, {:.2} of the Rayleigh step (above 0.4: shear waves are resolved in few steps; the run may be inaccurate or unstable)",
+                        dt / dt_r
+                    ));
+                }
+                dt
+            }
+        };
         let cfg = SimConfig {
-            dt_s: p.dt_fraction * dt_r,
+            dt_s,
             gravity_m_s2: DVec3::new(0.0, 0.0, -p.gravity_m_s2),
             model: ContactModel {
                 cohesion: p.cohesion,

@@ -241,6 +241,7 @@ impl SpreadRun {
             "material_set": s.material_set,
             "substrate": s.substrate.kind,
             "dt_fraction": s.physics.dt_fraction,
+            "time_step": s.physics.time_step,
             "stiffness_scale": s.physics.stiffness_scale,
             "work_rule": s.physics.work_rule,
             "modulus_cap_gpa": s.physics.modulus_cap_gpa,

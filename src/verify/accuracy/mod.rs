@@ -1038,11 +1038,18 @@ pub fn shortcut_costs(scene: &Scene, csv: &str) -> Vec<String> {
             )
         ));
     }
-    out.push(format!(
-        "Δt = {} Δt_R: {}",
-        fmt(p.dt_fraction),
-        priced("dt_fraction", &fmt(p.dt_fraction), Some(("restitution", "restitution")))
-    ));
+    match p.time_step {
+        crate::scene::TimeStepRule::Rayleigh => out.push(format!(
+            "Δt = {} Δt_R: {}",
+            fmt(p.dt_fraction),
+            priced("dt_fraction", &fmt(p.dt_fraction), Some(("restitution", "restitution")))
+        )),
+        crate::scene::TimeStepRule::ContactTime => out.push(format!(
+            "Δt = the shortest pair contact time at {:.3} m/s over {} steps: not in the report; priced on quick's pile in docs/accuracy.md (\"The contact-time step\")",
+            scene.impact_speed_m_s(),
+            fmt(p.steps_per_contact)
+        )),
+    }
     if scene.powder.fibres {
         let d = scene.powder.fibre_diameter_um;
         let s = scene.powder.fibre_spacing_um;

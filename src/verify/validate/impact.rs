@@ -20,9 +20,7 @@ use crate::walls::WallShape;
 use glam::DVec3;
 use std::f64::consts::PI;
 
-/// ∫₀¹ (1 − x^{5/2})^{−1/2} dx = (2/5) Γ(2/5) Γ(1/2) / Γ(9/10): the exact Hertz duration is
-/// t_c = 2 I δ_max / v₀ (SPEC's 2.868 is this constant times (15/16)^{2/5}, rounded).
-pub const HERTZ_DURATION_INTEGRAL: f64 = 1.471_637_592_162_352_3;
+pub use crate::contact::normal::HERTZ_DURATION_INTEGRAL;
 
 /// A named bulk material for the benchmark tests.
 pub fn material(e: f64, nu: f64, rho: f64, restitution: f64, friction: f64) -> Material {
