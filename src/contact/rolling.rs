@@ -28,3 +28,24 @@ pub fn rolling_torque(
     };
     -w_t * (full.min(cap) / w)
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Spin about the contact normal (twist) meets no rolling resistance: only the
+    /// tangential part of ω_i − ω_j is opposed, by μ_r F_n R* (the cap far above it here).
+    /// (Adding the normal part instead of removing it survived the physics cases, whose
+    /// relative rotation is all tangential.)
+    #[test]
+    fn only_the_tangential_relative_rotation_is_opposed() {
+        let (n, mu_r, f, r, inv_i, dt) = (DVec3::Z, 0.1, 1e-3, 1e-5, 1e9, 1e-7);
+        assert_eq!(
+            rolling_torque(DVec3::new(0.0, 0.0, 3.0), n, mu_r, f, r, inv_i, dt),
+            DVec3::ZERO
+        );
+        let t = rolling_torque(DVec3::new(2.0, 0.0, 5.0), n, mu_r, f, r, inv_i, dt);
+        let want = DVec3::new(-mu_r * f * r, 0.0, 0.0);
+        assert!((t - want).length() <= 1e-12 * want.length(), "{t} against {want}");
+    }
+}
