@@ -212,6 +212,28 @@ fn a_two_by_two_sweep_shares_piles_resumes_and_refuses_a_changed_definition() {
     let resumed = std::fs::read_to_string(part.join("cases.csv")).expect("cases.csv");
     assert_eq!(without_wall_clock(&resumed), without_wall_clock(&cases));
 
+    // Run in stages with --only: one pattern first (its claims say what is not run yet),
+    // then the rest; the same cases.csv as the sweep run at once.
+    let staged = work.join("staged");
+    let out = sweep(&file, &staged, &["--only", "roller.pattern=counter"]);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let names: Vec<String> = std::fs::read_dir(staged.join("cases"))
+        .expect("cases")
+        .map(|e| e.expect("entry").file_name().to_string_lossy().into_owned())
+        .collect();
+    assert_eq!(names, vec!["pattern-counter".to_string()]);
+    let claims = std::fs::read_to_string(staged.join("claims.md")).expect("claims.md");
+    assert!(
+        claims.contains("not run yet: 2 of 4 runs") && claims.contains("pattern-forward, seed 1, 2"),
+        "{claims}"
+    );
+    let out = sweep(&file, &staged, &[]);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let staged_cases = std::fs::read_to_string(staged.join("cases.csv")).expect("cases.csv");
+    assert_eq!(without_wall_clock(&staged_cases), without_wall_clock(&cases));
+    let claims = std::fs::read_to_string(staged.join("claims.md")).expect("claims.md");
+    assert!(!claims.contains("not run yet"), "{claims}");
+
     // A changed definition into the same directory: refused, naming what changed.
     let out = sweep_seeds(&file, &part, "3", &[]);
     let err = String::from_utf8_lossy(&out.stderr);
@@ -280,6 +302,18 @@ fn bad_sweep_input_exits_2_naming_it() {
         (vec!["sweep", no_axes.as_str(), "--out", o], "cases"),
         (vec!["sweep", "fig3", "--seeds", "0", "--out", o], "--seeds"),
         (vec!["sweep", "fig3", "--workers", "0", "--out", o], "--workers"),
+        (
+            vec!["sweep", "fig3", "--only", "roller.gap_um=100", "--out", o],
+            "--only",
+        ),
+        (
+            vec!["sweep", "fig3", "--only", "roller.speed_mm_s=90", "--out", o],
+            "values: 50, 75",
+        ),
+        (
+            vec!["sweep", "fig3", "--only", "roller.pattern", "--out", o],
+            "PATH=VALUE",
+        ),
     ] {
         let r = bin().args(&args).output().expect("runs");
         let err = String::from_utf8_lossy(&r.stderr);

@@ -258,6 +258,11 @@ enum Command {
         /// Sweep directory.
         #[arg(long)]
         out: PathBuf,
+        /// Run only the cases with this axis value (PATH=VALUE, an axis of the sweep;
+        /// repeated on one axis: either value, on two axes: both). The rest are left for a
+        /// later invocation into the same DIR; the tables and claims cover every finished case.
+        #[arg(long = "only", value_name = "PATH=VALUE")]
+        only: Vec<String>,
         /// Stop after running this many cases (the rest are left for a re-run).
         #[arg(long, hide = true)]
         stop_after: Option<usize>,
@@ -1138,6 +1143,7 @@ fn dispatch(cli: Cli) -> Result<i32> {
             workers,
             sets,
             out,
+            only,
             stop_after,
         }) => sweep_cmd(
             &which,
@@ -1147,6 +1153,7 @@ fn dispatch(cli: Cli) -> Result<i32> {
             workers,
             &sets,
             &out,
+            &only,
             stop_after,
         ),
         Some(Command::Figure {
@@ -1217,9 +1224,10 @@ fn sweep_cmd(
     workers: Option<usize>,
     sets: &[String],
     out: &Path,
+    only: &[String],
     stop_after: Option<usize>,
 ) -> Result<i32> {
-    use spreadscope::study::{run_sweep, write_results, Event, SweepDef, SweepOptions};
+    use spreadscope::study::{run_sweep, unfinished, write_results, Event, SweepDef, SweepOptions};
     if out.exists() && !out.is_dir() {
         return Err(SimError::invalid("--out", format!("{} is a file; --out names a directory", out.display())).into());
     }
@@ -1248,13 +1256,16 @@ fn sweep_cmd(
     if workers == 0 || workers > 1024 {
         return Err(SimError::invalid("--workers", format!("{workers} must be in 1..=1024")).into());
     }
+    let selected = def.select(only)?;
     let opts = SweepOptions {
         out: out.to_path_buf(),
         workers,
         threads_per_worker: (cores / workers).max(1),
         stop_after,
+        selected: if only.is_empty() { Vec::new() } else { selected.clone() },
     };
-    let total = def.cases().len() * def.seeds;
+    let all_runs = def.cases().len() * def.seeds;
+    let total = selected.iter().filter(|&&s| s).count() * def.seeds;
     let tty = std::io::stderr().is_terminal();
     let bar = if tty {
         indicatif::ProgressBar::with_draw_target(Some(total as u64), indicatif::ProgressDrawTarget::stderr())
@@ -1269,9 +1280,14 @@ fn sweep_cmd(
     );
     let start = std::time::Instant::now();
     eprintln!(
-        "sweep {}: {} cases × {} seeds on {} worker(s) × {} thread(s), into {}",
+        "sweep {}: {}{} cases × {} seeds on {} worker(s) × {} thread(s), into {}",
         def.name,
-        def.cases().len(),
+        total / def.seeds,
+        if only.is_empty() {
+            String::new()
+        } else {
+            format!(" of {} (--only {})", def.cases().len(), only.join(", "))
+        },
         def.seeds,
         opts.workers,
         opts.threads_per_worker,
@@ -1359,7 +1375,7 @@ fn sweep_cmd(
         cmdline.join(" "),
         runtime,
         ran,
-        total
+        all_runs
     );
     if shortcuts.is_empty() {
         header += "- shortcuts: none priced (see `spreadscope accuracy`)\n";
@@ -1369,19 +1385,39 @@ fn sweep_cmd(
             header += &format!("  - {s}\n");
         }
     }
-    if !outcome.failed.is_empty() {
+    let (failed_all, not_run) = unfinished(&def, out);
+    if !failed_all.is_empty() {
         header += "- runs that failed (left out of every comparison of their seed):\n";
-        for (case, k) in &outcome.failed {
+        for (case, k) in &failed_all {
             header += &format!("  - {case}, seed {}\n", k + 1);
+        }
+    }
+    if !not_run.is_empty() {
+        header += &format!(
+            "- not run yet: {} of {all_runs} runs (rows that need them have fewer seeds, or none):\n",
+            not_run.len()
+        );
+        let mut by_case: Vec<(String, Vec<usize>)> = Vec::new();
+        for (case, k) in &not_run {
+            match by_case.iter_mut().find(|(c, _)| c == case) {
+                Some((_, ks)) => ks.push(k + 1),
+                None => by_case.push((case.clone(), vec![k + 1])),
+            }
+        }
+        for (case, ks) in by_case {
+            let seeds: Vec<String> = ks.iter().map(|k| k.to_string()).collect();
+            header += &format!("  - {case}, seed {}\n", seeds.join(", "));
         }
     }
     let written = write_results(&def, out, &header)?;
     for p in &written {
         println!("wrote {}", p.display());
     }
-    let finished = spreadscope::study::collect(&def, out)?.len();
-    if finished + outcome.failed.len() < total {
-        println!("{finished} of {total} cases finished; run the same command again to go on");
+    if !not_run.is_empty() {
+        println!(
+            "{} of {all_runs} cases finished; run the same command again (without --only for the rest) to go on",
+            all_runs - not_run.len() - failed_all.len()
+        );
     }
     if !outcome.failed.is_empty() {
         for (case, k) in &outcome.failed {

@@ -60,6 +60,18 @@ pub fn same_verdict(t: &Paired, margin: f64) -> Verdict {
     }
 }
 
+/// A step of "counter falls monotonically": refuted when ρ_d rises significantly, not
+/// resolved without two seeds to test, confirmed otherwise (no step may rise).
+pub fn monotone_step(t: &Paired) -> Verdict {
+    if t.diff.n < 2 {
+        Verdict::NotResolved
+    } else if verdict(t, false) == Verdict::Refuted {
+        Verdict::Refuted
+    } else {
+        Verdict::Confirmed
+    }
+}
+
 /// One row of `claims.md`.
 #[derive(Clone, Debug)]
 pub struct ClaimRow {
@@ -256,12 +268,7 @@ pub fn evaluate(def: &SweepDef, runs: &[CaseRun]) -> Vec<(String, Verdict, Vec<C
                             get(&at("counter", v, Some(&w[1])), k) - get(&at("counter", v, Some(&w[0])), k)
                         });
                         let t = paired(&d);
-                        // Monotone: no step may rise significantly.
-                        let step = if verdict(&t, false) == Verdict::Refuted {
-                            Verdict::Refuted
-                        } else {
-                            Verdict::Confirmed
-                        };
+                        let step = monotone_step(&t);
                         rows.push(ClaimRow {
                             claim: format!(
                                 "counter does not rise from {:.1}π to {:.1}π at {}",
@@ -439,6 +446,20 @@ mod tests {
         let n = noise.seeds_needed.expect("a nonzero mean");
         assert!(n > 2000 && n < 3000, "{n}");
         assert_eq!(verdict(&paired(&[0.1]), true), Verdict::NotResolved);
+    }
+
+    #[test]
+    fn a_monotone_step_needs_seeds() {
+        // A significant rise refutes; a fall or noise does not; no data resolves nothing
+        // (a step of cases not run yet must not count as confirmed).
+        assert_eq!(monotone_step(&paired(&[0.05, 0.06, 0.055, 0.052])), Verdict::Refuted);
+        assert_eq!(
+            monotone_step(&paired(&[-0.05, -0.06, -0.055, -0.052])),
+            Verdict::Confirmed
+        );
+        assert_eq!(monotone_step(&paired(&[0.03, -0.02, 0.01, -0.015])), Verdict::Confirmed);
+        assert_eq!(monotone_step(&paired(&[])), Verdict::NotResolved);
+        assert_eq!(monotone_step(&paired(&[0.05])), Verdict::NotResolved);
     }
 
     #[test]

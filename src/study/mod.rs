@@ -163,6 +163,45 @@ impl SweepDef {
         cases.into_iter().map(|values| Case { values }).collect()
     }
 
+    /// Which cases `--only PATH=VALUE`… selects: a case is selected when, for every path
+    /// named, its value is one of the values given for that path (so `--only` repeated on
+    /// one axis is an "or", across axes an "and"). Numbers match numerically (to a relative
+    /// 1e-6, so that an |ω| can be typed to 7 digits). No `--only`: every case.
+    pub fn select(&self, only: &[String]) -> Result<Vec<bool>, SimError> {
+        let mut want: Vec<(usize, Vec<String>)> = Vec::new();
+        for o in only {
+            let Some((path, value)) = o.split_once('=') else {
+                return Err(SimError::invalid("--only", format!("`{o}` is not PATH=VALUE")));
+            };
+            let (path, value) = (path.trim(), value.trim());
+            let Some(a) = self.axes.iter().position(|a| a.path == path) else {
+                let paths: Vec<&str> = self.axes.iter().map(|a| a.path.as_str()).collect();
+                return Err(SimError::invalid(
+                    "--only",
+                    format!("`{path}` is not an axis of this sweep (axes: {})", paths.join(", ")),
+                ));
+            };
+            let Some(v) = self.axes[a].values.iter().find(|v| same_value(v, value)) else {
+                return Err(SimError::invalid(
+                    "--only",
+                    format!(
+                        "{path} = {value} is not a value of the axis (values: {})",
+                        self.axes[a].values.join(", ")
+                    ),
+                ));
+            };
+            match want.iter_mut().find(|(i, _)| *i == a) {
+                Some((_, vs)) => vs.push(v.clone()),
+                None => want.push((a, vec![v.clone()])),
+            }
+        }
+        Ok(self
+            .cases()
+            .iter()
+            .map(|c| want.iter().all(|(a, vs)| vs.contains(&c.values[*a].1)))
+            .collect())
+    }
+
     /// What differs between two definitions, in words (None when equal).
     pub fn difference(&self, other: &SweepDef) -> Option<String> {
         if self.name != other.name {
@@ -201,6 +240,17 @@ impl SweepDef {
             return Some(format!("the --set list was {:?}, now {:?}", self.sets, other.sets));
         }
         None
+    }
+}
+
+/// An axis value and a typed one are the same: equal as text, or as numbers to 1e-6.
+fn same_value(axis: &str, typed: &str) -> bool {
+    if axis == typed {
+        return true;
+    }
+    match (axis.parse::<f64>(), typed.parse::<f64>()) {
+        (Ok(a), Ok(b)) => (a - b).abs() <= 1e-6 * a.abs().max(b.abs()),
+        _ => false,
     }
 }
 
@@ -325,6 +375,9 @@ pub struct SweepOptions {
     pub threads_per_worker: usize,
     /// Stop after this many cases have run (for tests of resuming; None: all).
     pub stop_after: Option<usize>,
+    /// Which cases to run ([`SweepDef::select`]; empty: all). The others are left for a
+    /// later invocation; the results cover every finished case.
+    pub selected: Vec<bool>,
 }
 
 /// What a sweep reports while it runs.
@@ -495,8 +548,10 @@ pub fn run_sweep(
         Ok(())
     })?;
     let cases = def.cases();
+    let selected = |c: usize| opts.selected.is_empty() || opts.selected.get(c).copied().unwrap_or(false);
     let jobs: Vec<(usize, usize)> = (0..def.seeds)
         .flat_map(|k| (0..cases.len()).map(move |c| (c, k)))
+        .filter(|&(c, _)| selected(c))
         .collect();
     let total = jobs.len();
     let done = AtomicUsize::new(0);
@@ -687,6 +742,26 @@ impl CaseRun {
             .map(|(_, v)| *v)
             .unwrap_or(f64::NAN)
     }
+}
+
+/// The cases of the sweep not finished in `out`, (directory name, seed index) each: those
+/// whose run failed (a `.failed` file), then those not run yet.
+pub fn unfinished(def: &SweepDef, out: &Path) -> (Vec<(String, usize)>, Vec<(String, usize)>) {
+    let (mut failed, mut not_run) = (Vec::new(), Vec::new());
+    for case in def.cases() {
+        for k in 0..def.seeds {
+            let dir = case_dir(out, &case, k);
+            if dir.join("summary.json").exists() {
+                continue;
+            }
+            if dir.with_extension("failed").exists() {
+                failed.push((case.dir_name(), k));
+            } else {
+                not_run.push((case.dir_name(), k));
+            }
+        }
+    }
+    (failed, not_run)
 }
 
 /// Reads every finished case of the sweep.
