@@ -408,7 +408,7 @@ fn the_contact_time_step_is_the_shortest_pair_contact_time_over_its_steps() {
         for s in sets {
             cmd.args(["--set", s]);
         }
-        let out = cmd.current_dir(env!("CARGO_MANIFEST_DIR")).output().expect("runs");
+        let out = cmd.current_dir(common::repo_dir()).output().expect("runs");
         assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
         let v: serde_json::Value = serde_json::from_slice(&out.stdout).expect("json");
         v["dt_s"].as_f64().expect("dt_s")

@@ -8,12 +8,8 @@
 //! driver, e.g. mesa-vulkan-drivers); it is skipped, loudly, only when Xvfb is missing and
 //! CI is not `true` (under CI=true a missing Xvfb fails the test).
 
-#[allow(dead_code, unused_imports)]
-#[path = "../ui/explorer/mod.rs"]
-mod explorer;
-#[allow(dead_code)]
-#[path = "../ui/live_spread.rs"]
-mod live_spread;
+use spreadscope_ui::explorer;
+use spreadscope_ui::live_spread;
 #[allow(dead_code)]
 #[path = "common/window.rs"]
 mod window;

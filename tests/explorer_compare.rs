@@ -2,12 +2,8 @@
 //! (its own test binary: winit allows one event loop per process): two views, each side
 //! with its own pattern, a change that reaches one side only, frames that keep coming.
 
-#[allow(dead_code, unused_imports)]
-#[path = "../ui/explorer/mod.rs"]
-mod explorer;
-#[allow(dead_code)]
-#[path = "../ui/live_spread.rs"]
-mod live_spread;
+use spreadscope_ui::explorer;
+use spreadscope_ui::live_spread;
 #[allow(dead_code)]
 #[path = "common/window.rs"]
 mod window;

@@ -6,7 +6,9 @@
 //! Without one every GPU test fails with a message saying so; none passes silently.
 //! Re-bless the goldens with `SPREADSCOPE_BLESS=1 cargo test --release --test render`.
 
-use std::path::{Path, PathBuf};
+#[allow(dead_code)]
+mod common;
+use common::repo_dir;
 use std::sync::{Mutex, MutexGuard, OnceLock};
 
 use glam::{DVec2, DVec3};
@@ -18,20 +20,6 @@ use spreadscope::render::{
 };
 
 // ---------------------------------------------------------------- helpers
-
-/// The repository root (holding shaders/ and screenshots/): the crate's manifest folder,
-/// or else the folder above this file (when another crate includes these tests).
-fn repo_dir() -> PathBuf {
-    let manifest = PathBuf::from(env!("CARGO_MANIFEST_DIR"));
-    if manifest.join("shaders").is_dir() {
-        return manifest;
-    }
-    let here = Path::new(file!());
-    match here.parent().and_then(Path::parent) {
-        Some(root) if !root.as_os_str().is_empty() => root.to_path_buf(),
-        _ => PathBuf::from("."),
-    }
-}
 
 /// One offscreen device shared by every test (device creation costs ~0.5 s on lavapipe).
 fn offscreen() -> MutexGuard<'static, Offscreen> {

@@ -1,10 +1,5 @@
-//! The `spreadscope` command line (INTERFACE.md).
-
-mod cli;
-mod explorer;
-mod live_spread;
-mod loglines;
+//! The `spreadscope` command line (INTERFACE.md): `spreadscope_ui::cli`.
 
 fn main() {
-    std::process::exit(cli::main());
+    std::process::exit(spreadscope_ui::cli::main());
 }

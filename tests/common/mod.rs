@@ -12,3 +12,15 @@ pub const TINY: [&str; 9] = [
     "physics.dt_fraction=0.3",
     "roller.speed_mm_s=150",
 ];
+
+/// The repository root (holding shaders/, screenshots/, ui/assets/): the manifest folder of
+/// the package whose test this is — the root for the library's tests, one folder above
+/// for ui/'s.
+#[allow(dead_code)]
+pub fn repo_dir() -> std::path::PathBuf {
+    let manifest = std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR"));
+    if manifest.join("shaders").is_dir() {
+        return manifest;
+    }
+    manifest.parent().map(std::path::Path::to_path_buf).unwrap_or(manifest)
+}
