@@ -4,6 +4,38 @@
 //! bit-identical powders for a given seed forever, and `rand`'s distributions are allowed to
 //! change between versions. The algorithm is Blackman & Vigna's xoshiro256**.
 
+/// SplitMix64 (Steele, Lea & Flood 2014): it seeds [`Rng`]'s four words, and it is the
+/// generator of the renderer's synthetic frames (render/synthetic.rs, render/lattice.rs),
+/// whose golden images pin its stream.
+#[derive(Clone, Debug)]
+pub struct SplitMix64(u64);
+
+impl SplitMix64 {
+    /// A generator whose first output is the mix of `state` + the golden-ratio increment.
+    pub fn new(state: u64) -> Self {
+        SplitMix64(state)
+    }
+
+    /// Next 64 random bits.
+    pub fn next_u64(&mut self) -> u64 {
+        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
+        let mut x = self.0;
+        x = (x ^ (x >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+        x = (x ^ (x >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+        x ^ (x >> 31)
+    }
+
+    /// Uniform in [0, 1) with 53 random bits.
+    pub fn uniform(&mut self) -> f64 {
+        unit_interval(self.next_u64())
+    }
+}
+
+/// The top 53 bits of `bits` as a float in [0, 1) (exact: the scale is a power of two).
+fn unit_interval(bits: u64) -> f64 {
+    (bits >> 11) as f64 * (1.0 / (1u64 << 53) as f64)
+}
+
 /// Deterministic generator; the same seed gives the same stream on every platform.
 #[derive(Clone, Debug)]
 pub struct Rng {
@@ -13,16 +45,9 @@ pub struct Rng {
 impl Rng {
     /// Seeds the four words of state from `seed` with SplitMix64.
     pub fn new(seed: u64) -> Self {
-        let mut z = seed;
-        let mut next = || {
-            z = z.wrapping_add(0x9E37_79B9_7F4A_7C15);
-            let mut x = z;
-            x = (x ^ (x >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-            x = (x ^ (x >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-            x ^ (x >> 31)
-        };
+        let mut z = SplitMix64::new(seed);
         Rng {
-            s: [next(), next(), next(), next()],
+            s: [z.next_u64(), z.next_u64(), z.next_u64(), z.next_u64()],
         }
     }
 
@@ -41,7 +66,7 @@ impl Rng {
 
     /// Uniform in [0, 1) with 53 random bits.
     pub fn uniform(&mut self) -> f64 {
-        (self.next_u64() >> 11) as f64 * (1.0 / (1u64 << 53) as f64)
+        unit_interval(self.next_u64())
     }
 
     /// Uniform in [lo, hi).
@@ -61,6 +86,19 @@ impl Rng {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn splitmix64_reference_stream_and_the_seeding_of_rng() {
+        // SplitMix64 from state 0 (the reference implementation's first outputs).
+        let mut z = SplitMix64::new(0);
+        assert_eq!(z.next_u64(), 0xE220_A839_7B1D_CDAF);
+        assert_eq!(z.next_u64(), 0x6E78_9E6A_A1B9_65F4);
+        // Rng's state is SplitMix64's first four words of the seed.
+        let mut z = SplitMix64::new(42);
+        let words = [z.next_u64(), z.next_u64(), z.next_u64(), z.next_u64()];
+        assert_eq!(Rng::new(42).s, words);
+    }
+
     #[test]
     fn same_seed_same_stream_and_unit_interval() {
         let mut a = Rng::new(7);

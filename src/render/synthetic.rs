@@ -1,31 +1,26 @@
 //! Deterministic synthetic frames (no physics) for tests, golden images and benchmarks: a
 //! small pile, a fibre bundle, the gap under the roller with its force network, and a
-//! jittered lattice of any size. Same arguments ⇒ the same frame (a fixed SplitMix64
+//! jittered lattice of any size. Same arguments ⇒ the same frame (the crate's SplitMix64
 //! generator, no hash-order iteration); only libm's last bit may differ between platforms.
 
 use std::collections::HashMap;
 
 use crate::render::frame::{ContactSegment, DomainBox, ElementData, RenderFrame, RollerPose, Species};
 use crate::render::heightmap::HeightMap;
+use crate::rng::SplitMix64;
 
-/// A small deterministic random generator (SplitMix64).
+/// The frames' generator: the crate's SplitMix64 (crate::rng) from the seed mixed with a
+/// fixed word, so that seed 0 is not SplitMix64's own start.
 #[derive(Clone, Debug)]
-pub(crate) struct Rng(u64);
+pub(crate) struct Rng(SplitMix64);
 
 impl Rng {
     pub(crate) fn new(seed: u64) -> Self {
-        Self(seed ^ 0x5DEE_CE66_D1CE_4E5B)
-    }
-    fn next_u64(&mut self) -> u64 {
-        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-        z ^ (z >> 31)
+        Self(SplitMix64::new(seed ^ 0x5DEE_CE66_D1CE_4E5B))
     }
     /// Uniform in [0, 1).
     pub(crate) fn unit(&mut self) -> f64 {
-        (self.next_u64() >> 11) as f64 / (1u64 << 53) as f64
+        self.0.uniform()
     }
     pub(crate) fn range(&mut self, a: f64, b: f64) -> f64 {
         a + (b - a) * self.unit()
