@@ -332,18 +332,17 @@ pub fn evaluate(def: &SweepDef, runs: &[CaseRun]) -> Vec<(String, Verdict, Vec<C
             if speeds.len() >= 2 {
                 // Claim 6: the optimum grows with v (per-seed argmax, its slope against v).
                 let vx: Vec<f64> = speeds.iter().map(|v| parse(v)).collect();
+                // A seed's optimum at v (π), NaN unless every |ω| of it is finished.
+                let best_at = |v: &str, k: usize| -> f64 {
+                    let y: Vec<f64> = omegas.iter().map(|o| get(&at("forward", v, Some(o)), k)).collect();
+                    if y.iter().all(|v| v.is_finite()) {
+                        x[argmax(&y)] / std::f64::consts::PI
+                    } else {
+                        f64::NAN
+                    }
+                };
                 let d = l.per_seed(|k| {
-                    let best: Vec<f64> = speeds
-                        .iter()
-                        .map(|v| {
-                            let y: Vec<f64> = omegas.iter().map(|o| get(&at("forward", v, Some(o)), k)).collect();
-                            if y.iter().all(|v| v.is_finite()) {
-                                x[argmax(&y)] / std::f64::consts::PI
-                            } else {
-                                f64::NAN
-                            }
-                        })
-                        .collect();
+                    let best: Vec<f64> = speeds.iter().map(|v| best_at(v, k)).collect();
                     if best.iter().all(|b| b.is_finite()) {
                         slope(&vx, &best) * 100.0
                     } else {
@@ -351,13 +350,26 @@ pub fn evaluate(def: &SweepDef, runs: &[CaseRun]) -> Vec<(String, Verdict, Vec<C
                     }
                 });
                 let t = paired(&d);
-                let row = ClaimRow {
+                let mut rows = vec![ClaimRow {
                     claim: "the forward optimum grows with v".into(),
                     statistic: "per-seed slope of argmax |ω| (π) against v (per 100 mm/s)".into(),
                     verdict: verdict(&t, true),
                     test: t,
-                };
-                out.push(("the forward optimum grows with v".into(), row.verdict, vec![row]));
+                }];
+                // Step by step, so that a sweep run in stages says what the speeds done show;
+                // the claim's verdict is the slope's, over the seeds with every speed.
+                for w in speeds.windows(2) {
+                    let d = l.per_seed(|k| best_at(&w[1], k) - best_at(&w[0], k));
+                    let t = paired(&d);
+                    rows.push(ClaimRow {
+                        claim: format!("the forward optimum grows from {} to {} mm/s", w[0], w[1]),
+                        statistic: "argmax |ω| (π) at the higher v − at the lower".into(),
+                        verdict: verdict(&t, true),
+                        test: t,
+                    });
+                }
+                let overall = rows[0].verdict;
+                out.push(("the forward optimum grows with v".into(), overall, rows));
                 // Claim 7: the optimum's ρ_d about the same at every v (highest v − lowest).
                 let (lo, hi) = (&speeds[0], &speeds[speeds.len() - 1]);
                 let best_rho = |v: &str, k: usize| -> f64 {
@@ -446,6 +458,106 @@ mod tests {
         let n = noise.seeds_needed.expect("a nonzero mean");
         assert!(n > 2000 && n < 3000, "{n}");
         assert_eq!(verdict(&paired(&[0.1]), true), Verdict::NotResolved);
+    }
+
+    /// A fig5 of 3 seeds on constructed ρ_d: forward peaks at 1.6π, 2.4π, 3.2π for
+    /// v = 50, 100, 150 mm/s (the same height), counter falls with |ω|; a little seed noise.
+    fn constructed_fig5(keep: impl Fn(&str, &str, usize) -> bool) -> (SweepDef, Vec<CaseRun>) {
+        let scene = crate::scene::presets::quick();
+        let def = SweepDef::new("fig5", None, &scene, &[], 3).expect("fig5");
+        let mut runs = Vec::new();
+        for (c, case) in def.cases().iter().enumerate() {
+            let get = |p: &str| {
+                case.values
+                    .iter()
+                    .find(|(q, _)| q == p)
+                    .map(|(_, v)| v.clone())
+                    .expect("axis")
+            };
+            let (pattern, omega, v) = (
+                get("roller.pattern"),
+                get("roller.omega_rad_s"),
+                get("roller.speed_mm_s"),
+            );
+            let w = parse(&omega) / std::f64::consts::PI;
+            let vs = parse(&v);
+            for k in 0..3 {
+                if !keep(&pattern, &v, k) {
+                    continue;
+                }
+                let noise = 0.001 * [1.0, -1.0, 0.5][k];
+                let rho = if pattern == "forward" {
+                    let peak = 1.6 + 0.8 * (vs - 50.0) / 50.0;
+                    0.40 - 0.01 * (w - peak).powi(2) + noise
+                } else {
+                    0.35 - 0.005 * w - 0.0002 * vs + noise
+                };
+                runs.push(CaseRun {
+                    case: c,
+                    seed: k,
+                    values: vec![("packing_density".into(), rho)],
+                });
+            }
+        }
+        (def, runs)
+    }
+
+    fn claim<'a>(claims: &'a [(String, Verdict, Vec<ClaimRow>)], name: &str) -> &'a (String, Verdict, Vec<ClaimRow>) {
+        claims
+            .iter()
+            .find(|(n, _, _)| n == name)
+            .unwrap_or_else(|| panic!("no claim {name}"))
+    }
+
+    #[test]
+    fn the_omega_claims_on_a_constructed_fig5() {
+        let (def, runs) = constructed_fig5(|_, _, _| true);
+        let claims = evaluate(&def, &runs);
+        assert_eq!(
+            claim(&claims, "counter falls monotonically with |ω|").1,
+            Verdict::Confirmed
+        );
+        assert_eq!(
+            claim(&claims, "forward has an interior optimum in |ω|").1,
+            Verdict::Confirmed
+        );
+        let grows = claim(&claims, "the forward optimum grows with v");
+        assert_eq!(grows.1, Verdict::Confirmed);
+        // The slope: 0.8π per 50 mm/s = 1.6π per 100 mm/s, then one row per step of v.
+        assert_eq!(grows.2.len(), 3);
+        assert!(
+            (grows.2[0].test.diff.mean - 1.6).abs() < 1e-9,
+            "{}",
+            grows.2[0].test.diff.mean
+        );
+        for r in &grows.2[1..] {
+            assert!((r.test.diff.mean - 0.8).abs() < 1e-9 && r.test.diff.n == 3, "{r:?}");
+        }
+        assert_eq!(
+            claim(&claims, "the forward optimum's ρ_d is about the same at every v").1,
+            Verdict::Confirmed
+        );
+    }
+
+    #[test]
+    fn a_fig5_run_in_stages_judges_what_is_done() {
+        // 50 mm/s done for the first seed only: the slope over every speed has one seed (not
+        // resolved), the step from 100 to 150 mm/s has all three.
+        let (def, runs) = constructed_fig5(|_, v, k| v != "50" || k == 0);
+        let claims = evaluate(&def, &runs);
+        let grows = claim(&claims, "the forward optimum grows with v");
+        assert_eq!(grows.1, Verdict::NotResolved);
+        assert_eq!(grows.2[0].test.diff.n, 1);
+        assert_eq!(grows.2[1].test.diff.n, 1);
+        assert_eq!((grows.2[2].test.diff.n, grows.2[2].verdict), (3, Verdict::Confirmed));
+        // Counter's steps at 50 mm/s have one seed each: not resolved, not confirmed.
+        let counter = claim(&claims, "counter falls monotonically with |ω|");
+        let at50: Vec<&ClaimRow> = counter.2.iter().filter(|r| r.claim.ends_with("v = 50 mm/s")).collect();
+        assert!(
+            !at50.is_empty() && at50.iter().all(|r| r.verdict == Verdict::NotResolved),
+            "{at50:?}"
+        );
+        assert_eq!(counter.1, Verdict::NotResolved);
     }
 
     #[test]
