@@ -190,26 +190,39 @@ pub fn evaluate(def: &SweepDef, runs: &[CaseRun]) -> Vec<(String, Verdict, Vec<C
         }
     };
 
-    // Claims 1–2: forward > counter, forward > none, at every v.
+    // Claims 1–2: forward > counter, forward > none, at every v; with an |ω| axis (Fig. 5)
+    // at every v and every |ω| > 0 (at |ω| = 0 the patterns are the same roller).
+    let many_omegas = omegas.len() > 1;
     for other in ["counter", "none"] {
-        if !(has("forward") && has(other)) || omegas.len() > 1 {
+        if !(has("forward") && has(other)) {
             continue;
         }
-        let o = omega_sets[0];
-        let rows: Vec<ClaimRow> = v_list
-            .iter()
-            .map(|v| {
+        let mut rows: Vec<ClaimRow> = Vec::new();
+        for v in &v_list {
+            for &o in omega_sets
+                .iter()
+                .filter(|o| !many_omegas || o.is_some_and(|o| parse(o) > 0.0))
+            {
                 let d = l.per_seed(|k| get(&at("forward", v, o), k) - get(&at(other, v, o), k));
                 let t = paired(&d);
-                ClaimRow {
-                    claim: format!("forward > {other} at {}", v_label(v)),
+                rows.push(ClaimRow {
+                    claim: format!(
+                        "forward > {other} at {}{}",
+                        v_label(v),
+                        if many_omegas { omega_label(o) } else { String::new() }
+                    ),
                     statistic: format!("ρ_d(forward) − ρ_d({other})"),
                     verdict: verdict(&t, true),
                     test: t,
-                }
-            })
-            .collect();
-        out.push((format!("forward > {other} at every v"), all_of(&rows), rows));
+                });
+            }
+        }
+        let name = if many_omegas {
+            format!("forward > {other} at every v and |ω| > 0")
+        } else {
+            format!("forward > {other} at every v")
+        };
+        out.push((name, all_of(&rows), rows));
     }
 
     // Claim 3: ρ_d falls with v, for each pattern (per-seed least-squares slope).
@@ -536,6 +549,24 @@ mod tests {
         assert_eq!(
             claim(&claims, "the forward optimum's ρ_d is about the same at every v").1,
             Verdict::Confirmed
+        );
+        // Forward against counter at each v and |ω| > 0 (3 × 6 rows): ahead near the
+        // optimum, behind at the largest |ω| for 50 mm/s (0.298 against 0.316), so refuted.
+        let fc = claim(&claims, "forward > counter at every v and |ω| > 0");
+        assert_eq!(fc.2.len(), 18);
+        assert_eq!(fc.1, Verdict::Refuted);
+        let row = |label: &str| {
+            fc.2.iter()
+                .find(|r| r.claim == label)
+                .unwrap_or_else(|| panic!("{label}"))
+        };
+        assert_eq!(
+            row("forward > counter at v = 100 mm/s, |ω| = 2.4π").verdict,
+            Verdict::Confirmed
+        );
+        assert_eq!(
+            row("forward > counter at v = 50 mm/s, |ω| = 4.8π").verdict,
+            Verdict::Refuted
         );
     }
 
