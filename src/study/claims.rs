@@ -326,16 +326,22 @@ pub fn evaluate(def: &SweepDef, runs: &[CaseRun]) -> Vec<(String, Verdict, Vec<C
                             - get(&at("forward", v, Some(&omegas[end])), k)
                     });
                     let t = paired(&d);
+                    // Without a finished case at this v there is no best |ω| to name.
+                    let known = means.iter().any(|m| m.is_finite());
+                    let pi = |i: usize| {
+                        if known {
+                            format!("{:.1}π", x[i] / std::f64::consts::PI)
+                        } else {
+                            "–".into()
+                        }
+                    };
                     ClaimRow {
                         claim: format!(
-                            "forward has an interior optimum in |ω| at {} (best interior {:.1}π)",
+                            "forward has an interior optimum in |ω| at {} (best interior {})",
                             v_label(v),
-                            x[interior] / std::f64::consts::PI
+                            pi(interior)
                         ),
-                        statistic: format!(
-                            "ρ_d(best interior) − ρ_d(better end, {:.1}π)",
-                            x[end] / std::f64::consts::PI
-                        ),
+                        statistic: format!("ρ_d(best interior) − ρ_d(better end, {})", pi(end)),
                         verdict: verdict(&t, true),
                         test: t,
                     }
@@ -575,12 +581,20 @@ mod tests {
         // 50 mm/s done for the first seed only: the slope over every speed has one seed (not
         // resolved), the step from 100 to 150 mm/s has all three.
         let (def, runs) = constructed_fig5(|_, v, k| v != "50" || k == 0);
+        // With nothing at all at 150 mm/s, its optimum is not named.
+        let (def_none, runs_none) = constructed_fig5(|_, v, _| v != "150");
+        let opt = evaluate(&def_none, &runs_none);
+        let opt = claim(&opt, "forward has an interior optimum in |ω|");
+        assert!(opt.2[2].claim.ends_with("(best interior –)"), "{}", opt.2[2].claim);
+        assert_eq!(opt.2[2].statistic, "ρ_d(best interior) − ρ_d(better end, –)");
         let claims = evaluate(&def, &runs);
         let grows = claim(&claims, "the forward optimum grows with v");
         assert_eq!(grows.1, Verdict::NotResolved);
         assert_eq!(grows.2[0].test.diff.n, 1);
         assert_eq!(grows.2[1].test.diff.n, 1);
         assert_eq!((grows.2[2].test.diff.n, grows.2[2].verdict), (3, Verdict::Confirmed));
+        let opt = claim(&claims, "forward has an interior optimum in |ω|");
+        assert!(opt.2[1].claim.ends_with("(best interior 2.4π)"), "{}", opt.2[1].claim);
         // Counter's steps at 50 mm/s have one seed each: not resolved, not confirmed.
         let counter = claim(&claims, "counter falls monotonically with |ω|");
         let at50: Vec<&ClaimRow> = counter.2.iter().filter(|r| r.claim.ends_with("v = 50 mm/s")).collect();
