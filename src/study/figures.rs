@@ -66,12 +66,17 @@ pub fn lines_plot(
             (y0, y1) = (0.0, 1.0);
         }
         let (px, py) = (0.05 * (x1 - x0), 0.1 * (y1 - y0));
+        // Room above the data for the legend (upper right), so that it never covers a
+        // point: its share of the plot's height, ~22 px a line, of the ~390 px plotted.
+        let legend_share = ((16.0 + 22.0 * series.len() as f64) / 390.0).min(0.5);
+        let span = (y1 - y0) + 2.0 * py;
+        let headroom = span * legend_share / (1.0 - legend_share);
         let mut chart = ChartBuilder::on(&root)
             .caption(title, ("sans-serif", 22))
             .margin(12)
             .x_label_area_size(45)
             .y_label_area_size(70)
-            .build_cartesian_2d((x0 - px)..(x1 + px), (y0 - py)..(y1 + py))
+            .build_cartesian_2d((x0 - px)..(x1 + px), (y0 - py)..(y1 + py + headroom))
             .map_err(|e| err(e.to_string()))?;
         chart
             .configure_mesh()
@@ -93,7 +98,11 @@ pub fn lines_plot(
                     colour.stroke_width(2),
                 ))
                 .map_err(|e| err(e.to_string()))?
-                .label(label.clone())
+                .label(if fin.is_empty() {
+                    format!("{label} (no finished runs)")
+                } else {
+                    label.clone()
+                })
                 .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], colour.stroke_width(2)));
             if markers {
                 chart
@@ -110,6 +119,7 @@ pub fn lines_plot(
         }
         chart
             .configure_series_labels()
+            .position(SeriesLabelPosition::UpperRight)
             .background_style(WHITE.mix(0.8))
             .border_style(BLACK)
             .label_font(("sans-serif", 15))
