@@ -61,7 +61,7 @@ fn random_ms(lo: u64, hi: u64) -> u64 {
         .duration_since(std::time::UNIX_EPOCH)
         .map(|d| d.subsec_nanos() as u64)
         .unwrap_or(0);
-    lo + (nanos.wrapping_mul(6364136223846793005) >> 33) % (hi - lo)
+    lo + (nanos.wrapping_mul(6_364_136_223_846_793_005) >> 33) % (hi - lo)
 }
 
 /// Starts the run, waits for its first checkpoint and `delay_ms` more, and SIGKILLs it

@@ -228,9 +228,7 @@ fn a_panic_inside_a_multi_thread_run_reaches_the_caller() {
     let caught = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
         sim.run_with(100, |_| {
             calls += 1;
-            if calls == 10 {
-                panic!("stop here");
-            }
+            assert!(calls != 10, "stop here");
             true
         })
     }));

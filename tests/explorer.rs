@@ -276,12 +276,9 @@ fn window_takes_roller_commands_keeps_drawing_and_its_3d_view_changes() {
     };
     let window = std::thread::spawn(move || explorer::run_explorer(opts, window_opener()));
     let secs = Duration::from_secs;
-    let first = match driver.wait_for(secs(120), |r| r.frame >= 3) {
-        Ok(r) => r,
-        Err(_) => {
-            let result = window.join().expect("explorer thread panicked");
-            panic!("no frames from the explorer: {result:?}");
-        }
+    let Ok(first) = driver.wait_for(secs(120), |r| r.frame >= 3) else {
+        let result = window.join().expect("explorer thread panicked");
+        panic!("no frames from the explorer: {result:?}");
     };
     let shot_a = driver.screenshot(secs(30)).expect("first screenshot");
 

@@ -91,7 +91,11 @@ fn every_wgsl_file_parses_and_validates_with_naga() {
     let mut names: Vec<String> = std::fs::read_dir(&dir)
         .unwrap_or_else(|e| panic!("cannot list {}: {e}", dir.display()))
         .filter_map(|e| e.ok()?.file_name().into_string().ok())
-        .filter(|n| n.ends_with(".wgsl"))
+        .filter(|n| {
+            std::path::Path::new(n)
+                .extension()
+                .is_some_and(|e| e.eq_ignore_ascii_case("wgsl"))
+        })
         .collect();
     names.sort();
     assert!(names.len() >= 5, "expected the renderer's shaders in {}", dir.display());

@@ -1233,7 +1233,7 @@ fn sweep_cmd(
     }
     let file_text = match which {
         "fig3" | "fig5" => None,
-        f if f.ends_with(".toml") => {
+        f if Path::new(f).extension().is_some_and(|e| e.eq_ignore_ascii_case("toml")) => {
             Some(std::fs::read_to_string(f).map_err(|e| SimError::invalid("sweep", format!("{f}: {e}")))?)
         }
         other => {
@@ -1315,7 +1315,7 @@ fn sweep_cmd(
                 format!("pile of seed {} settled in {wall_s:.1} s", seed + 1)
             } else {
                 format!("pile of seed {} found", seed + 1)
-            })
+            });
         }
         Event::Failed {
             case,

@@ -662,8 +662,8 @@ mod tests {
             f64::NAN,
             f64::INFINITY,
             f64::NEG_INFINITY,
-            4503599627370497.0,
-            -4503599627370497.0,
+            4_503_599_627_370_497.0,
+            -4_503_599_627_370_497.0,
         ];
         for x in xs {
             assert_eq!(floor_i64(x), x.floor() as i64, "floor of {x}");

@@ -418,8 +418,8 @@ pub(crate) fn contact_forces(
             .and_then(|mut r| r.take())
             .expect("each slab's own data goes to its task once");
         if phase == 0 && drift {
-            let _worst = win.drift_spheres(&pass.view);
-            debug_assert!(_worst <= pass.drift_limit, "the kick's prediction allowed this drift");
+            let worst = win.drift_spheres(&pass.view);
+            debug_assert!(worst <= pass.drift_limit, "the kick's prediction allowed this drift");
         }
         if phase == 0 && zero_all {
             // The first-phase windows (slabs s and s + 1 for even s) cover every element

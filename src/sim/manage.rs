@@ -256,7 +256,7 @@ impl Simulation {
                 .collect();
         }
         let remap = self.fibres.retain(&keep_fibre);
-        for b in self.elements.body.iter_mut() {
+        for b in &mut self.elements.body {
             if *b != NO_BODY {
                 *b = remap[*b as usize];
             }

@@ -155,7 +155,7 @@ impl Simulation {
                 .install(|| advance(e, movable, mark, g, dt, team, slab_bounds));
             needs_rebuild = spheres.max(fibre_worst) > skin_half2;
         }
-        for w in self.walls.iter_mut() {
+        for w in &mut self.walls {
             if let WallShape::Roller(r) = &mut w.0 {
                 r.centre_x_m += r.velocity_m_s.x * dt;
                 r.centre_z_m += r.velocity_m_s.z * dt;

@@ -83,7 +83,7 @@ pub fn is_checkpoint(path: &Path) -> bool {
     let mut head = [0u8; MAGIC.len()];
     std::fs::File::open(path)
         .and_then(|mut f| f.read_exact(&mut head))
-        .is_ok_and(|_| head == MAGIC.as_bytes())
+        .is_ok_and(|()| head == MAGIC.as_bytes())
 }
 
 impl SpreadRun {

@@ -110,7 +110,13 @@ fn stuck_flags(flags: &Option<Vec<bool>>, rows: usize, field: &str) -> Result<Ve
 /// SHA-256 of a file's bytes, as lowercase hex (for provenance).
 pub fn sha256_hex(bytes: &[u8]) -> String {
     use sha2::Digest;
-    sha2::Sha256::digest(bytes).iter().map(|b| format!("{b:02x}")).collect()
+    use std::fmt::Write;
+    let mut hex = String::with_capacity(64);
+    for b in sha2::Sha256::digest(bytes) {
+        // Writing to a String cannot fail.
+        let _ = write!(hex, "{b:02x}");
+    }
+    hex
 }
 
 fn arr(v: DVec3) -> [f64; 3] {

@@ -146,15 +146,15 @@ impl PolyData {
             blocks.push(bytes);
         };
         let check = |a: &Array, n: usize, what: &str| {
-            if a.values.len() != a.components * n {
+            if a.values.len() == a.components * n {
+                Ok(())
+            } else {
                 Err(format!(
                     "array {} has {} values for {n} {what} × {}",
                     a.name,
                     a.values.len(),
                     a.components
                 ))
-            } else {
-                Ok(())
             }
         };
         let (np, nc) = (self.points.len(), self.cells.len());

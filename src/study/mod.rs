@@ -744,9 +744,12 @@ impl CaseRun {
     }
 }
 
+/// A case's directory name and a seed index (0-based).
+pub type CaseSeed = (String, usize);
+
 /// The cases of the sweep not finished in `out`, (directory name, seed index) each: those
 /// whose run failed (a `.failed` file), then those not run yet.
-pub fn unfinished(def: &SweepDef, out: &Path) -> (Vec<(String, usize)>, Vec<(String, usize)>) {
+pub fn unfinished(def: &SweepDef, out: &Path) -> (Vec<CaseSeed>, Vec<CaseSeed>) {
     let (mut failed, mut not_run) = (Vec::new(), Vec::new());
     for case in def.cases() {
         for k in 0..def.seeds {

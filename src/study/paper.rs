@@ -319,7 +319,7 @@ fn write_table(results: &[RunResult], path: &Path) -> Result<PathBuf, SimError> 
         .map(|r| r.summary.iter().map(|(k, _)| k).collect())
         .unwrap_or_default();
     let mut header = vec!["run".to_owned(), "pattern".into(), "omega_pi".into()];
-    header.extend(keys.iter().map(|k| k.to_string()));
+    header.extend(keys.iter().map(|k| (*k).clone()));
     let mut t = Table::new("figure.csv", &header)?;
     for r in results {
         let mut row = vec![r.run.label(), r.run.pattern.name().into(), trim(r.run.omega_pi())];

@@ -211,7 +211,7 @@ impl App {
                 }
             }
             a @ (UiAction::SetPattern(_) | UiAction::SetSpeedMmS(_) | UiAction::SetOmegaRadS(_)) => {
-                self.apply_roller(0, a)
+                self.apply_roller(0, a);
             }
             UiAction::Fork(p) => self.fork(p),
             UiAction::EndCompare => {

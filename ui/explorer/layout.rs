@@ -305,7 +305,7 @@ fn controls_column(ui: &mut egui::Ui, sides: &mut [SidePart<'_>], fps: f64, out:
     let first = &mut sides[0];
     section(ui, "View", true, |ui| first.controls.view_ui(ui, out));
     section(ui, "Scene", false, |ui| {
-        first.controls.scene_ui(ui, &first.published.run.source, out)
+        first.controls.scene_ui(ui, &first.published.run.source, out);
     });
     let shortcuts = &first.published.run.shortcuts;
     let title = format!("Shortcuts ({})", shortcuts.len());

@@ -345,7 +345,7 @@ impl Worker {
         if budget > Duration::ZERO && spent < budget / 4 {
             // Nothing to simulate (the pass is done): idle out the slice instead of
             // spinning, and publish nothing new (the 3D view is not redrawn for nothing).
-            std::thread::sleep(budget - spent);
+            std::thread::sleep(budget.saturating_sub(spent));
         } else {
             self.dirty = true;
         }

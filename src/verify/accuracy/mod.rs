@@ -832,7 +832,7 @@ fn gather(knobs: &[Knob], plan: &Plan, results: Vec<Option<Outcome>>) -> Gathere
     for (ki, k) in knobs.iter().enumerate() {
         for si in 0..k.settings.len() {
             if let Some(u) = scene_of[ki][si] {
-                piles[ki][si] = unique_piles[u].clone();
+                piles[ki][si].clone_from(&unique_piles[u]);
                 if let Some(e) = &unique_fail[u] {
                     failures[ki][si].get_or_insert_with(|| e.clone());
                 }

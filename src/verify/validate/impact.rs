@@ -171,9 +171,8 @@ impl Impact {
             skin_m: 0.05 * ra,
             ..SimConfig::default()
         };
-        let mut sim = match Simulation::new(cfg, species, &[]) {
-            Ok(s) => s,
-            Err(_) => return ImpactResult::default(),
+        let Ok(mut sim) = Simulation::new(cfg, species, &[]) else {
+            return ImpactResult::default();
         };
         let setup = |sim: &mut Simulation| -> Result<(u32, Option<u32>), crate::SimError> {
             match self.b {
