@@ -223,6 +223,40 @@ pub fn evaluate(def: &SweepDef, runs: &[CaseRun]) -> Vec<(String, Verdict, Vec<C
             format!("forward > {other} at every v")
         };
         out.push((name, all_of(&rows), rows));
+        if many_omegas {
+            // The same comparison with each seed's differences averaged over the |ω| > 0
+            // of a v: one paired test per v that uses every run of that speed (a row per
+            // |ω| alone rarely resolves at a few seeds); a seed missing any |ω| is left out.
+            let turning: Vec<Option<&str>> = omega_sets
+                .iter()
+                .copied()
+                .filter(|o| o.is_some_and(|o| parse(o) > 0.0))
+                .collect();
+            let rows: Vec<ClaimRow> = v_list
+                .iter()
+                .map(|v| {
+                    let d = l.per_seed(|k| {
+                        let diffs: Vec<f64> = turning
+                            .iter()
+                            .map(|&o| get(&at("forward", v, o), k) - get(&at(other, v, o), k))
+                            .collect();
+                        diffs.iter().sum::<f64>() / diffs.len() as f64
+                    });
+                    let t = paired(&d);
+                    ClaimRow {
+                        claim: format!("forward > {other} at {}, mean over |ω| > 0", v_label(v)),
+                        statistic: format!("mean over |ω| of ρ_d(forward) − ρ_d({other})"),
+                        verdict: verdict(&t, true),
+                        test: t,
+                    }
+                })
+                .collect();
+            out.push((
+                format!("forward > {other} on average over |ω| > 0, at every v"),
+                all_of(&rows),
+                rows,
+            ));
+        }
     }
 
     // Claim 3: ρ_d falls with v, for each pattern (per-seed least-squares slope).
@@ -574,6 +608,10 @@ mod tests {
             row("forward > counter at v = 50 mm/s, |ω| = 4.8π").verdict,
             Verdict::Refuted
         );
+        // Averaged over |ω| > 0 forward leads at every v (at 50 mm/s by 0.3669 − 0.3260).
+        let avg = claim(&claims, "forward > counter on average over |ω| > 0, at every v");
+        assert_eq!((avg.1, avg.2.len()), (Verdict::Confirmed, 3));
+        assert!((avg.2[0].test.diff.mean - 0.040_933).abs() < 1e-5, "{:?}", avg.2[0]);
     }
 
     #[test]
@@ -590,6 +628,9 @@ mod tests {
         let claims = evaluate(&def, &runs);
         let grows = claim(&claims, "the forward optimum grows with v");
         assert_eq!(grows.1, Verdict::NotResolved);
+        // The average over |ω| at 50 mm/s stands on the one seed that has them all.
+        let avg = claim(&claims, "forward > counter on average over |ω| > 0, at every v");
+        assert_eq!(avg.2.iter().map(|r| r.test.diff.n).collect::<Vec<_>>(), vec![1, 3, 3]);
         assert_eq!(grows.2[0].test.diff.n, 1);
         assert_eq!(grows.2[1].test.diff.n, 1);
         assert_eq!((grows.2[2].test.diff.n, grows.2[2].verdict), (3, Verdict::Confirmed));
