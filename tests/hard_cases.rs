@@ -1197,7 +1197,7 @@ fn the_jam_rule_removes_a_body_pressed_into_a_wall_in_a_spreading_run_and_counts
 // 2026-12-17: a 170 µm fibre standing as a strut between the plate and the roller's front
 // face, held upright by the heap around it, its top element's overlap growing with the
 // roller's travel until its centre passed into the roller; docs/study.md). The watchdog
-// stops a run on such a state; `Simulation::remove_wall_jams` (what
+// stops a run on such a state; `Simulation::remove_jams` (what
 // `physics.on_wall_jam = "remove"` calls before the watchdog) takes out exactly those
 // bodies, whole, counted by mass, and the state passes the watchdog again.
 
@@ -1239,7 +1239,7 @@ fn bodies_pressed_into_walls_stop_the_watchdog_or_are_removed_whole_as_jammed() 
     assert!(text.contains("tunnelled") || text.contains("overlap"), "{text}");
     let fibre_mass = sim.fibres.mass[0];
     let sphere_mass = sim.elements().mass[10];
-    let (r, lines) = sim.remove_wall_jams(limits.max_overlap_fraction);
+    let (r, lines) = sim.remove_jams(limits.max_overlap_fraction);
     assert_eq!((r.fibres, r.spheres), (1, 1), "{lines:?}");
     let want = fibre_mass + sphere_mass;
     assert!((r.mass_kg - want).abs() <= 1e-12 * want, "{} vs {want}", r.mass_kg);
@@ -1264,6 +1264,124 @@ fn bodies_pressed_into_walls_stop_the_watchdog_or_are_removed_whole_as_jammed() 
     // A limit above every overlap removes nothing.
     let mut sim = pressed_into_walls();
     sim.prepare().expect("prepare");
-    let (r, lines) = sim.remove_wall_jams(2.0);
+    let (r, lines) = sim.remove_jams(2.0);
     assert_eq!((r.fibres, r.spheres, lines.len()), (0, 0, 0));
+}
+
+// ---------------------------------------------------------------------------------------
+// Two bodies pressed into each other past the overlap limit within the roller's reach (the
+// `study` stops at 50 mm/s forward, |ω| ≥ 2.4π, seed 1, 2026-12-18: fibres and spheres of
+// the heap 0.1–0.5 mm ahead of the roller's axis, pressed by the descending front face
+// until an element's centre reached its partner's surface; docs/watchdog.md). The
+// watchdog stops on such a pair; `Simulation::remove_jams` takes out the body of the
+// smaller element, and leaves the same pair beyond the roller's reach to the watchdog.
+
+fn pressed_pairs() -> Simulation {
+    let m = mats();
+    let gap = 100e-6;
+    let mut sim = Simulation::new(m.cfg(m.dt(15e-6, true), 1), vec![m.pa, m.cf], &[]).expect("sim");
+    sim.add_wall(WallShape::Substrate, m.substrate()).expect("wall");
+    sim.add_wall(roller(0.0, gap, DVec3::new(0.1, 0.0, 0.0), -2.4 * PI), m.roller_wall())
+        .expect("roller");
+    // Within reach (1 mm ahead of the axis, under the front face): a 20 µm and a 15 µm
+    // sphere whose centres are 0.8 × 15 µm apart (overlap 1.53 of the smaller radius).
+    let z = 60e-6;
+    sim.add_sphere(DVec3::new(1.0e-3, 0.0, z), DVec3::ZERO, DVec3::ZERO, 20e-6, 0)
+        .expect("sphere");
+    sim.add_sphere(DVec3::new(1.0e-3 + 12e-6, 0.0, z), DVec3::ZERO, DVec3::ZERO, 15e-6, 0)
+        .expect("sphere");
+    // Within reach, equal spheres (the higher tag goes), and a fibre crossing a sphere.
+    sim.add_sphere(DVec3::new(-2.0e-3, 0.0, z), DVec3::ZERO, DVec3::ZERO, 20e-6, 0)
+        .expect("sphere");
+    sim.add_sphere(DVec3::new(-2.0e-3 + 15e-6, 0.0, z), DVec3::ZERO, DVec3::ZERO, 20e-6, 0)
+        .expect("sphere");
+    sim.add_fibre(
+        DVec3::new(3.0e-3, 0.0, z),
+        DVec3::Y,
+        DVec3::ZERO,
+        DVec3::ZERO,
+        10,
+        FIBRE_R,
+        FIBRE_S,
+        1,
+    )
+    .expect("fibre");
+    sim.add_sphere(DVec3::new(3.0e-3 + 17e-6, 0.0, z), DVec3::ZERO, DVec3::ZERO, 20e-6, 0)
+        .expect("sphere");
+    sim
+}
+
+#[test]
+fn bodies_pressed_into_each_other_under_the_roller_are_removed_and_elsewhere_stop_the_run() {
+    let limits = HealthLimits::default();
+    let mut sim = pressed_pairs();
+    sim.prepare().expect("prepare");
+    let text = sim
+        .check_health(&limits)
+        .expect_err("the watchdog stops on it")
+        .to_string();
+    assert!(text.contains("overlap") && text.contains("partner"), "{text}");
+    let mass_of = |sim: &Simulation, tag: u32| {
+        let i = sim.elements().tag.iter().position(|&t| t == tag).expect("tag");
+        sim.elements().mass[i]
+    };
+    let (small, equal) = (mass_of(&sim, 1), mass_of(&sim, 3));
+    let fibre = sim.fibres.mass[0];
+    let (r, lines) = sim.remove_jams(limits.max_overlap_fraction);
+    assert_eq!((r.spheres, r.fibres), (2, 1), "{lines:?}");
+    let want = small + equal + fibre;
+    assert!((r.mass_kg - want).abs() <= 1e-12 * want, "{} vs {want}", r.mass_kg);
+    assert_eq!(lines.len(), 3, "{lines:?}");
+    assert!(
+        lines
+            .iter()
+            .all(|l| l.contains("of the smaller radius into") && l.contains("removed as jammed")),
+        "{lines:?}"
+    );
+    assert!(
+        lines.iter().any(|l| l.contains("PA12 sphere 1 (30.0 µm across)")),
+        "{lines:?}"
+    );
+    assert!(
+        lines.iter().any(|l| l.contains("PA12 sphere 3 (40.0 µm across)")),
+        "{lines:?}"
+    );
+    assert!(lines.iter().any(|l| l.starts_with("step 0: fibre")), "{lines:?}");
+    // Left: the larger sphere of the first pair, the lower tag of the equal pair and the
+    // sphere the fibre crossed (the fibre is the smaller element).
+    let mut after = sim.elements().tag.clone();
+    after.sort_unstable();
+    assert_eq!(after, vec![0, 2, 14]);
+    sim.check_health(&limits).expect("healthy after the removal");
+
+    // The same pair 6 mm ahead of the axis, beyond the roller's reach: not removed, so the
+    // watchdog still stops the run on it.
+    let m = mats();
+    let mut sim = Simulation::new(m.cfg(m.dt(15e-6, true), 1), vec![m.pa, m.cf], &[]).expect("sim");
+    sim.add_wall(WallShape::Substrate, m.substrate()).expect("wall");
+    sim.add_wall(
+        roller(0.0, 100e-6, DVec3::new(0.1, 0.0, 0.0), -2.4 * PI),
+        m.roller_wall(),
+    )
+    .expect("roller");
+    sim.add_sphere(DVec3::new(6.0e-3, 0.0, 60e-6), DVec3::ZERO, DVec3::ZERO, 20e-6, 0)
+        .expect("sphere");
+    sim.add_sphere(
+        DVec3::new(6.0e-3 + 12e-6, 0.0, 60e-6),
+        DVec3::ZERO,
+        DVec3::ZERO,
+        15e-6,
+        0,
+    )
+    .expect("sphere");
+    sim.prepare().expect("prepare");
+    let (r, lines) = sim.remove_jams(limits.max_overlap_fraction);
+    assert_eq!((r.spheres, r.fibres, lines.len()), (0, 0, 0), "{lines:?}");
+    sim.check_health(&limits)
+        .expect_err("beyond the roller's reach the watchdog stops");
+    // A limit above every overlap removes nothing.
+    let mut sim = pressed_pairs();
+    sim.prepare().expect("prepare");
+    let (r, lines) = sim.remove_jams(2.0);
+    assert_eq!((r.spheres, r.fibres, lines.len()), (0, 0, 0), "{lines:?}");
 }

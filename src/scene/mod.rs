@@ -131,12 +131,14 @@ pub struct Physics {
     #[serde(default = "default_min_work_per_thread")]
     pub min_work_per_thread: u64,
     /// What a body pressed into a wall (the substrate or the roller) past
-    /// `max_overlap_fraction` of its radius does: `remove` (the default) takes it out of the
-    /// run, counts it in `summary.json`'s `removed_jammed` and warns, naming it; `stop`
-    /// ends the run as the watchdog's blow-up (exit 1). Such a body is locked between the
-    /// walls (a rigid fibre standing as a strut between the plate and the roller's front
-    /// face): its overlap grows with the roller's travel whatever the stiffness, where a
-    /// real fibre would break or bend. Optional in scene files.
+    /// `max_overlap_fraction` of its radius, or into another body past that fraction of the
+    /// smaller radius within the roller's horizontal reach, does: `remove` (the default)
+    /// takes it out of the run (of a pair, the smaller element's body), counts it in
+    /// `summary.json`'s `removed_jammed` and warns, naming it; `stop` ends the run as the
+    /// watchdog's blow-up (exit 1). Such a body is locked between the walls (a rigid fibre
+    /// standing as a strut between the plate and the roller's front face, or a force chain
+    /// of the heap under the descending front face): its overlap grows with the roller's
+    /// travel, where a real fibre would break or bend. Optional in scene files.
     #[serde(default)]
     pub on_wall_jam: JamRule,
 }

@@ -78,6 +78,42 @@ impl Simulation {
         }
     }
 
+    /// One element in a finding: what it is (a PA12 sphere or a fibre's element), where it
+    /// is, and its deepest wall contact, so that a jam can be told from a blow-up.
+    fn describe_element(&self, i: usize) -> String {
+        let e = &self.elements;
+        let what = if e.body[i] == crate::particles::NO_BODY {
+            format!("sphere {:.1} µm across", 2e6 * e.radius[i])
+        } else {
+            let b = e.body[i] as usize;
+            format!(
+                "element of fibre {} ({:.0} µm long, axis {:.2?})",
+                e.tag[self.fibres.first[b] as usize],
+                2e6 * (self.fibres.half_extent_m[b] + e.radius[i]),
+                (self.fibres.quat[b] * glam::DVec3::Z).to_array()
+            )
+        };
+        let wall = self
+            .deepest_wall_overlap(i)
+            .map(|(w, o)| format!(", {:.2} of its radius into {}", o / e.radius[i], self.wall_name(w)))
+            .unwrap_or_default();
+        let roller = self.walls.iter().find_map(|(s, _)| match s {
+            WallShape::Roller(r) => Some(format!(
+                ", roller axis at x = {:.4} mm, z = {:.1} µm",
+                r.centre_x_m * 1e3,
+                r.centre_z_m * 1e6
+            )),
+            WallShape::Substrate => None,
+        });
+        format!(
+            "{} {what} at x = {:.4} mm, z = {:.1} µm{wall}{}",
+            e.tag[i],
+            e.pos[i].x * 1e3,
+            e.pos[i].z * 1e6,
+            roller.unwrap_or_default()
+        )
+    }
+
     fn partner_name(&self, p: Partner) -> String {
         match p {
             Partner::Element(tag) => format!("element {tag}"),
@@ -188,8 +224,19 @@ impl Simulation {
                         i,
                         Some(self.partner_name(d.partner)),
                         format!(
-                            "overlap {:.3} of the smaller radius is above the limit of {}",
-                            d.fraction, limits.max_overlap_fraction
+                            "overlap {:.3} of the smaller radius is above the limit of {} ({}{})",
+                            d.fraction,
+                            limits.max_overlap_fraction,
+                            self.describe_element(i),
+                            match d.partner {
+                                Partner::Element(tag) => e
+                                    .tag
+                                    .iter()
+                                    .position(|&t| t == tag)
+                                    .map(|j| format!("; partner: {}", self.describe_element(j)))
+                                    .unwrap_or_default(),
+                                Partner::Wall(_) => String::new(),
+                            }
                         ),
                     ));
                 }

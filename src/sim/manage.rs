@@ -150,53 +150,110 @@ impl Simulation {
         self.remove_bodies(&drop_sphere, &drop_fibre, |x| x < x_min)
     }
 
-    /// Removes every free body pressed into a wall by more than `limit` of its element's
-    /// radius (a body the walls have locked, which SPEC §6's rigid fibres cannot escape by
-    /// breaking: see `physics.on_wall_jam`). Returns what was removed and a line per body.
-    pub fn remove_wall_jams(&mut self, limit: f64) -> (Removed, Vec<String>) {
+    /// Removes every free body locked past the overlap limit: pressed into a wall by more
+    /// than `limit` of its element's radius, or into another body by more than `limit` of
+    /// the smaller radius within the roller's horizontal reach (|x − roller axis| ≤ its
+    /// radius: a force chain between the roller and the substrate, which SPEC §6's rigid
+    /// bodies cannot escape by breaking or yielding; see `physics.on_wall_jam`). Of a pair,
+    /// the body of the element with the smaller radius goes (equal radii: the lighter body,
+    /// then the higher tag), or the other if that one is fixed or frozen. Returns what was
+    /// removed and a line per body. Pairs are read from the neighbour lists, so none are
+    /// checked while the lists are stale (as the watchdog's own overlap check).
+    pub fn remove_jams(&mut self, limit: f64) -> (Removed, Vec<String>) {
         let e = &self.elements;
-        let f = &self.fibres;
         let mut drop_sphere = vec![false; e.len()];
-        let mut drop_fibre = vec![false; f.len()];
+        let mut drop_fibre = vec![false; self.fibres.len()];
         let mut lines = Vec::new();
+        let free = |i: usize| !e.frozen[i] && (e.body[i] != NO_BODY || e.inv_mass[i] > 0.0);
+        // Marks element i's body; false if it was already marked.
+        let mark = |i: usize, drop_sphere: &mut [bool], drop_fibre: &mut [bool]| {
+            let slot = if e.body[i] == NO_BODY {
+                &mut drop_sphere[i]
+            } else {
+                &mut drop_fibre[e.body[i] as usize]
+            };
+            !std::mem::replace(slot, true)
+        };
         for i in 0..e.len() {
-            let free = e.body[i] != NO_BODY || e.inv_mass[i] > 0.0;
-            if e.frozen[i] || !free {
+            if !free(i) {
                 continue;
             }
             let Some((w, overlap)) = self.deepest_wall_overlap(i) else {
                 continue;
             };
-            if overlap <= limit * e.radius[i] {
+            if overlap <= limit * e.radius[i] || !mark(i, &mut drop_sphere, &mut drop_fibre) {
                 continue;
             }
-            let what = if e.body[i] == NO_BODY {
-                if drop_sphere[i] {
-                    continue;
-                }
-                drop_sphere[i] = true;
-                format!("PA12 sphere {} ({:.1} µm across)", e.tag[i], 2e6 * e.radius[i])
-            } else {
-                let b = e.body[i] as usize;
-                if drop_fibre[b] {
-                    continue;
-                }
-                drop_fibre[b] = true;
-                format!(
-                    "fibre {} ({:.0} µm long), its element {}",
-                    e.tag[f.first[b] as usize],
-                    2e6 * f.half_extent_m[b] + 2e6 * e.radius[i],
-                    e.tag[i]
-                )
-            };
             lines.push(format!(
-                "step {}: {what} pressed {:.2} of its radius into {} at x = {:.4} mm, z = {:.1} µm: removed as jammed",
+                "step {}: {} pressed {:.2} of its radius into {} at x = {:.4} mm, z = {:.1} µm: removed as jammed",
                 self.steps,
+                self.body_name(i),
                 overlap / e.radius[i],
                 self.wall_name(w),
                 e.pos[i].x * 1e3,
                 e.pos[i].z * 1e6
             ));
+        }
+        let reach = self.walls.iter().find_map(|(shape, _)| match shape {
+            crate::walls::WallShape::Roller(r) => Some((r.centre_x_m, r.radius_m)),
+            crate::walls::WallShape::Substrate => None,
+        });
+        if let Some((axis_x, radius)) = reach {
+            let mut pairs = Vec::new();
+            self.for_each_listed_overlap(|i, j, _, overlap| {
+                let r = e.radius[i].min(e.radius[j]);
+                if overlap > limit * r && (e.pos[i].x - axis_x).abs() <= radius {
+                    pairs.push((i, j, overlap / r));
+                }
+            });
+            for (i, j, fraction) in pairs {
+                // The body that goes: the smaller element's, then the lighter, then the
+                // higher tag; the other if that one cannot be removed.
+                let mass = |k: usize| {
+                    if e.body[k] == NO_BODY {
+                        e.mass[k]
+                    } else {
+                        self.fibres.mass[e.body[k] as usize]
+                    }
+                };
+                let first = if (e.radius[i], mass(i), std::cmp::Reverse(e.tag[i])).partial_cmp(&(
+                    e.radius[j],
+                    mass(j),
+                    std::cmp::Reverse(e.tag[j]),
+                )) == Some(std::cmp::Ordering::Greater)
+                {
+                    (j, i)
+                } else {
+                    (i, j)
+                };
+                let (gone, kept) = if free(first.0) {
+                    first
+                } else if free(first.1) {
+                    (first.1, first.0)
+                } else {
+                    continue;
+                };
+                let taken = |k: usize| {
+                    if e.body[k] == NO_BODY {
+                        drop_sphere[k]
+                    } else {
+                        drop_fibre[e.body[k] as usize]
+                    }
+                };
+                if taken(i) || taken(j) {
+                    continue; // one of the two already goes: the pair is undone
+                }
+                mark(gone, &mut drop_sphere, &mut drop_fibre);
+                lines.push(format!(
+                    "step {}: {} pressed {fraction:.2} of the smaller radius into {} at x = {:.4} mm, z = {:.1} µm, {:.3} mm from the roller's axis: removed as jammed",
+                    self.steps,
+                    self.body_name(gone),
+                    self.body_name(kept),
+                    e.pos[gone].x * 1e3,
+                    e.pos[gone].z * 1e6,
+                    (e.pos[gone].x - axis_x) * 1e3
+                ));
+            }
         }
         if lines.is_empty() {
             return (Removed::default(), lines);
@@ -204,6 +261,23 @@ impl Simulation {
         let pool = self.pool.clone();
         let jammed = pool.install(|| self.remove_bodies(&drop_sphere, &drop_fibre, |_| false));
         (jammed, lines)
+    }
+
+    /// Element i's body in a warning: a PA12 sphere with its diameter, or a fibre with its
+    /// length and the element.
+    fn body_name(&self, i: usize) -> String {
+        let e = &self.elements;
+        if e.body[i] == NO_BODY {
+            format!("PA12 sphere {} ({:.1} µm across)", e.tag[i], 2e6 * e.radius[i])
+        } else {
+            let b = e.body[i] as usize;
+            format!(
+                "fibre {} ({:.0} µm long), its element {}",
+                e.tag[self.fibres.first[b] as usize],
+                2e6 * self.fibres.half_extent_m[b] + 2e6 * e.radius[i],
+                e.tag[i]
+            )
+        }
     }
 
     /// Removes the free spheres with `drop_sphere[element]` and the fibres with

@@ -96,8 +96,9 @@ pub struct SpreadRun {
     pub generated: (usize, usize, f64),
     /// Removed so far (left the domain in x).
     pub removed: Removed,
-    /// Removed as jammed against a wall (`physics.on_wall_jam = "remove"`), and one line
-    /// per such body (also among the warnings).
+    /// Removed as jammed against a wall or another body under the roller
+    /// (`physics.on_wall_jam = "remove"`), and one line per such body (also among the
+    /// warnings).
     pub jammed: Removed,
     /// Rows of `timeseries.csv`.
     pub timeseries: Vec<TimeRow>,
@@ -561,15 +562,17 @@ impl SpreadRun {
     }
 
     /// `physics.on_wall_jam = "remove"`: takes out every body pressed into a wall past
-    /// `physics.max_overlap_fraction` of its radius (before the watchdog would stop the run
-    /// on it), counts it in `jammed` and warns, naming it. A removal leaves the lists stale
+    /// `physics.max_overlap_fraction` of its radius, or into another body past that
+    /// fraction of the smaller radius within the roller's reach (before the watchdog would
+    /// stop the run on it; [`Simulation::remove_jams`]), counts it in `jammed` and warns,
+    /// naming it. A removal leaves the lists stale
     /// until the next step rebuilds them, as [`SpreadRun::remove_escaped`]'s does.
     pub fn remove_jammed(&mut self) {
         let p = &self.scene.physics;
         if p.on_wall_jam != JamRule::Remove {
             return;
         }
-        let (j, lines) = self.sim.remove_wall_jams(p.max_overlap_fraction);
+        let (j, lines) = self.sim.remove_jams(p.max_overlap_fraction);
         self.jammed.spheres += j.spheres;
         self.jammed.fibres += j.fibres;
         self.jammed.mass_kg += j.mass_kg;

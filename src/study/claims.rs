@@ -555,6 +555,35 @@ mod tests {
         (def, runs)
     }
 
+    #[test]
+    fn the_jammed_line_counts_bodies_and_names_the_largest_share() {
+        let (def, mut runs) = constructed_fig5(|_, _, _| true);
+        let n = runs.len();
+        assert_eq!(
+            crate::study::jammed_line(&def, &runs),
+            format!("- removed as jammed (`physics.on_wall_jam`): none in {n} finished runs\n")
+        );
+        let jam = |r: &mut CaseRun, pa12: f64, fibres: f64, mg: f64| {
+            r.values.extend([
+                ("removed_jammed.pa12".to_string(), pa12),
+                ("removed_jammed.fibres".to_string(), fibres),
+                ("removed_jammed.mass_mg".to_string(), mg),
+                ("generated.mass_mg".to_string(), 0.04),
+            ]);
+        };
+        jam(&mut runs[3], 0.0, 1.0, 0.0004);
+        jam(&mut runs[7], 1.0, 2.0, 0.001);
+        jam(&mut runs[9], 0.0, 0.0, 0.0);
+        let worst = def.cases()[runs[7].case].dir_name();
+        assert_eq!(
+            crate::study::jammed_line(&def, &runs),
+            format!(
+                "- removed as jammed (`physics.on_wall_jam`, docs/watchdog.md): 4 bodies in 2 of {n} finished runs; at most 2.50 % of a run's generated mass ({worst}, seed {})\n",
+                runs[7].seed + 1
+            )
+        );
+    }
+
     fn claim<'a>(claims: &'a [(String, Verdict, Vec<ClaimRow>)], name: &str) -> &'a (String, Verdict, Vec<ClaimRow>) {
         claims
             .iter()

@@ -835,10 +835,44 @@ pub fn aggregate_csv(def: &SweepDef, runs: &[CaseRun]) -> Result<String, SimErro
     t.into_string()
 }
 
+/// claims.md's line on the bodies `physics.on_wall_jam = "remove"` took out (docs/watchdog.md):
+/// how many finished runs removed any, how many bodies, and the largest share of a run's
+/// generated powder mass, naming that run; "none" when no run removed one.
+pub fn jammed_line(def: &SweepDef, runs: &[CaseRun]) -> String {
+    let cases = def.cases();
+    let mut with = 0;
+    let mut bodies = 0.0;
+    let mut worst: Option<(f64, &CaseRun)> = None;
+    for r in runs {
+        let n = r.get("removed_jammed.pa12") + r.get("removed_jammed.fibres");
+        if !(n > 0.0) {
+            continue;
+        }
+        with += 1;
+        bodies += n;
+        let share = r.get("removed_jammed.mass_mg") / r.get("generated.mass_mg");
+        if worst.is_none_or(|(w, _)| share > w) {
+            worst = Some((share, r));
+        }
+    }
+    match worst {
+        None => format!("- removed as jammed (`physics.on_wall_jam`): none in {} finished runs\n", runs.len()),
+        Some((share, r)) => format!(
+            "- removed as jammed (`physics.on_wall_jam`, docs/watchdog.md): {bodies:.0} bodies in {with} of {} finished runs; at most {:.2} % of a run's generated mass ({}, seed {})\n",
+            runs.len(),
+            100.0 * share,
+            cases.get(r.case).map(Case::dir_name).unwrap_or_default(),
+            r.seed + 1
+        ),
+    }
+}
+
 /// Writes `cases.csv`, `aggregate.csv`, the figures and `claims.md` from the finished cases.
 /// `header` is the claims' header (scene, shortcuts, substrate, command, runtime).
 pub fn write_results(def: &SweepDef, out: &Path, header: &str) -> Result<Vec<PathBuf>, SimError> {
     let runs = collect(def, out)?;
+    let header = format!("{header}{}", jammed_line(def, &runs));
+    let header = header.as_str();
     let mut written = Vec::new();
     let p = out.join("cases.csv");
     write_atomic(&p, cases_csv(def, &runs)?.as_bytes())?;
