@@ -131,13 +131,14 @@ pub fn lines_plot(
 }
 
 /// Mean and SE of ρ_d over seeds of the case whose axes match `want`.
-fn point(def: &SweepDef, runs: &[CaseRun], want: &[(&str, &str)]) -> (f64, f64) {
+/// A plotted point: mean and SE of ρ_d over the finished seeds of the case, and how many.
+fn point(def: &SweepDef, runs: &[CaseRun], want: &[(&str, &str)]) -> (f64, f64, usize) {
     let cases = def.cases();
     let Some(c) = cases.iter().position(|c| {
         want.iter()
             .all(|(p, v)| c.values.iter().any(|(cp, cv)| cp == p && cv == v))
     }) else {
-        return (f64::NAN, f64::NAN);
+        return (f64::NAN, f64::NAN, 0);
     };
     let s = summary(
         &runs
@@ -146,7 +147,18 @@ fn point(def: &SweepDef, runs: &[CaseRun], want: &[(&str, &str)]) -> (f64, f64) 
             .map(|r| r.get("packing_density"))
             .collect::<Vec<_>>(),
     );
-    (s.mean, s.se)
+    (s.mean, s.se, s.n)
+}
+
+/// The seeds in a figure's title: "4 seeds", or "3–4 seeds" where its points have
+/// different numbers of finished seeds (points with none are left out).
+fn seeds_label(ns: &[usize]) -> String {
+    let have: Vec<usize> = ns.iter().copied().filter(|&n| n > 0).collect();
+    match (have.iter().min(), have.iter().max()) {
+        (Some(a), Some(b)) if a != b => format!("{a}–{b} seeds"),
+        (Some(a), _) => format!("{a} seed{}", if *a == 1 { "" } else { "s" }),
+        _ => "no finished seeds".into(),
+    }
 }
 
 fn axis<'a>(def: &'a SweepDef, path: &str) -> Option<&'a [String]> {
@@ -168,13 +180,15 @@ pub fn write(def: &SweepDef, runs: &[CaseRun], out: &Path) -> Result<Vec<PathBuf
     let omegas = axis(def, "roller.omega_rad_s");
     if let (Some(pats), Some(vs), None) = (patterns, speeds, omegas) {
         if def.axes.len() == 2 {
+            let mut ns = Vec::new();
             let series: Vec<Series> = pats
                 .iter()
                 .map(|p| {
                     let pts = vs
                         .iter()
                         .map(|v| {
-                            let (m, s) = point(def, runs, &[("roller.pattern", p), ("roller.speed_mm_s", v)]);
+                            let (m, s, n) = point(def, runs, &[("roller.pattern", p), ("roller.speed_mm_s", v)]);
+                            ns.push(n);
                             (parse(v), m, s)
                         })
                         .collect();
@@ -184,7 +198,7 @@ pub fn write(def: &SweepDef, runs: &[CaseRun], out: &Path) -> Result<Vec<PathBuf
             let path = out.join("fig3.png");
             series_plot(
                 &path,
-                &format!("Fig. 3: ρ_d against v ({} seeds, ± SE)", def.seeds),
+                &format!("Fig. 3: ρ_d against v ({}, ± SE)", seeds_label(&ns)),
                 "roller speed v (mm/s)",
                 ylab,
                 &series,
@@ -203,6 +217,7 @@ pub fn write(def: &SweepDef, runs: &[CaseRun], out: &Path) -> Result<Vec<PathBuf
                 if !pats.iter().any(|x| x == p) {
                     continue;
                 }
+                let mut ns = Vec::new();
                 let series: Vec<Series> = vs
                     .iter()
                     .map(|v| {
@@ -213,7 +228,8 @@ pub fn write(def: &SweepDef, runs: &[CaseRun], out: &Path) -> Result<Vec<PathBuf
                                 if !v.is_empty() {
                                     want.push(("roller.speed_mm_s", v.as_str()));
                                 }
-                                let (m, s) = point(def, runs, &want);
+                                let (m, s, n) = point(def, runs, &want);
+                                ns.push(n);
                                 (parse(o) / PI, m, s)
                             })
                             .collect();
@@ -230,7 +246,7 @@ pub fn write(def: &SweepDef, runs: &[CaseRun], out: &Path) -> Result<Vec<PathBuf
                 let path = out.join(file);
                 series_plot(
                     &path,
-                    &format!("{label}, ρ_d against |ω| ({} seeds, ± SE)", def.seeds),
+                    &format!("{label}, ρ_d against |ω| ({}, ± SE)", seeds_label(&ns)),
                     "|ω| (π rad/s)",
                     ylab,
                     &series,
@@ -252,6 +268,7 @@ pub fn write(def: &SweepDef, runs: &[CaseRun], out: &Path) -> Result<Vec<PathBuf
             groups.push(g);
         }
     }
+    let mut ns = Vec::new();
     let series: Vec<Series> = groups
         .iter()
         .map(|g| {
@@ -261,7 +278,8 @@ pub fn write(def: &SweepDef, runs: &[CaseRun], out: &Path) -> Result<Vec<PathBuf
                 .map(|(i, x)| {
                     let mut want: Vec<(&str, &str)> = g.iter().map(|(a, b)| (a.as_str(), b.as_str())).collect();
                     want.push((def.axes[last].path.as_str(), x.as_str()));
-                    let (m, s) = point(def, runs, &want);
+                    let (m, s, n) = point(def, runs, &want);
+                    ns.push(n);
                     (if numeric { parse(x) } else { i as f64 }, m, s)
                 })
                 .collect();
@@ -284,11 +302,22 @@ pub fn write(def: &SweepDef, runs: &[CaseRun], out: &Path) -> Result<Vec<PathBuf
     };
     series_plot(
         &path,
-        &format!("{}: ρ_d ({} seeds, ± SE)", def.name, def.seeds),
+        &format!("{}: ρ_d ({}, ± SE)", def.name, seeds_label(&ns)),
         &xlab,
         ylab,
         &series,
     )?;
     written.push(path);
     Ok(written)
+}
+
+#[cfg(test)]
+mod tests {
+    #[test]
+    fn the_title_counts_the_seeds_its_points_have() {
+        assert_eq!(super::seeds_label(&[4, 4, 0, 4]), "4 seeds");
+        assert_eq!(super::seeds_label(&[3, 4, 4]), "3–4 seeds");
+        assert_eq!(super::seeds_label(&[1]), "1 seed");
+        assert_eq!(super::seeds_label(&[0, 0]), "no finished seeds");
+    }
 }
