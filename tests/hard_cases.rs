@@ -1269,12 +1269,12 @@ fn bodies_pressed_into_walls_stop_the_watchdog_or_are_removed_whole_as_jammed() 
 }
 
 // ---------------------------------------------------------------------------------------
-// Two bodies pressed into each other past the overlap limit within the roller's reach (the
+// Two bodies pressed into each other past the overlap limit in the roller's nip (the
 // `study` stops at 50 mm/s forward, |ω| ≥ 2.4π, seed 1, 2026-12-18: fibres and spheres of
 // the heap 0.1–0.5 mm ahead of the roller's axis, pressed by the descending front face
 // until an element's centre reached its partner's surface; docs/watchdog.md). The
 // watchdog stops on such a pair; `Simulation::remove_jams` takes out the body of the
-// smaller element, and leaves the same pair beyond the roller's reach to the watchdog.
+// smaller element, and leaves the same pair outside the nip to the watchdog.
 
 fn pressed_pairs() -> Simulation {
     let m = mats();
@@ -1283,20 +1283,22 @@ fn pressed_pairs() -> Simulation {
     sim.add_wall(WallShape::Substrate, m.substrate()).expect("wall");
     sim.add_wall(roller(0.0, gap, DVec3::new(0.1, 0.0, 0.0), -2.4 * PI), m.roller_wall())
         .expect("roller");
-    // Within reach (1 mm ahead of the axis, under the front face): a 20 µm and a 15 µm
+    // In the nip (0.5 mm ahead of the axis, under the front face, 125 µm above the plate;
+    // the nip ends where that is 2 × 100 µm, 0.995 mm from the axis): a 20 µm and a 15 µm
     // sphere whose centres are 0.8 × 15 µm apart (overlap 1.53 of the smaller radius).
     let z = 60e-6;
-    sim.add_sphere(DVec3::new(1.0e-3, 0.0, z), DVec3::ZERO, DVec3::ZERO, 20e-6, 0)
+    sim.add_sphere(DVec3::new(0.5e-3, 0.0, z), DVec3::ZERO, DVec3::ZERO, 20e-6, 0)
         .expect("sphere");
-    sim.add_sphere(DVec3::new(1.0e-3 + 12e-6, 0.0, z), DVec3::ZERO, DVec3::ZERO, 15e-6, 0)
+    sim.add_sphere(DVec3::new(0.5e-3 + 12e-6, 0.0, z), DVec3::ZERO, DVec3::ZERO, 15e-6, 0)
         .expect("sphere");
-    // Within reach, equal spheres (the higher tag goes), and a fibre crossing a sphere.
-    sim.add_sphere(DVec3::new(-2.0e-3, 0.0, z), DVec3::ZERO, DVec3::ZERO, 20e-6, 0)
+    // In the nip, equal spheres behind the axis (the higher tag goes), and a fibre crossing
+    // a sphere 0.9 mm ahead.
+    sim.add_sphere(DVec3::new(-0.7e-3, 0.0, z), DVec3::ZERO, DVec3::ZERO, 20e-6, 0)
         .expect("sphere");
-    sim.add_sphere(DVec3::new(-2.0e-3 + 15e-6, 0.0, z), DVec3::ZERO, DVec3::ZERO, 20e-6, 0)
+    sim.add_sphere(DVec3::new(-0.7e-3 + 15e-6, 0.0, z), DVec3::ZERO, DVec3::ZERO, 20e-6, 0)
         .expect("sphere");
     sim.add_fibre(
-        DVec3::new(3.0e-3, 0.0, z),
+        DVec3::new(0.9e-3, 0.0, z),
         DVec3::Y,
         DVec3::ZERO,
         DVec3::ZERO,
@@ -1306,7 +1308,7 @@ fn pressed_pairs() -> Simulation {
         1,
     )
     .expect("fibre");
-    sim.add_sphere(DVec3::new(3.0e-3 + 17e-6, 0.0, z), DVec3::ZERO, DVec3::ZERO, 20e-6, 0)
+    sim.add_sphere(DVec3::new(0.9e-3 + 17e-6, 0.0, z), DVec3::ZERO, DVec3::ZERO, 20e-6, 0)
         .expect("sphere");
     sim
 }
@@ -1354,8 +1356,9 @@ fn bodies_pressed_into_each_other_under_the_roller_are_removed_and_elsewhere_sto
     assert_eq!(after, vec![0, 2, 14]);
     sim.check_health(&limits).expect("healthy after the removal");
 
-    // The same pair 6 mm ahead of the axis, beyond the roller's reach: not removed, so the
-    // watchdog still stops the run on it.
+    // The same pair outside the nip — 1.1 mm ahead of the axis (the roller 221 µm above the
+    // plate there) and 6 mm ahead (beyond the roller) — is not removed, so the watchdog
+    // still stops the run on it.
     let m = mats();
     let mut sim = Simulation::new(m.cfg(m.dt(15e-6, true), 1), vec![m.pa, m.cf], &[]).expect("sim");
     sim.add_wall(WallShape::Substrate, m.substrate()).expect("wall");
@@ -1364,21 +1367,17 @@ fn bodies_pressed_into_each_other_under_the_roller_are_removed_and_elsewhere_sto
         m.roller_wall(),
     )
     .expect("roller");
-    sim.add_sphere(DVec3::new(6.0e-3, 0.0, 60e-6), DVec3::ZERO, DVec3::ZERO, 20e-6, 0)
-        .expect("sphere");
-    sim.add_sphere(
-        DVec3::new(6.0e-3 + 12e-6, 0.0, 60e-6),
-        DVec3::ZERO,
-        DVec3::ZERO,
-        15e-6,
-        0,
-    )
-    .expect("sphere");
+    for x in [1.1e-3, 6.0e-3] {
+        sim.add_sphere(DVec3::new(x, 0.0, 60e-6), DVec3::ZERO, DVec3::ZERO, 20e-6, 0)
+            .expect("sphere");
+        sim.add_sphere(DVec3::new(x + 12e-6, 0.0, 60e-6), DVec3::ZERO, DVec3::ZERO, 15e-6, 0)
+            .expect("sphere");
+    }
     sim.prepare().expect("prepare");
     let (r, lines) = sim.remove_jams(limits.max_overlap_fraction);
     assert_eq!((r.spheres, r.fibres, lines.len()), (0, 0, 0), "{lines:?}");
     sim.check_health(&limits)
-        .expect_err("beyond the roller's reach the watchdog stops");
+        .expect_err("outside the nip the watchdog stops");
     // A limit above every overlap removes nothing.
     let mut sim = pressed_pairs();
     sim.prepare().expect("prepare");

@@ -132,7 +132,8 @@ pub struct Physics {
     pub min_work_per_thread: u64,
     /// What a body pressed into a wall (the substrate or the roller) past
     /// `max_overlap_fraction` of its radius, or into another body past that fraction of the
-    /// smaller radius within the roller's horizontal reach, does: `remove` (the default)
+    /// smaller radius in the roller's nip (where the roller is at most twice the gap above the
+    /// substrate), does: `remove` (the default)
     /// takes it out of the run (of a pair, the smaller element's body), counts it in
     /// `summary.json`'s `removed_jammed` and warns, naming it; `stop` ends the run as the
     /// watchdog's blow-up (exit 1). Such a body is locked between the walls (a rigid fibre

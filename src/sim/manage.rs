@@ -152,9 +152,10 @@ impl Simulation {
 
     /// Removes every free body locked past the overlap limit: pressed into a wall by more
     /// than `limit` of its element's radius, or into another body by more than `limit` of
-    /// the smaller radius within the roller's horizontal reach (|x − roller axis| ≤ its
-    /// radius: a force chain between the roller and the substrate, which SPEC §6's rigid
-    /// bodies cannot escape by breaking or yielding; see `physics.on_wall_jam`). Of a pair,
+    /// the smaller radius in the roller's nip (below the roller where its clearance above
+    /// the substrate is at most twice the gap: a force chain between the roller and the
+    /// substrate, which SPEC §6's rigid bodies cannot escape by breaking or yielding; see
+    /// `physics.on_wall_jam`). Of a pair,
     /// the body of the element with the smaller radius goes (equal radii: the lighter body,
     /// then the higher tag), or the other if that one is fixed or frozen. Returns what was
     /// removed and a line per body. Pairs are read from the neighbour lists, so none are
@@ -195,14 +196,25 @@ impl Simulation {
             ));
         }
         let reach = self.walls.iter().find_map(|(shape, _)| match shape {
-            crate::walls::WallShape::Roller(r) => Some((r.centre_x_m, r.radius_m)),
+            crate::walls::WallShape::Roller(r) => Some((r.centre_x_m, r.centre_z_m, r.radius_m)),
             crate::walls::WallShape::Substrate => None,
         });
-        if let Some((axis_x, radius)) = reach {
+        if let Some((axis_x, axis_z, radius)) = reach {
+            // The nip: below the roller's surface where it is at most twice the gap above
+            // the plate (|x − axis| ≤ √(2Rg − g²); a chain of two or three bodies spans it).
+            let gap = axis_z - radius;
+            let in_nip = |p: DVec3| {
+                let dx = p.x - axis_x;
+                if dx.abs() >= radius || gap <= 0.0 {
+                    return false;
+                }
+                let surface = axis_z - (radius * radius - dx * dx).sqrt();
+                surface <= 2.0 * gap && p.z < surface
+            };
             let mut pairs = Vec::new();
             self.for_each_listed_overlap(|i, j, _, overlap| {
                 let r = e.radius[i].min(e.radius[j]);
-                if overlap > limit * r && (e.pos[i].x - axis_x).abs() <= radius {
+                if overlap > limit * r && in_nip(e.pos[i]) {
                     pairs.push((i, j, overlap / r));
                 }
             });

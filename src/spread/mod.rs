@@ -563,7 +563,7 @@ impl SpreadRun {
 
     /// `physics.on_wall_jam = "remove"`: takes out every body pressed into a wall past
     /// `physics.max_overlap_fraction` of its radius, or into another body past that
-    /// fraction of the smaller radius within the roller's reach (before the watchdog would
+    /// fraction of the smaller radius in the roller's nip (before the watchdog would
     /// stop the run on it; [`Simulation::remove_jams`]), counts it in `jammed` and warns,
     /// naming it. A removal leaves the lists stale
     /// until the next step rebuilds them, as [`SpreadRun::remove_escaped`]'s does.
