@@ -82,17 +82,14 @@ impl Simulation {
     /// is, and its deepest wall contact, so that a jam can be told from a blow-up.
     fn describe_element(&self, i: usize) -> String {
         let e = &self.elements;
-        let what = if e.body[i] == crate::particles::NO_BODY {
-            format!("sphere {:.1} µm across", 2e6 * e.radius[i])
-        } else {
-            let b = e.body[i] as usize;
-            format!(
-                "element of fibre {} ({:.0} µm long, axis {:.2?})",
-                e.tag[self.fibres.first[b] as usize],
-                2e6 * (self.fibres.half_extent_m[b] + e.radius[i]),
-                (self.fibres.quat[b] * glam::DVec3::Z).to_array()
-            )
+        let axis = match e.body[i] {
+            crate::particles::NO_BODY => String::new(),
+            b => format!(
+                ", axis {:.2?}",
+                (self.fibres.quat[b as usize] * glam::DVec3::Z).to_array()
+            ),
         };
+        let what = format!("{}{axis}", self.body_name(i));
         let wall = self
             .deepest_wall_overlap(i)
             .map(|(w, o)| format!(", {:.2} of its radius into {}", o / e.radius[i], self.wall_name(w)))
@@ -106,8 +103,7 @@ impl Simulation {
             WallShape::Substrate => None,
         });
         format!(
-            "{} {what} at x = {:.4} mm, z = {:.1} µm{wall}{}",
-            e.tag[i],
+            "{what} at x = {:.4} mm, z = {:.1} µm{wall}{}",
             e.pos[i].x * 1e3,
             e.pos[i].z * 1e6,
             roller.unwrap_or_default()

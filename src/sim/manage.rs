@@ -166,14 +166,15 @@ impl Simulation {
         let mut drop_fibre = vec![false; self.fibres.len()];
         let mut lines = Vec::new();
         let free = |i: usize| !e.frozen[i] && (e.body[i] != NO_BODY || e.inv_mass[i] > 0.0);
+        // Element i's body as (is a fibre, index in drop_fibre or drop_sphere).
+        let body_of = |i: usize| match e.body[i] {
+            NO_BODY => (false, i),
+            b => (true, b as usize),
+        };
         // Marks element i's body; false if it was already marked.
-        let mark = |i: usize, drop_sphere: &mut [bool], drop_fibre: &mut [bool]| {
-            let slot = if e.body[i] == NO_BODY {
-                &mut drop_sphere[i]
-            } else {
-                &mut drop_fibre[e.body[i] as usize]
-            };
-            !std::mem::replace(slot, true)
+        let mark = |i: usize, drop_sphere: &mut [bool], drop_fibre: &mut [bool]| match body_of(i) {
+            (false, k) => !std::mem::replace(&mut drop_sphere[k], true),
+            (true, b) => !std::mem::replace(&mut drop_fibre[b], true),
         };
         for i in 0..e.len() {
             if !free(i) {
@@ -221,12 +222,9 @@ impl Simulation {
             for (i, j, fraction) in pairs {
                 // The body that goes: the smaller element's, then the lighter, then the
                 // higher tag; the other if that one cannot be removed.
-                let mass = |k: usize| {
-                    if e.body[k] == NO_BODY {
-                        e.mass[k]
-                    } else {
-                        self.fibres.mass[e.body[k] as usize]
-                    }
+                let mass = |k: usize| match body_of(k) {
+                    (false, k) => e.mass[k],
+                    (true, b) => self.fibres.mass[b],
                 };
                 let first = if (e.radius[i], mass(i), std::cmp::Reverse(e.tag[i])).partial_cmp(&(
                     e.radius[j],
@@ -245,12 +243,9 @@ impl Simulation {
                 } else {
                     continue;
                 };
-                let taken = |k: usize| {
-                    if e.body[k] == NO_BODY {
-                        drop_sphere[k]
-                    } else {
-                        drop_fibre[e.body[k] as usize]
-                    }
+                let taken = |k: usize| match body_of(k) {
+                    (false, k) => drop_sphere[k],
+                    (true, b) => drop_fibre[b],
                 };
                 if taken(i) || taken(j) {
                     continue; // one of the two already goes: the pair is undone
@@ -277,7 +272,7 @@ impl Simulation {
 
     /// Element i's body in a warning: a PA12 sphere with its diameter, or a fibre with its
     /// length and the element.
-    fn body_name(&self, i: usize) -> String {
+    pub(super) fn body_name(&self, i: usize) -> String {
         let e = &self.elements;
         if e.body[i] == NO_BODY {
             format!("PA12 sphere {} ({:.1} µm across)", e.tag[i], 2e6 * e.radius[i])
