@@ -22,6 +22,9 @@ pub enum Verdict {
     Refuted,
     /// Neither, at this number of seeds.
     NotResolved,
+    /// A step of a monotone claim that neither falls nor rises significantly: it does not
+    /// contradict the claim, and it is no evidence for it either.
+    NotRefuted,
 }
 
 impl Verdict {
@@ -31,6 +34,7 @@ impl Verdict {
             Verdict::Confirmed => "confirmed",
             Verdict::Refuted => "refuted",
             Verdict::NotResolved => "not resolved",
+            Verdict::NotRefuted => "not refuted",
         }
     }
 }
@@ -60,15 +64,13 @@ pub fn same_verdict(t: &Paired, margin: f64) -> Verdict {
     }
 }
 
-/// A step of "counter falls monotonically": refuted when ρ_d rises significantly, not
-/// resolved without two seeds to test, confirmed otherwise (no step may rise).
+/// A step of "counter falls monotonically": confirmed when ρ_d falls significantly, refuted
+/// when it rises significantly, not refuted when neither (no evidence of a rise, none of a
+/// fall), not resolved without two seeds to test.
 pub fn monotone_step(t: &Paired) -> Verdict {
-    if t.diff.n < 2 {
-        Verdict::NotResolved
-    } else if verdict(t, false) == Verdict::Refuted {
-        Verdict::Refuted
-    } else {
-        Verdict::Confirmed
+    match verdict(t, false) {
+        Verdict::NotResolved if t.diff.n >= 2 => Verdict::NotRefuted,
+        v => v,
     }
 }
 
@@ -85,12 +87,17 @@ pub struct ClaimRow {
     pub verdict: Verdict,
 }
 
-/// The overall verdict of a claim made "at every" value: confirmed if every row is, refuted
-/// if any row is, not resolved otherwise.
+/// The overall verdict of a claim made "at every" value: refuted if any row is, confirmed if
+/// at least one row is and every other row is confirmed or not refuted (the steps of a
+/// monotone claim: its slope row carries the evidence), not resolved otherwise.
 pub fn all_of(rows: &[ClaimRow]) -> Verdict {
     if rows.iter().any(|r| r.verdict == Verdict::Refuted) {
         Verdict::Refuted
-    } else if !rows.is_empty() && rows.iter().all(|r| r.verdict == Verdict::Confirmed) {
+    } else if rows.iter().any(|r| r.verdict == Verdict::Confirmed)
+        && rows
+            .iter()
+            .all(|r| matches!(r.verdict, Verdict::Confirmed | Verdict::NotRefuted))
+    {
         Verdict::Confirmed
     } else {
         Verdict::NotResolved
@@ -464,7 +471,7 @@ pub fn markdown(def: &SweepDef, runs: &[CaseRun], header: &str) -> String {
     let mut s = String::new();
     s += header;
     s += &format!(
-        "\nTest: two-sided paired t-test on the per-seed differences (shared piles), α = {ALPHA}; seeds needed: n = ((z₀.₉₇₅ + z₀.₈)·SD/|mean|)² (power 0.8). \"About the same\": mean ± 2 SE inside ±{SAME_MARGIN}. Rows are tested one by one, without a correction for multiple comparisons: among k rows with no real difference, about {ALPHA}·k come out confirmed or refuted by chance, so a claim \"at every v\" is confirmed only when every row is.\n\n"
+        "\nTest: two-sided paired t-test on the per-seed differences (shared piles), α = {ALPHA}; seeds needed: n = ((z₀.₉₇₅ + z₀.₈)·SD/|mean|)² (power 0.8). \"About the same\": mean ± 2 SE inside ±{SAME_MARGIN}. Rows are tested one by one, without a correction for multiple comparisons: among k rows with no real difference, about {ALPHA}·k come out confirmed or refuted by chance, so a claim \"at every v\" is confirmed only when every row is. A step of \"counter falls monotonically\" is *not refuted* when it neither falls nor rises significantly; that claim is confirmed when its slope row is and no step is refuted.\n\n"
     );
     if claims.is_empty() {
         s += "No claim of SPEC §7 applies to these axes (the claims need roller.pattern with roller.speed_mm_s or roller.omega_rad_s).\n";
@@ -684,7 +691,31 @@ mod tests {
             monotone_step(&paired(&[-0.05, -0.06, -0.055, -0.052])),
             Verdict::Confirmed
         );
-        assert_eq!(monotone_step(&paired(&[0.03, -0.02, 0.01, -0.015])), Verdict::Confirmed);
+        // Noise neither falls nor rises: not refuted, which alone confirms nothing.
+        let noise = paired(&[0.03, -0.02, 0.01, -0.015]);
+        assert_eq!(monotone_step(&noise), Verdict::NotRefuted);
+        let row = |verdict| ClaimRow {
+            claim: String::new(),
+            statistic: String::new(),
+            test: noise,
+            verdict,
+        };
+        assert_eq!(
+            all_of(&[row(Verdict::NotRefuted), row(Verdict::NotRefuted)]),
+            Verdict::NotResolved
+        );
+        assert_eq!(
+            all_of(&[row(Verdict::Confirmed), row(Verdict::NotRefuted)]),
+            Verdict::Confirmed
+        );
+        assert_eq!(
+            all_of(&[row(Verdict::Confirmed), row(Verdict::NotResolved)]),
+            Verdict::NotResolved
+        );
+        assert_eq!(
+            all_of(&[row(Verdict::NotRefuted), row(Verdict::Refuted)]),
+            Verdict::Refuted
+        );
         assert_eq!(monotone_step(&paired(&[])), Verdict::NotResolved);
         assert_eq!(monotone_step(&paired(&[0.05])), Verdict::NotResolved);
     }
