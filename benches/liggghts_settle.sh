@@ -1,7 +1,9 @@
 #!/usr/bin/env bash
 # Runs issue #2's settle case in spreadscope and in LIGGGHTS-PUBLIC 3.8 (Debian package
 # `liggghts`) on the same initial state and laws (Hertz + tangential history + constant-
-# torque rolling friction, cohesion off), and prints element-steps/s of both.
+# torque rolling friction, cohesion off), and prints element-steps/s of both: the whole run,
+# its first half (the pour: spheres falling) and its second half (the bed forming and dense),
+# each code timing its halves apart (spreadscope's `phases`, LIGGGHTS' two `run` loops).
 # Usage: benches/liggghts_settle.sh N STEPS [THREADS]   (from the repository root, after
 # `cargo build --release`; `apt-get install liggghts` first).
 #
@@ -11,6 +13,7 @@
 # comparison means something once the bed is dense: `benches/liggghts_settle.sh 5000 60000`.
 set -euo pipefail
 n=${1:-20000}; steps=${2:-2000}; threads=${3:-1}
+half=$((steps / 2)); rest=$((steps - half))
 bin=target/release/spreadscope
 d=$(mktemp -d)
 $bin bench settle --n "$n" --steps "$steps" --threads "$threads" --json --export-lammps "$d/data.lmp" > "$d/spreadscope.json"
@@ -42,7 +45,8 @@ compute csum all reduce sum c_cc
 compute com all com
 thermo_style custom step atoms c_csum c_com[3]
 thermo $steps
-run $steps
+run $half
+run $rest
 IN
 procs=$threads
 if [ "$procs" -gt 1 ]; then
@@ -50,16 +54,25 @@ if [ "$procs" -gt 1 ]; then
 else
   (cd "$d" && liggghts -in in.settle -log log.lammps > out.txt 2>&1)
 fi
-loop=$(grep "Loop time" "$d/out.txt" | tail -1)
+# One "Loop time of T on P procs for S steps" line per run: the pour half, then the dense half.
+loops=$(grep "Loop time" "$d/out.txt" | awk '{printf "%s ", $4}')
 # The thermo row of the last step: step, atoms, Σ contacts per atom, centre-of-mass z.
 last=$(awk -v s="$steps" '$1 == s && NF == 4 {row = $0} END {print row}' "$d/out.txt")
 status=0
-python3 - "$d/spreadscope.json" "$loop" "$n" "$steps" "$last" "${BOUND:-0.05}" <<'PY' || status=$?
+python3 - "$d/spreadscope.json" "$loops" "$n" "$steps" "$last" "${BOUND:-0.05}" <<'PY' || status=$?
 import json, sys
-s = json.load(open(sys.argv[1])); loop = sys.argv[2].split()
-t = float(loop[3]); n = int(sys.argv[3]); steps = int(sys.argv[4])
-lig = n * steps / t
-print(f"N={n} steps={steps} threads/procs={s['threads']}: spreadscope {s['element_steps_per_s']:.3e} element-steps/s, LIGGGHTS {lig:.3e} element-steps/s, ratio {s['element_steps_per_s']/lig:.2f}")
+s = json.load(open(sys.argv[1])); loops = [float(t) for t in sys.argv[2].split()]
+n = int(sys.argv[3]); steps = int(sys.argv[4])
+if len(loops) != 2:
+    sys.exit(f"expected two LIGGGHTS run loops, found {len(loops)}")
+half = steps // 2
+rows = [("whole", steps, s['element_steps_per_s'], sum(loops)),
+        ("pour half", half, s['phases']['pour']['element_steps_per_s'], loops[0]),
+        ("dense half", steps - half, s['phases']['dense']['element_steps_per_s'], loops[1])]
+print(f"N={n} steps={steps} threads/procs={s['threads']}:")
+for name, k, us, t in rows:
+    lig = n * k / t
+    print(f"  {name:10s}: spreadscope {us:.3e} element-steps/s, LIGGGHTS {lig:.3e} element-steps/s, ratio {us / lig:.2f}")
 row, bound = sys.argv[5].split(), float(sys.argv[6])
 if len(row) != 4:
     sys.exit(f"no thermo row for step {steps} in LIGGGHTS' output")

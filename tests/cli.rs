@@ -38,6 +38,22 @@ fn bench_settle_json_has_the_contract_keys() {
     }
     assert_eq!(v["elements"], 500);
     assert_eq!(v["threads"], 1);
+    // The two halves, timed apart: 25 + 25 steps, their walls summing to the whole's.
+    let (pour, dense) = (&v["phases"]["pour"], &v["phases"]["dense"]);
+    for (name, h) in [("pour", pour), ("dense", dense)] {
+        for k in ["steps", "wall_s", "element_steps_per_s", "contacts_per_element"] {
+            assert!(h.get(k).is_some(), "phases.{name} misses {k}");
+        }
+        assert_eq!(h["steps"], 25, "{name}");
+    }
+    let halves = pour["wall_s"].as_f64().unwrap() + dense["wall_s"].as_f64().unwrap();
+    let whole = v["wall_s"].as_f64().unwrap();
+    assert!(
+        (halves - whole).abs() <= 0.01 * whole + 1e-3,
+        "{halves} against {whole}"
+    );
+    let rate = 500.0 * 25.0 / dense["wall_s"].as_f64().unwrap();
+    assert!((dense["element_steps_per_s"].as_f64().unwrap() / rate - 1.0).abs() < 1e-9);
 }
 
 /// `bench spread --json` (INTERFACE.md keys) on a scene small enough to settle in a second:

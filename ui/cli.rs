@@ -1122,6 +1122,13 @@ fn bench_settle_cmd(args: SettleArgs) -> Result<i32> {
             "time: rebuild {:.3} s, forces {:.3} s, integrate {:.3} s",
             t.rebuild_s, t.forces_s, t.integrate_s
         );
+        for (name, h) in [("pour", r.phases.pour), ("dense", r.phases.dense)] {
+            println!(
+                "{name} half: steps {}  wall {:.3} s  {:.3e} element-steps/s  contacts/element at its end {:.3}  builds {}  (rebuild {:.3} s, forces {:.3} s, integrate {:.3} s)",
+                h.steps, h.wall_s, h.element_steps_per_s, h.contacts_per_element, h.neighbour_builds,
+                h.timings.rebuild_s, h.timings.forces_s, h.timings.integrate_s
+            );
+        }
     }
     Ok(0)
 }

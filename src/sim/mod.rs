@@ -195,6 +195,17 @@ pub struct Timings {
     pub integrate_s: f64,
 }
 
+impl Timings {
+    /// The time spent since `earlier` was read from the same run.
+    pub fn minus(&self, earlier: &Timings) -> Timings {
+        Timings {
+            rebuild_s: self.rebuild_s - earlier.rebuild_s,
+            forces_s: self.forces_s - earlier.forces_s,
+            integrate_s: self.integrate_s - earlier.integrate_s,
+        }
+    }
+}
+
 impl Simulation {
     /// Creates an empty simulation. `friction_overrides` gives explicit pair μ_s values
     /// (species i, species j, μ).

@@ -202,6 +202,35 @@ pub struct BenchResult {
     pub powder_mass_kg: f64,
     /// Where the time went.
     pub timings: crate::sim::Timings,
+    /// The first and second half of the steps, timed apart (INTERFACE.md `phases`).
+    pub phases: BenchPhases,
+}
+
+/// A settle run's two halves, as the LIGGGHTS harness splits them.
+#[derive(Clone, Copy, Debug, Default, Serialize)]
+pub struct BenchPhases {
+    /// The first half of the steps (the pour: spheres falling, few contacts).
+    pub pour: BenchHalf,
+    /// The second half (the bed forming and dense: 1–2 contacts per element at its end on
+    /// the 60 000-step case), the work a pile and a roller pass do.
+    pub dense: BenchHalf,
+}
+
+/// One half of a settle run's timed steps (`bench settle --json`: `pour`, `dense`).
+#[derive(Clone, Copy, Debug, Default, Serialize)]
+pub struct BenchHalf {
+    /// Steps in this half.
+    pub steps: u64,
+    /// Wall-clock time of these steps (s).
+    pub wall_s: f64,
+    /// elements × steps / wall_s.
+    pub element_steps_per_s: f64,
+    /// 2 × particle–particle contacts / elements at the end of the half.
+    pub contacts_per_element: f64,
+    /// Neighbour-list builds during the half.
+    pub neighbour_builds: u64,
+    /// Where the half's time went.
+    pub timings: crate::sim::Timings,
 }
 
 /// Runs `steps` steps of the case and times them (the build is not timed).
@@ -218,13 +247,31 @@ pub fn run_settle(
     // hand-over wakes a pool thread and costs tens of µs on a busy machine.
     progress(0);
     let mut s = 0u64;
-    sim.run_with(steps, |_| {
-        s += 1;
-        if s.is_multiple_of(64) {
-            progress(s);
-        }
-        true
-    })?;
+    let mut halves = [BenchHalf::default(); 2];
+    let first = steps / 2;
+    let mut t_half = t0;
+    for (k, half_steps) in [first, steps - first].into_iter().enumerate() {
+        let builds = sim.neighbours().builds;
+        let timings = sim.timings;
+        sim.run_with(half_steps, |_| {
+            s += 1;
+            if s.is_multiple_of(64) {
+                progress(s);
+            }
+            true
+        })?;
+        let wall = t_half.elapsed().as_secs_f64();
+        t_half = Instant::now();
+        let n = sim.elements.len().max(1) as f64;
+        halves[k] = BenchHalf {
+            steps: half_steps,
+            wall_s: wall,
+            element_steps_per_s: n * half_steps as f64 / wall.max(1e-12),
+            contacts_per_element: 2.0 * sim.contact_count() as f64 / n,
+            neighbour_builds: sim.neighbours().builds - builds,
+            timings: sim.timings.minus(&timings),
+        };
+    }
     let wall_s = t0.elapsed().as_secs_f64();
     let n = sim.elements.len();
     let contacts = sim.contact_count();
@@ -256,6 +303,10 @@ pub fn run_settle(
         fibres: sim.fibres.len(),
         powder_mass_kg: m,
         timings: sim.timings,
+        phases: BenchPhases {
+            pour: halves[0],
+            dense: halves[1],
+        },
     })
 }
 
