@@ -48,4 +48,31 @@ mod tests {
         let want = DVec3::new(-mu_r * f * r, 0.0, 0.0);
         assert!((t - want).length() <= 1e-12 * want.length(), "{t} against {want}");
     }
+
+    /// A slow relative rotation: the full torque μ_r F_n R* would reverse it within one
+    /// step, so the torque is capped at |ω_t| / (Δt (1/I_i + 1/I_j)), the torque that stops
+    /// it exactly in one step; with 1/I_i + 1/I_j = 0 (two fixed bodies) nothing caps it.
+    /// (The cap was never reached by a physics case: six mutants of it survived them.)
+    #[test]
+    fn a_slow_rotation_is_stopped_in_one_step_not_reversed() {
+        let (n, mu_r, f, r, inv_i, dt) = (DVec3::Z, 0.1, 1e-3, 1e-5, 1e9, 1e-7);
+        // Full torque 1e-9 N·m; Δt (1/I_i + 1/I_j) = 100, so the cap at |ω_t| = 3e-11 rad/s is
+        // 3e-13 N·m (below the full torque) and at 3e-2 rad/s 3e-4 N·m (above it).
+        let full = mu_r * f * r;
+        let omega = DVec3::new(0.0, 3e-11, 0.0);
+        let t = rolling_torque(omega, n, mu_r, f, r, inv_i, dt);
+        let cap = omega.length() / (dt * inv_i);
+        assert!(cap < full, "the case is capped: {cap} against {full}");
+        assert!(
+            (t - DVec3::new(0.0, -cap, 0.0)).length() <= 1e-12 * cap,
+            "{t} against {cap}"
+        );
+        // One step of it stops the relative rotation: Δω = M Δt (1/I_i + 1/I_j) = −ω_t.
+        assert!((omega + t * dt * inv_i).length() <= 1e-12 * omega.length());
+        let free = rolling_torque(omega, n, mu_r, f, r, 0.0, dt);
+        assert!((free - DVec3::new(0.0, -full, 0.0)).length() <= 1e-12 * full, "{free}");
+        // Fast rotation: the full torque, below the cap.
+        let fast = rolling_torque(DVec3::new(0.0, 3e-2, 0.0), n, mu_r, f, r, inv_i, dt);
+        assert!((fast - DVec3::new(0.0, -full, 0.0)).length() <= 1e-12 * full, "{fast}");
+    }
 }

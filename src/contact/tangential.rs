@@ -143,6 +143,23 @@ mod tests {
 
     const N: DVec3 = DVec3::Z;
 
+    /// The stored spring is turned into the new tangent plane with its length kept: a
+    /// spring tilted 30° out of the plane comes back in it (⊥ n), as long as before and
+    /// pointing the way its in-plane part did; one already in the plane, or zero, is kept.
+    #[test]
+    fn the_spring_is_rotated_into_the_plane_at_its_length() {
+        let xi = DVec3::new(3.0_f64.sqrt(), 0.0, 1.0) * 1e-7; // |ξ| = 2e-7, 30° out of plane
+        let r = rotate_into_plane(xi, N);
+        assert!(r.z.abs() <= 1e-22, "in the plane: {r}");
+        assert!((r.length() - 2e-7).abs() <= 1e-20, "length kept: {}", r.length());
+        assert!((r.x - 2e-7).abs() <= 1e-20 && r.y == 0.0, "{r}");
+        let flat = DVec3::new(1e-7, -2e-7, 0.0);
+        assert_eq!(rotate_into_plane(flat, N), flat);
+        assert_eq!(rotate_into_plane(DVec3::ZERO, N), DVec3::ZERO);
+        // Along the normal: no in-plane direction to keep, so it is dropped.
+        assert_eq!(rotate_into_plane(DVec3::new(0.0, 0.0, 1e-7), N), DVec3::ZERO);
+    }
+
     /// A sliding contact whose slip goes on in the same sense stays at the limit even when
     /// the spring's growth over the step is short of the limit's (the continuous solution).
     #[test]
