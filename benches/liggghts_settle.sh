@@ -4,7 +4,8 @@
 # torque rolling friction, cohesion off), and prints element-steps/s of both: the whole run,
 # its first half (the pour: spheres falling) and its second half (the bed forming and dense),
 # each code timing its halves apart (spreadscope's `phases`, LIGGGHTS' two `run` loops).
-# Usage: benches/liggghts_settle.sh N STEPS [THREADS]   (from the repository root, after
+# Usage: benches/liggghts_settle.sh [N [STEPS [THREADS]]]   (defaults 20000 60000 1: the pour
+# and the dense bed; from the repository root, after
 # `cargo build --release`; `apt-get install liggghts` first).
 #
 # It also compares the state both codes end in: particle–particle contacts per element
@@ -12,7 +13,7 @@
 # and exits 1 when either differs by more than BOUND (default 0.05, i.e. 5 %). The
 # comparison means something once the bed is dense: `benches/liggghts_settle.sh 5000 60000`.
 set -euo pipefail
-n=${1:-20000}; steps=${2:-2000}; threads=${3:-1}
+n=${1:-20000}; steps=${2:-60000}; threads=${3:-1}
 half=$((steps / 2)); rest=$((steps - half))
 bin=target/release/spreadscope
 d=$(mktemp -d)
