@@ -591,6 +591,25 @@ mod tests {
         );
     }
 
+    #[test]
+    fn the_runs_time_line_sums_the_runs_own_wall_times() {
+        let (_, mut runs) = constructed_fig5(|_, _, _| true);
+        assert_eq!(
+            crate::study::runs_time_line(&runs[..2]),
+            "- wall time of the finished runs: not recorded (2 runs)\n"
+        );
+        runs.truncate(4);
+        for (r, w) in runs.iter_mut().zip([100.0, 3500.0, 300.0]) {
+            r.values.push(("wall_s".into(), w));
+        }
+        assert_eq!(
+            crate::study::runs_time_line(&runs),
+            "- wall time of the finished runs: 1.08 h summed over 3 runs (median 300 s, 100–3500 s; each on its worker's threads, the piles not counted); 1 without a recorded wall time\n"
+        );
+        runs.truncate(2);
+        assert!(crate::study::runs_time_line(&runs).contains("2 runs (median 1800 s, 100–3500 s;"));
+    }
+
     fn claim<'a>(claims: &'a [(String, Verdict, Vec<ClaimRow>)], name: &str) -> &'a (String, Verdict, Vec<ClaimRow>) {
         claims
             .iter()

@@ -867,11 +867,41 @@ pub fn jammed_line(def: &SweepDef, runs: &[CaseRun]) -> String {
     }
 }
 
+/// claims.md's line on what the finished runs cost: their own wall times summed (over every
+/// invocation of a sweep run in stages, which the invocation's runtime is not), with the
+/// median and range per run; runs without a wall time are counted apart.
+pub fn runs_time_line(runs: &[CaseRun]) -> String {
+    let mut walls: Vec<f64> = runs.iter().map(|r| r.get("wall_s")).filter(|w| w.is_finite()).collect();
+    if walls.is_empty() {
+        return format!("- wall time of the finished runs: not recorded ({} runs)\n", runs.len());
+    }
+    walls.sort_by(f64::total_cmp);
+    let n = walls.len();
+    let median = if n % 2 == 1 {
+        walls[n / 2]
+    } else {
+        0.5 * (walls[n / 2 - 1] + walls[n / 2])
+    };
+    let total: f64 = walls.iter().sum();
+    let missing = runs.len() - n;
+    format!(
+        "- wall time of the finished runs: {:.2} h summed over {n} runs (median {median:.0} s, {:.0}–{:.0} s; each on its worker's threads, the piles not counted){}\n",
+        total / 3600.0,
+        walls[0],
+        walls[n - 1],
+        if missing > 0 {
+            format!("; {missing} without a recorded wall time")
+        } else {
+            String::new()
+        }
+    )
+}
+
 /// Writes `cases.csv`, `aggregate.csv`, the figures and `claims.md` from the finished cases.
 /// `header` is the claims' header (scene, shortcuts, substrate, command, runtime).
 pub fn write_results(def: &SweepDef, out: &Path, header: &str) -> Result<Vec<PathBuf>, SimError> {
     let runs = collect(def, out)?;
-    let header = format!("{header}{}", jammed_line(def, &runs));
+    let header = format!("{header}{}{}", runs_time_line(&runs), jammed_line(def, &runs));
     let header = header.as_str();
     let mut written = Vec::new();
     let p = out.join("cases.csv");
