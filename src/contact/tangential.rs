@@ -143,6 +143,19 @@ mod tests {
 
     const N: DVec3 = DVec3::Z;
 
+    /// A sliding contact whose trial force cancels exactly (spring against dashpot) slides
+    /// with no force and no spring, not with a NaN from scaling a zero vector to the limit.
+    #[test]
+    fn a_trial_force_of_zero_on_the_sliding_path_gives_zero_not_nan() {
+        // S_t ξ = 1 N along +x against a dashpot force of 1 N along −x (powers of two: exact).
+        let (k, c, lim, dt) = (1024.0, 1.0, 0.125, 1e-7);
+        let xi = DVec3::new(1.0 / 1024.0, 0.0, 0.0);
+        let v = DVec3::new(-1.0, 0.0, 0.0);
+        let out = mindlin(xi, false, N, DVec3::ZERO, v, dt, k, c, lim);
+        assert!(out.sliding);
+        assert_eq!((out.force, out.xi), (DVec3::ZERO, DVec3::ZERO));
+    }
+
     /// The stored spring is turned into the new tangent plane with its length kept: a
     /// spring tilted 30° out of the plane comes back in it (⊥ n), as long as before and
     /// pointing the way its in-plane part did; one already in the plane, or zero, is kept.
@@ -211,6 +224,26 @@ mod tests {
         assert!((side.y - 0.3 * dt).abs() < 1e-20);
     }
 
+    /// The other two ways a slip can run through a step: reversed already before the half
+    /// step (−v at the half step, −3v at its end: along the linear slip it stopped at
+    /// θ = ¼) and not stopping at all (+v throughout: θ = 1, the spring at this step's
+    /// limit, nothing after the stop).
+    #[test]
+    fn a_slip_that_stopped_early_or_never_stopped() {
+        let (dt, v) = (1e-7, 0.1);
+        let xi = DVec3::new(1e-6, 0.0, 0.0);
+        let at_limit = 2e-6;
+        let early = restick(xi, DVec3::X * -v, DVec3::X * (-3.0 * v), dt, at_limit);
+        let want = 0.75 * 1e-6 + 0.25 * 2e-6 + 0.5 * (-3.0 * v) * 0.75 * dt;
+        assert!((early.x - want).abs() < 1e-15, "{} vs {want}", early.x);
+        // Reversed late in the first half (end slip −1.5v: θ = 0.5 + 0.5·(−v)/(0.5v) = −0.5,
+        // so none of the step was slip): the plain update ξ + v½Δt.
+        let late = restick(xi, DVec3::X * -v, DVec3::X * (-1.5 * v), dt, at_limit);
+        assert!((late.x - (1e-6 - v * dt)).abs() < 1e-15, "{}", late.x);
+        let never = restick(xi, DVec3::X * v, DVec3::X * v, dt, at_limit);
+        assert!((never.x - at_limit).abs() < 1e-15, "{}", never.x);
+    }
+
     /// A new contact with slip slides; one without slip or without a dashpot does not.
     #[test]
     fn a_new_contact_slides_only_with_a_dashpot_and_slip() {
@@ -224,16 +257,19 @@ mod tests {
     /// slip_goes_on against the plain vector form |lim ξ̂ + cv| > lim.
     #[test]
     fn slip_goes_on_matches_the_vector_form() {
-        let lim = 1.0;
-        for (xi, cv) in [
+        // Limits other than 1 too: at lim = 1, lim·lim and lim/lim are the same number.
+        for (xi, cv, lim) in [
             (DVec3::X, DVec3::new(-0.3, 0.2, 0.0)),
             (DVec3::X, DVec3::new(-0.01, 0.5, 0.0)),
             (DVec3::X * 3.0, DVec3::new(-1.5, 0.0, 0.0)),
             (DVec3::X * 3.0, DVec3::new(-2.5, 0.0, 0.0)),
             (DVec3::Y, DVec3::new(0.1, 0.1, 0.0)),
-        ] {
+        ]
+        .into_iter()
+        .flat_map(|(xi, cv)| [1.0, 0.7, 2.5].map(|lim| (xi, cv, lim)))
+        {
             let want = (xi.normalize() * lim + cv).length() > lim;
-            assert_eq!(slip_goes_on(xi, cv, lim), want, "ξ {xi} cv {cv}");
+            assert_eq!(slip_goes_on(xi, cv, lim), want, "ξ {xi} cv {cv} lim {lim}");
         }
     }
 }
