@@ -29,8 +29,16 @@ pub struct Check {
 impl Check {
     /// Compares `measured` with `expected` relatively.
     pub fn rel(name: impl Into<String>, measured: f64, expected: f64, tolerance: f64) -> Check {
+        // Against an expected 0 no relative error exists: only an exact 0 passes (a row
+        // whose target is 0 takes `bound` or `scaled`). Taking |measured| instead made a
+        // closed form returning 0 pass whenever the quantity is small in SI units (a
+        // pull-off force of 2e-8 N "within 1 %" of 0: a cargo-mutants survivor).
         let rel_error = if expected == 0.0 {
-            measured.abs()
+            if measured == 0.0 {
+                0.0
+            } else {
+                f64::INFINITY
+            }
         } else {
             ((measured - expected) / expected).abs()
         };
