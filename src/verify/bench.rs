@@ -242,14 +242,13 @@ pub fn run_settle(
     let mut sim = case.build()?;
     let builds0 = sim.neighbours().builds;
     sim.timings = Default::default();
-    let t0 = Instant::now();
     // All steps in one hand-over to the pool (as `Simulation::run`), not one per step: a
     // hand-over wakes a pool thread and costs tens of µs on a busy machine.
     progress(0);
     let mut s = 0u64;
     let mut halves = [BenchHalf::default(); 2];
     let first = steps / 2;
-    let mut t_half = t0;
+    let mut t_half = Instant::now();
     for (k, half_steps) in [first, steps - first].into_iter().enumerate() {
         let builds = sim.neighbours().builds;
         let timings = sim.timings;
@@ -261,7 +260,6 @@ pub fn run_settle(
             true
         })?;
         let wall = t_half.elapsed().as_secs_f64();
-        t_half = Instant::now();
         let n = sim.elements.len().max(1) as f64;
         halves[k] = BenchHalf {
             steps: half_steps,
@@ -271,8 +269,10 @@ pub fn run_settle(
             neighbour_builds: sim.neighbours().builds - builds,
             timings: sim.timings.minus(&timings),
         };
+        // The count between the halves is not timed, in either half or the whole.
+        t_half = Instant::now();
     }
-    let wall_s = t0.elapsed().as_secs_f64();
+    let wall_s = halves[0].wall_s + halves[1].wall_s;
     let n = sim.elements.len();
     let contacts = sim.contact_count();
     let e = &sim.elements;
