@@ -242,8 +242,8 @@ pub fn run_settle(
     let mut sim = case.build()?;
     let builds0 = sim.neighbours().builds;
     sim.timings = Default::default();
-    // All steps in one hand-over to the pool (as `Simulation::run`), not one per step: a
-    // hand-over wakes a pool thread and costs tens of µs on a busy machine.
+    // Each half's steps in one hand-over to the pool (as `Simulation::run`), not one per
+    // step: a hand-over wakes a pool thread and costs tens of µs on a busy machine.
     progress(0);
     let mut s = 0u64;
     let mut halves = [BenchHalf::default(); 2];
