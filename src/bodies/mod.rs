@@ -296,8 +296,6 @@ impl Fibres {
     }
 }
 
-/// θ(γΔt) = clamp(2γΔt − 1, 0, 1): the share of a fibre's contact damping that the second
-/// half kick takes implicitly (see [`Fibres::kick`]).
 /// The elements' loads a fibre's wrench is summed from (all indexed by element).
 #[derive(Clone, Copy)]
 pub struct ElementLoads<'a> {
@@ -351,4 +349,336 @@ fn gathered(
 #[inline]
 pub fn implicit_share(gamma_dt: f64) -> f64 {
     (2.0 * gamma_dt - 1.0).clamp(0.0, 1.0)
+}
+
+#[cfg(test)]
+mod tests {
+    //! The fibres' integrator against closed forms: the half kicks (explicit, and the
+    //! trapezoidal damping of a stiffly damped fibre), the drift, the exact free rotation
+    //! and the gathering of element loads. Numbers are of order one and none is 1, so a
+    //! factor or an operand swapped shows.
+
+    use super::*;
+
+    const DT: f64 = 0.01;
+    const G: DVec3 = DVec3::new(0.0, 0.0, -9.81);
+
+    fn close(a: DVec3, b: DVec3, what: &str) {
+        let err = (a - b).length();
+        assert!(
+            err <= 1e-12 * b.length().max(1e-300),
+            "{what}: {a} against {b} (error {err:e})"
+        );
+    }
+
+    fn bits(v: DVec3) -> [u64; 3] {
+        v.to_array().map(f64::to_bits)
+    }
+
+    /// Fibre 0 moving and turning about a tilted axis; fibre 1 frozen, with values that
+    /// must not change.
+    fn two_fibres() -> Fibres {
+        let q = DQuat::from_axis_angle(DVec3::new(1.0, 2.0, 0.5).normalize(), 0.7);
+        let moving = Wrench {
+            force: DVec3::new(1.5, -0.5, 2.0),
+            torque: DVec3::new(-0.3, 0.1, 0.25),
+        };
+        let frozen = Wrench {
+            force: DVec3::new(7.0, 8.0, 9.0),
+            torque: DVec3::new(0.7, 0.8, 0.9),
+        };
+        let l = DVec3::new(0.05, 0.2, -0.1);
+        Fibres {
+            serial: true,
+            com: vec![DVec3::new(0.1, -0.2, 0.3), DVec3::new(1.0, 1.0, 1.0)],
+            vel: vec![DVec3::new(0.4, -0.3, 0.2), DVec3::ZERO],
+            ang_mom: vec![l, DVec3::ZERO],
+            omega: vec![omega_of(l, q, 3.0, 0.4), DVec3::ZERO],
+            quat: vec![q, DQuat::IDENTITY],
+            mass: vec![2.5, 1.5],
+            inertia_transverse: vec![3.0, 2.0],
+            inertia_axial: vec![0.4, 0.3],
+            first: vec![0, 3],
+            count: vec![3, 2],
+            wrench: vec![moving, frozen],
+            vel_pred: vec![DVec3::new(0.35, -0.25, 0.3), DVec3::new(5.0, 5.0, 5.0)],
+            omega_pred: vec![DVec3::ZERO, DVec3::new(5.0, 5.0, 5.0)],
+            ang_mom_pred: vec![DVec3::new(0.06, 0.18, -0.12), DVec3::new(5.0, 5.0, 5.0)],
+            damping_rate: vec![[0.0; 3], [500.0; 3]],
+            half_extent_m: vec![0.1, 0.1],
+            frozen: vec![false, true],
+        }
+    }
+
+    /// The frozen fibre 1's state, whole (neither kick nor gather may touch it).
+    fn frozen_state(f: &Fibres) -> String {
+        format!(
+            "{:?} {:?} {:?} {:?} {:?} {:?}",
+            f.com[1], f.vel[1], f.ang_mom[1], f.omega[1], f.quat[1], f.wrench[1]
+        )
+    }
+
+    #[test]
+    fn the_implicit_share_is_zero_to_one_half_then_linear_to_one() {
+        for (gamma_dt, share) in [
+            (0.0, 0.0),
+            (0.3, 0.0),
+            (0.5, 0.0),
+            (0.6, 0.2),
+            (0.75, 0.5),
+            (1.0, 1.0),
+            (4.0, 1.0),
+        ] {
+            assert!((implicit_share(gamma_dt) - share).abs() < 1e-15, "θ({gamma_dt})");
+        }
+    }
+
+    #[test]
+    fn omega_of_divides_by_i3_along_the_axis_and_by_i1_across_it() {
+        let q = DQuat::from_axis_angle(DVec3::new(0.3, -1.0, 0.2).normalize(), 1.1);
+        let (a, (i1, i3)) = (axis(q), (3.0, 0.4));
+        assert!((a - q * DVec3::Z).length() < 1e-15 && (a.length() - 1.0).abs() < 1e-15);
+        let across = a.cross(DVec3::X).normalize() * 0.7;
+        close(omega_of(a * 0.9, q, i1, i3), a * (0.9 / i3), "L along the axis");
+        close(omega_of(across, q, i1, i3), across / i1, "L across the axis");
+        close(
+            omega_of(a * 0.9 + across, q, i1, i3),
+            a * (0.9 / i3) + across / i1,
+            "the sum",
+        );
+    }
+
+    #[test]
+    fn free_rotation_spins_the_axis_about_itself_and_turns_it_about_l() {
+        let q = DQuat::from_axis_angle(DVec3::new(0.3, -1.0, 0.2).normalize(), 1.1);
+        let (a, (i1, i3), dt) = (axis(q), (3.0, 0.4), 0.05);
+        // L along the axis: the axis stays; the body turns about it at |L|/I₃.
+        let spun = rotate_free(q, a * 0.9, i1, i3, dt);
+        close(axis(spun), a, "axis under a pure spin");
+        let side = a.any_orthonormal_vector();
+        let turned = spun * (q.inverse() * side);
+        let expected = DQuat::from_axis_angle(a, 0.9 / i3 * dt) * side;
+        close(turned, expected, "a body-fixed vector under a pure spin");
+        // L across the axis: the axis turns about L at |L|/I₁ (no spin: L₃ = 0).
+        let l = a.cross(DVec3::X).normalize() * 0.7;
+        let tumbled = rotate_free(q, l, i1, i3, dt);
+        close(
+            axis(tumbled),
+            DQuat::from_axis_angle(l.normalize(), 0.7 / i1 * dt) * a,
+            "axis under a pure tumble",
+        );
+        // Zero L: the orientation is returned as it is.
+        assert_eq!(rotate_free(q, DVec3::ZERO, i1, i3, dt), q);
+        // A general L keeps |L|, L·a and the unit norm (the precession is exact).
+        let l = a * 0.4 + l;
+        let r = rotate_free(q, l, i1, i3, dt);
+        assert!((r.length() - 1.0).abs() < 1e-15);
+        assert!((l.dot(axis(r)) - l.dot(a)).abs() < 1e-15, "L·a kept");
+    }
+
+    #[test]
+    fn advance_is_a_half_kick_a_drift_and_the_predicted_end_of_step() {
+        let mut f = two_fibres();
+        let before = f.clone();
+        let frozen_before = frozen_state(&f);
+        f.advance(G, DT);
+        let (m, w) = (before.mass[0], before.wrench[0]);
+        let dv = (w.force / m + G) * (0.5 * DT);
+        let v_half = before.vel[0] + dv;
+        close(f.vel[0], v_half, "v_{n+1/2}");
+        close(f.com[0], before.com[0] + v_half * DT, "x_{n+1}");
+        let l_half = before.ang_mom[0] + w.torque * (0.5 * DT);
+        close(f.ang_mom[0], l_half, "L_{n+1/2}");
+        let q = rotate_free(before.quat[0], l_half, 3.0, 0.4, DT);
+        assert!(f.quat[0].dot(q) > 1.0 - 1e-15, "the free rotation with L_(n+1/2)");
+        close(f.omega[0], omega_of(l_half, q, 3.0, 0.4), "ω from L_{n+1/2}");
+        // The prediction to the end of the step adds the same half kick again.
+        close(f.vel_pred[0], before.vel[0] + dv * 2.0, "predicted v");
+        close(f.ang_mom_pred[0], l_half + w.torque * (0.5 * DT), "predicted L");
+        close(f.omega_pred[0], omega_of(f.ang_mom_pred[0], q, 3.0, 0.4), "predicted ω");
+        // The frozen fibre does not move, and predicts no motion.
+        assert_eq!(frozen_state(&f), frozen_before);
+        assert_eq!([f.vel_pred[1], f.omega_pred[1], f.ang_mom_pred[1]], [DVec3::ZERO; 3]);
+    }
+
+    #[test]
+    fn a_lightly_damped_fibre_is_kicked_explicitly_to_the_bit() {
+        // γΔt ≤ ½ in every rate: no implicit share, the explicit half kick bit for bit.
+        let mut f = two_fibres();
+        f.damping_rate[0] = [40.0, 50.0, 30.0];
+        let before = f.clone();
+        let frozen_before = frozen_state(&f);
+        f.kick(G, 0.5 * DT);
+        let w = before.wrench[0];
+        assert_eq!(
+            bits(f.vel[0]),
+            bits(before.vel[0] + (w.force / before.mass[0] + G) * (0.5 * DT))
+        );
+        assert_eq!(bits(f.ang_mom[0]), bits(before.ang_mom[0] + w.torque * (0.5 * DT)));
+        assert_eq!(bits(f.omega[0]), bits(omega_of(f.ang_mom[0], f.quat[0], 3.0, 0.4)));
+        assert_eq!(f.wrench[0], w, "no damping correction");
+        assert_eq!(frozen_state(&f), frozen_before);
+    }
+
+    /// The fibre's wrench as the force pass leaves it when its contacts are dashpots at the
+    /// predicted velocities (rates γ = [translation, spin, transverse turning]) plus an
+    /// external force.
+    fn damped(f: &mut Fibres, gamma: [f64; 3], external: DVec3) {
+        let (a, p, lp) = (axis(f.quat[0]), f.vel_pred[0], f.ang_mom_pred[0]);
+        let lp_ax = a * lp.dot(a);
+        f.damping_rate[0] = gamma;
+        f.wrench[0] = Wrench {
+            force: external - p * (f.mass[0] * gamma[0]),
+            torque: -(lp_ax * gamma[1] + (lp - lp_ax) * gamma[2]),
+        };
+    }
+
+    #[test]
+    fn a_stiffly_damped_fibre_is_kicked_by_the_trapezoidal_rule() {
+        // γΔt ≥ 1 in every rate (θ = 1), distinct rates for translation, spin and turning.
+        let gamma = [150.0, 230.0, 120.0];
+        let external = DVec3::new(0.8, -1.2, 0.4);
+        let mut f = two_fibres();
+        damped(&mut f, gamma, external);
+        let before = f.clone();
+        let frozen_before = frozen_state(&f);
+        let half = 0.5 * DT;
+        f.kick(G, half);
+        // Closed form: v_{n+1} = v_{n+½} + ½Δt (F_ext/m + g − γ v_{n+1}).
+        let m = before.mass[0];
+        let v1 = (before.vel[0] + (external / m + G) * half) / (1.0 + half * gamma[0]);
+        close(f.vel[0], v1, "v_{n+1}");
+        // ... and L_{n+1} = L_{n+½} − ½Δt γ L_{n+1}, with the axial and transverse rates.
+        let a = axis(before.quat[0]);
+        let lh = before.ang_mom[0];
+        let lh_ax = a * lh.dot(a);
+        let l1 = lh_ax / (1.0 + half * gamma[1]) + (lh - lh_ax) / (1.0 + half * gamma[2]);
+        close(f.ang_mom[0], l1, "L_{n+1}");
+        close(f.omega[0], omega_of(l1, before.quat[0], 3.0, 0.4), "ω_{n+1}");
+        // The wrench left for the next first half kick is the dashpots' at the end of the
+        // step: F_ext − m γ v_{n+1}, −γ L_{n+1} per component.
+        close(f.wrench[0].force, external - v1 * (m * gamma[0]), "corrected force");
+        let l1_ax = a * l1.dot(a);
+        close(
+            f.wrench[0].torque,
+            -(l1_ax * gamma[1] + (l1 - l1_ax) * gamma[2]),
+            "corrected torque",
+        );
+        assert_eq!(frozen_state(&f), frozen_before);
+    }
+
+    #[test]
+    fn between_the_limits_the_kick_takes_the_implicit_share_of_the_damping() {
+        // γΔt = 0.75: θ = ½, so γ' = γ/2 is implicit; the explicit rest stays in a(p).
+        for (gamma, which) in [([75.0, 0.0, 0.0], 0), ([0.0, 75.0, 0.0], 1), ([0.0, 0.0, 75.0], 2)] {
+            let mut f = two_fibres();
+            damped(&mut f, gamma, DVec3::ZERO);
+            let before = f.clone();
+            let half = 0.5 * DT;
+            f.kick(DVec3::ZERO, half);
+            let g1 = 0.5 * gamma[which];
+            let a = axis(before.quat[0]);
+            match which {
+                0 => {
+                    let (vh, p) = (before.vel[0], before.vel_pred[0]);
+                    let v1 = (vh + p * (half * (g1 - gamma[0]))) / (1.0 + half * g1);
+                    close(f.vel[0], v1, "v_{n+1}");
+                    close(
+                        f.ang_mom[0],
+                        before.ang_mom[0] + before.wrench[0].torque * half,
+                        "L explicit",
+                    );
+                }
+                _ => {
+                    let (lh, lp) = (before.ang_mom[0], before.ang_mom_pred[0]);
+                    let part = |v: DVec3| if which == 1 { a * v.dot(a) } else { v - a * v.dot(a) };
+                    let other = |v: DVec3| v - part(v);
+                    let expected = (part(lh) + part(lp) * (half * (g1 - gamma[which]))) / (1.0 + half * g1) + other(lh);
+                    close(f.ang_mom[0], expected, "L_{n+1}");
+                    close(
+                        f.vel[0],
+                        before.vel[0] + before.wrench[0].force / before.mass[0] * half,
+                        "v explicit",
+                    );
+                }
+            }
+        }
+    }
+
+    fn loads() -> (Vec<Wrench>, Vec<DVec3>, Vec<f64>, Vec<f64>, Vec<f64>) {
+        let wrench = vec![
+            Wrench {
+                force: DVec3::new(1.0, 0.5, -2.0),
+                torque: DVec3::new(0.1, 0.0, 0.3),
+            },
+            Wrench::default(),
+            Wrench {
+                force: DVec3::new(-0.5, 1.5, 0.25),
+                torque: DVec3::new(0.0, -0.2, 0.0),
+            },
+            Wrench {
+                force: DVec3::new(3.0, 3.0, 3.0),
+                torque: DVec3::new(1.0, 1.0, 1.0),
+            },
+            Wrench {
+                force: DVec3::new(-3.0, 2.0, 1.0),
+                torque: DVec3::ZERO,
+            },
+        ];
+        let pos = vec![
+            DVec3::new(0.1, -0.2, 0.1),
+            DVec3::new(0.1, -0.2, 0.3),
+            DVec3::new(0.1, -0.2, 0.5),
+            DVec3::new(1.0, 1.0, 0.9),
+            DVec3::new(1.0, 1.0, 1.1),
+        ];
+        let damping = vec![0.6, 0.0, 0.9, 0.5, 0.5];
+        let offset = vec![-0.2, 0.0, 0.2, -0.1, 0.1];
+        let radius = vec![0.05, 0.05, 0.05, 0.04, 0.04];
+        (wrench, pos, damping, offset, radius)
+    }
+
+    #[test]
+    fn a_fibre_gathers_its_elements_force_torque_about_the_centre_and_damping_rates() {
+        let (wrench, pos, damping, offset, radius) = loads();
+        let el = ElementLoads {
+            wrench: &wrench,
+            pos: &pos,
+            damping: &damping,
+            offset: &offset,
+            radius: &radius,
+        };
+        let mut f = two_fibres();
+        let frozen_before = frozen_state(&f);
+        f.gather(el);
+        let c = f.com[0];
+        let force: DVec3 = wrench[..3].iter().map(|w| w.force).sum();
+        let torque: DVec3 = (0..3)
+            .map(|i| (pos[i] - c).cross(wrench[i].force) + wrench[i].torque)
+            .sum();
+        close(f.wrench[0].force, force, "Σ F");
+        close(f.wrench[0].torque, torque, "Σ (r × F + τ) about the centre");
+        // Σc/m; Σc R²/I₃; Σc (|s| + R)²/I₁ (the middle element carries no dashpot).
+        let expected = [
+            (0.6 + 0.9) / 2.5,
+            (0.6 + 0.9) * 0.05 * 0.05 / 0.4,
+            (0.6 * 0.25 * 0.25 + 0.9 * 0.25 * 0.25) / 3.0,
+        ];
+        for (k, (got, want)) in f.damping_rate[0].iter().zip(expected).enumerate() {
+            assert!((got - want).abs() <= 1e-14 * want, "rate {k}: {got} against {want}");
+        }
+        // The frozen fibre keeps its wrench and rates; `gather_fibres` makes them.
+        assert_eq!(frozen_state(&f), frozen_before);
+        assert_eq!(f.damping_rate[1], [500.0; 3]);
+        f.gather_fibres(&[1], el);
+        let c1 = f.com[1];
+        let torque1: DVec3 = (3..5)
+            .map(|i| (pos[i] - c1).cross(wrench[i].force) + wrench[i].torque)
+            .sum();
+        close(f.wrench[1].force, DVec3::new(0.0, 5.0, 4.0), "fibre 1's Σ F");
+        close(f.wrench[1].torque, torque1, "fibre 1's torque");
+        let r1 = f.damping_rate[1];
+        assert!((r1[0] - 1.0 / 1.5).abs() < 1e-14 && (r1[1] - 1.0 * 0.04 * 0.04 / 0.3).abs() < 1e-14);
+        assert!((r1[2] - 1.0 * 0.14 * 0.14 / 2.0).abs() < 1e-14);
+    }
 }
