@@ -520,6 +520,36 @@ mod tests {
         assert_eq!(frozen_state(&f), frozen_before);
     }
 
+    #[test]
+    fn a_fibre_without_implicit_damping_is_kicked_explicitly_to_the_bit_at_any_orientation() {
+        // Zero rates, and rates below γΔt = ½: the kick must not split L into its axial and
+        // transverse parts and add them back (that rounds), whatever the axis and L.
+        let mut seed = 0x9e37_79b9_7f4a_7c15_u64;
+        let mut next = || {
+            seed ^= seed << 13;
+            seed ^= seed >> 7;
+            seed ^= seed << 17;
+            (seed >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0
+        };
+        for case in 0..200 {
+            let mut f = two_fibres();
+            let axis_dir = DVec3::new(next(), next(), next()) + DVec3::splat(1e-3);
+            f.quat[0] = DQuat::from_axis_angle(axis_dir.normalize(), 3.0 * next());
+            f.ang_mom[0] = DVec3::new(next(), next(), next()) * 10f64.powf(2.0 * next());
+            f.wrench[0].torque = DVec3::new(next(), next(), next());
+            f.damping_rate[0] = if case % 2 == 0 {
+                [0.0; 3]
+            } else {
+                [45.0 * next().abs(); 3]
+            };
+            let before = f.clone();
+            f.kick(G, 0.5 * DT);
+            let explicit = before.ang_mom[0] + before.wrench[0].torque * (0.5 * DT);
+            assert_eq!(bits(f.ang_mom[0]), bits(explicit), "case {case}: L");
+            assert_eq!(f.wrench[0], before.wrench[0], "case {case}: no correction");
+        }
+    }
+
     /// The fibre's wrench as the force pass leaves it when its contacts are dashpots at the
     /// predicted velocities (rates γ = [translation, spin, transverse turning]) plus an
     /// external force.

@@ -259,6 +259,69 @@ pub fn resolve(
 mod tests {
     use super::*;
 
+    /// `pair_input` against the pair's geometry done by hand: the normal, the overlap, R*,
+    /// m*, lever arms that meet at one contact point, and the relative velocity of the two
+    /// surfaces there, from each body's motion (at the end of the step and at the half
+    /// step), the relative spin and ΣI⁻¹. Values of order one and unequal, so a sign, an
+    /// operand or a swapped side shows.
+    #[test]
+    fn the_pair_input_is_the_contact_point_geometry_and_kinematics() {
+        let i = PairSide {
+            radius: 0.6,
+            mass: 2.0,
+            inv_inertia: 0.3,
+            vel: DVec3::new(0.4, -0.1, 0.2),
+            omega: DVec3::new(0.5, 1.5, -0.7),
+            vel_half: DVec3::new(-0.2, 0.3, 0.1),
+            omega_half: DVec3::new(1.1, -0.4, 0.9),
+        };
+        let j = PairSide {
+            radius: 0.9,
+            mass: 3.0,
+            inv_inertia: 0.7,
+            vel: DVec3::new(-0.3, 0.25, 0.6),
+            omega: DVec3::new(-0.8, 0.2, 1.3),
+            vel_half: DVec3::new(0.7, -0.6, 0.35),
+            omega_half: DVec3::new(0.15, 0.95, -1.2),
+        };
+        let (ci, cj) = (DVec3::new(0.1, 0.2, 0.3), DVec3::new(0.9, 0.6, 1.1));
+        let d = cj - ci;
+        let dist = d.length();
+        let (input, li, lj) = pair_input(&i, &j, d, dist);
+        let close =
+            |a: f64, b: f64, what: &str| assert!((a - b).abs() <= 1e-14 * b.abs().max(1.0), "{what}: {a} against {b}");
+        let n = d / dist;
+        assert!((input.normal - n).length() < 1e-15, "the normal points from i to j");
+        let overlap = 1.5 - dist;
+        close(input.overlap, overlap, "δ = r_i + r_j − |d|");
+        close(input.r_eff, 0.6 * 0.9 / 1.5, "R*");
+        close(input.m_eff, 2.0 * 3.0 / 5.0, "m*");
+        close(input.inv_inertia_sum, 1.0, "ΣI⁻¹");
+        // The contact point halves the overlap: r_i − δ/2 from i's centre along n, and the
+        // same point r_j − δ/2 from j's centre along −n.
+        close(li, 0.6 - 0.5 * overlap, "l_i");
+        close(lj, 0.9 - 0.5 * overlap, "l_j");
+        let (pi, pj) = (ci + n * li, cj - n * lj);
+        assert!((pi - pj).length() < 1e-14, "one contact point: {pi} and {pj}");
+        // Surface velocities at that point, v + ω × (p − c), i's minus j's.
+        let at = |s: &PairSide, c: DVec3, half: bool| {
+            let (v, w) = if half {
+                (s.vel_half, s.omega_half)
+            } else {
+                (s.vel, s.omega)
+            };
+            v + w.cross(pi - c)
+        };
+        for (got, half) in [(input.v_rel, false), (input.v_rel_half, true)] {
+            let want = at(&i, ci, half) - at(&j, cj, half);
+            assert!(
+                (got - want).length() < 1e-14,
+                "v_rel (half step {half}): {got} against {want}"
+            );
+        }
+        assert!((input.omega_rel - (i.omega - j.omega)).length() < 1e-15, "ω_i − ω_j");
+    }
+
     /// `touching` is `resolve`'s test of contact: the same answer for overlaps on both
     /// sides of 0 and of the pull-off distance, bonded or not, with and without cohesion.
     #[test]
