@@ -383,6 +383,61 @@ pub(crate) fn farther(worst: f64, d2: f64) -> f64 {
 mod tests {
     use super::*;
 
+    /// A fixed sphere and frozen spheres and fibres stay at rest, to the bit, through the
+    /// force pass's kick and fused drift and the fibres' passes, while free spheres and
+    /// fibres fall around them (a fixed or frozen element's velocity is what the tangential
+    /// spring of its contacts integrates, so a kick by gravity there is not harmless).
+    #[test]
+    fn fixed_and_frozen_elements_stay_at_rest() {
+        let case = crate::verify::bench::SettleCase {
+            n: 2000,
+            threads: 2,
+            cohesion: true,
+            velocity_jitter_m_s: 0.3,
+            seed: 3,
+            fibre_mass_fraction: 0.3,
+            min_work_per_thread: 0,
+        };
+        let mut sim = case.build().expect("case");
+        let fixed = sim
+            .add_fixed_sphere(DVec3::new(1.0e-4, 1.2e-4, 25e-6), 20e-6, 0)
+            .expect("fixed sphere");
+        sim.run(20).expect("run");
+        let e = &sim.elements;
+        let spheres: Vec<usize> = (0..e.len())
+            .filter(|&i| e.body[i] == NO_BODY && e.inv_mass[i] > 0.0 && i % 3 == 0)
+            .collect();
+        let fibres = [0, 2];
+        assert!(spheres.len() > 100 && sim.fibres.len() > 2);
+        sim.set_frozen(&spheres, &fibres, true);
+        let e = &sim.elements;
+        let resting = |i: usize| e.frozen[i] || e.tag[i] == fixed;
+        let before: Vec<(u32, DVec3)> = (0..e.len())
+            .filter(|&i| resting(i))
+            .map(|i| (e.tag[i], e.pos[i]))
+            .collect();
+        sim.run(100).expect("run");
+        let e = &sim.elements;
+        let mut moving = 0;
+        for i in 0..e.len() {
+            if e.frozen[i] || e.tag[i] == fixed {
+                assert_eq!(
+                    (e.vel[i], e.omega[i]),
+                    (DVec3::ZERO, DVec3::ZERO),
+                    "element {} moves",
+                    e.tag[i]
+                );
+            } else {
+                moving += usize::from(e.vel[i] != DVec3::ZERO);
+            }
+        }
+        for (tag, pos) in before {
+            let i = sim.index_of(tag).expect("kept");
+            assert_eq!(sim.elements.pos[i], pos, "element {tag} moved");
+        }
+        assert!(moving > 1000, "the free elements fall: {moving}");
+    }
+
     /// The kick's prediction of the next drift is the displacement that drift gives, to
     /// the bit: after each step, the separate drift pass run on a copy of the state must
     /// return exactly the predicted largest squared displacement. (A prediction off by the
