@@ -438,6 +438,47 @@ mod tests {
         assert!(moving > 1000, "the free elements fall: {moving}");
     }
 
+    /// Between steps, what observers read (reports, the explorer, checkpoints), a fibre
+    /// element's state is its rigid fibre's at the end of the step, to the bit: x = c + a·s,
+    /// v = v_c + ω × a·s, ω the fibre's (the second kick's velocities, not the half step's).
+    #[test]
+    fn between_steps_fibre_elements_carry_their_fibres_end_of_step_motion() {
+        let case = crate::verify::bench::SettleCase {
+            n: 600,
+            threads: 1,
+            cohesion: true,
+            velocity_jitter_m_s: 0.3,
+            seed: 5,
+            fibre_mass_fraction: 0.5,
+            min_work_per_thread: 0,
+        };
+        let mut sim = case.build().expect("case");
+        // Set the fibres turning (they fall free at first).
+        let f = &mut sim.fibres;
+        for b in 0..f.len() {
+            f.ang_mom[b] = DVec3::new(50.0, -30.0, 20.0 + b as f64) * f.inertia_transverse[b];
+            f.omega[b] = crate::bodies::omega_of(f.ang_mom[b], f.quat[b], f.inertia_transverse[b], f.inertia_axial[b]);
+        }
+        let mut checked = 0;
+        for _ in 0..30 {
+            sim.step().expect("step");
+            let (e, f) = (&sim.elements, &sim.fibres);
+            for i in 0..e.len() {
+                let b = e.body[i];
+                if b == NO_BODY {
+                    continue;
+                }
+                let b = b as usize;
+                let r = crate::bodies::axis(f.quat[b]) * e.axial_offset_m[i];
+                assert_eq!(e.pos[i], f.com[b] + r, "element {i}: position");
+                assert_eq!(e.vel[i], f.vel[b] + f.omega[b].cross(r), "element {i}: velocity");
+                assert_eq!(e.omega[i], f.omega[b], "element {i}: angular velocity");
+                checked += usize::from(f.omega[b] != DVec3::ZERO);
+            }
+        }
+        assert!(checked > 1000, "turning fibre elements checked: {checked}");
+    }
+
     /// The kick's prediction of the next drift is the displacement that drift gives, to
     /// the bit: after each step, the separate drift pass run on a copy of the state must
     /// return exactly the predicted largest squared displacement. (A prediction off by the
