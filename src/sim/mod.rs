@@ -479,6 +479,40 @@ mod tests {
         assert!(checked > 1000, "turning fibre elements checked: {checked}");
     }
 
+    /// The fibre sync's largest squared displacement since the build (the rebuild decision
+    /// for fibre elements) is the largest over every unfrozen fibre element, to the bit, in a
+    /// scene with more fibre elements than one of the sync's chunks (1 024).
+    #[test]
+    fn the_fibre_sync_reports_the_largest_displacement_since_the_build() {
+        let case = crate::verify::bench::SettleCase {
+            n: 3000,
+            threads: 1,
+            cohesion: true,
+            velocity_jitter_m_s: 0.3,
+            seed: 9,
+            fibre_mass_fraction: 0.6,
+            min_work_per_thread: 0,
+        };
+        let mut sim = case.build().expect("case");
+        let fibre_elements = (0..sim.elements.len())
+            .filter(|&i| sim.elements.body[i] != NO_BODY)
+            .count();
+        assert!(fibre_elements > 2 * 1024, "{fibre_elements} fibre elements");
+        sim.set_frozen(&[], &[1, 3], true);
+        for _ in 0..5 {
+            sim.step().expect("step");
+            let mut copy = sim.elements.clone();
+            let reported = sync_fibre_elements(&mut copy, &sim.fibres, true);
+            let e = &copy;
+            let direct = (0..e.len())
+                .filter(|&i| e.body[i] != NO_BODY && !sim.fibres.frozen[e.body[i] as usize])
+                .map(|i| e.pos[i].distance_squared(e.ref_pos[i]))
+                .fold(0.0, f64::max);
+            assert!(direct > 0.0);
+            assert_eq!(reported.to_bits(), direct.to_bits(), "step {}", sim.steps);
+        }
+    }
+
     /// The kick's prediction of the next drift is the displacement that drift gives, to
     /// the bit: after each step, the separate drift pass run on a copy of the state must
     /// return exactly the predicted largest squared displacement. (A prediction off by the
