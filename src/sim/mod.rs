@@ -444,7 +444,7 @@ mod tests {
     #[test]
     fn between_steps_fibre_elements_carry_their_fibres_end_of_step_motion() {
         let case = crate::verify::bench::SettleCase {
-            n: 600,
+            n: 1500,
             threads: 1,
             cohesion: true,
             velocity_jitter_m_s: 0.3,
@@ -453,6 +453,8 @@ mod tests {
             min_work_per_thread: 0,
         };
         let mut sim = case.build().expect("case");
+        // More elements than one of the sync's chunks (1 024), so that every chunk's offset counts.
+        assert!(sim.elements.len() > 2 * 1024, "{} elements", sim.elements.len());
         // Set the fibres turning (they fall free at first).
         let f = &mut sim.fibres;
         for b in 0..f.len() {
