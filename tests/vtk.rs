@@ -1,6 +1,7 @@
 //! ParaView output (`run --vtk-interval-ms`, `export-vtk`) read back by VTK's own XML reader
-//! (Debian `python3-vtk9`, which `.ci/run` installs): point and cell counts, array names, and
-//! positions and forces equal to what the simulation holds, to the bit (Float64 raw data).
+//! (Debian `python3-vtk9` with `python3-numpy`, which `.ci/run` installs): point and cell
+//! counts, array names, and positions and forces equal to what the simulation holds, to the
+//! bit (Float64 raw data).
 
 use spreadscope::scene::presets;
 use spreadscope::spread::{vtk, PileState, SpreadRun};
