@@ -635,7 +635,11 @@ mod tests {
         }
     }
 
-    fn loads() -> (Vec<Wrench>, Vec<DVec3>, Vec<f64>, Vec<f64>, Vec<f64>) {
+    /// Element wrenches, positions, dashpot sums, axial offsets and radii.
+    type Loads = (Vec<Wrench>, Vec<DVec3>, Vec<f64>, Vec<f64>, Vec<f64>);
+
+    /// Fibre 0's three elements, then fibre 1's two.
+    fn loads() -> Loads {
         let wrench = vec![
             Wrench {
                 force: DVec3::new(1.0, 0.5, -2.0),
