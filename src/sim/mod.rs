@@ -554,4 +554,48 @@ mod tests {
         }
         assert!(nonzero > 150, "the spheres move: {nonzero} steps with a displacement");
     }
+
+    /// The kick's prediction of the next drift holds only for the Δt and gravity it was
+    /// made with. A step after either is changed (`cfg` is public) must decide its rebuild
+    /// afresh, as a simulation whose prediction was dropped does (`elements_mut`): the
+    /// change is large enough that the first step's drift leaves the skin, so a stale
+    /// prediction would fuse the drift and skip the rebuild the lists need.
+    #[test]
+    fn a_changed_step_or_gravity_drops_the_drift_prediction() {
+        let case = crate::verify::bench::SettleCase {
+            n: 2000,
+            threads: 1,
+            cohesion: true,
+            velocity_jitter_m_s: 0.3,
+            seed: 3,
+            fibre_mass_fraction: 0.0,
+            min_work_per_thread: 0,
+        };
+        let changes: [(&str, fn(&mut SimConfig)); 2] = [
+            ("Δt × 100", |c| c.dt_s *= 100.0),
+            ("gravity × 1e8", |c| c.gravity_m_s2 *= 1e8),
+        ];
+        for (what, change) in changes {
+            let (mut a, mut b) = (case.build().expect("case"), case.build().expect("case"));
+            for _ in 0..20 {
+                a.step().expect("step");
+                b.step().expect("step");
+            }
+            assert!(a.next_drift.is_some(), "{what}: a step leaves a prediction");
+            change(&mut a.cfg);
+            change(&mut b.cfg);
+            b.elements_mut();
+            let builds = b.nl.builds;
+            for k in 0..2 {
+                a.step().expect("step");
+                b.step().expect("step");
+                assert_eq!(a.nl.builds, b.nl.builds, "{what}: builds after {} steps", k + 1);
+                assert_eq!(a.state_hash(), b.state_hash(), "{what}: state after {} steps", k + 1);
+            }
+            assert!(
+                b.nl.builds > builds,
+                "{what}: the change is large enough to need a rebuild"
+            );
+        }
+    }
 }
