@@ -598,4 +598,46 @@ mod tests {
             );
         }
     }
+
+    /// Each step moves the roller's axis by v·Δt and turns it by ω·Δt: after n steps its
+    /// centre and angle are x₀ + n·v·Δt, z₀ + n·v_z·Δt and n·ω·Δt (to rounding), with a
+    /// sphere in the box far from it.
+    #[test]
+    fn the_roller_moves_and_turns_by_its_velocities_each_step() {
+        use crate::walls::Roller;
+        let m = crate::verify::bench::pa12_default();
+        let cfg = SimConfig {
+            dt_s: 0.2 * rayleigh_time_step(15e-6, &m),
+            ..SimConfig::default()
+        };
+        let dt = cfg.dt_s;
+        let mut sim = Simulation::new(cfg, vec![m], &[]).expect("valid");
+        let (x0, z0, v, omega) = (-3e-4, 1.2e-4, DVec3::new(0.1, 0.0, -0.02), -2.4 * std::f64::consts::PI);
+        let roller = Roller {
+            centre_x_m: x0,
+            centre_z_m: z0,
+            radius_m: 5e-5,
+            velocity_m_s: v,
+            omega_y_rad_s: omega,
+            angle_rad: 0.0,
+        };
+        let k = sim
+            .add_wall(
+                WallShape::Roller(roller),
+                crate::verify::validate::impact::steel_wall(1.0),
+            )
+            .expect("wall");
+        sim.add_sphere(DVec3::new(4e-4, 0.0, 5e-4), DVec3::ZERO, DVec3::ZERO, 15e-6, 0)
+            .expect("sphere");
+        let n = 400;
+        sim.run(n).expect("run");
+        let Some(WallShape::Roller(r)) = sim.wall_shape(k) else {
+            panic!("wall {k} is the roller");
+        };
+        let t = n as f64 * dt;
+        let close = |a: f64, b: f64, what: &str| assert!((a - b).abs() <= 1e-9 * b.abs(), "{what}: {a} against {b}");
+        close(r.centre_x_m, x0 + v.x * t, "axis x");
+        close(r.centre_z_m, z0 + v.z * t, "axis z");
+        close(r.angle_rad, omega * t, "angle");
+    }
 }
