@@ -640,4 +640,37 @@ mod tests {
         close(r.centre_z_m, z0 + v.z * t, "axis z");
         close(r.angle_rad, omega * t, "angle");
     }
+
+    /// The step's timers add up what the stages took: after a run that rebuilds, with
+    /// fibres, each of them is positive and together they are no more than the run's wall
+    /// time.
+    #[test]
+    fn the_stage_timers_sum_the_stages() {
+        let case = crate::verify::bench::SettleCase {
+            n: 1500,
+            threads: 1,
+            cohesion: true,
+            velocity_jitter_m_s: 0.3,
+            seed: 2,
+            fibre_mass_fraction: 0.3,
+            min_work_per_thread: 0,
+        };
+        let mut sim = case.build().expect("case");
+        sim.step().expect("step");
+        let (before, builds) = (sim.timings, sim.nl.builds);
+        let t0 = std::time::Instant::now();
+        sim.run(200).expect("run");
+        let wall = t0.elapsed().as_secs_f64();
+        assert!(sim.nl.builds > builds, "the run rebuilds");
+        let t = sim.timings.minus(&before);
+        for (what, s) in [
+            ("rebuild", t.rebuild_s),
+            ("forces", t.forces_s),
+            ("integrate", t.integrate_s),
+        ] {
+            assert!(s > 0.0, "{what}: {s} s");
+        }
+        let sum = t.rebuild_s + t.forces_s + t.integrate_s;
+        assert!(sum <= wall, "the stages' {sum} s against the run's {wall} s");
+    }
 }
