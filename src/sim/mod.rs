@@ -639,6 +639,8 @@ mod tests {
         close(r.centre_x_m, x0 + v.x * t, "axis x");
         close(r.centre_z_m, z0 + v.z * t, "axis z");
         close(r.angle_rad, omega * t, "angle");
+        assert_eq!(sim.steps, n, "steps counted");
+        close(sim.time_s, t, "simulated time");
     }
 
     /// The step's timers add up what the stages took: after a run that rebuilds, with
@@ -672,5 +674,50 @@ mod tests {
         }
         let sum = t.rebuild_s + t.forces_s + t.integrate_s;
         assert!(sum <= wall, "the stages' {sum} s against the run's {wall} s");
+    }
+
+    /// A roller translating at v into a sphere at rest, head on, without gravity, damping
+    /// or friction, sends it off at 2v (an elastic bounce off a wall of infinite mass), and
+    /// the work it reports, the trapezoidal sum of its power, is the sphere's kinetic energy
+    /// ½m(2v)².
+    #[test]
+    fn a_moving_roller_does_the_work_it_gives_a_sphere() {
+        use crate::walls::Roller;
+        let mut m = crate::verify::validate::impact::pa12();
+        (m.restitution, m.friction, m.rolling_friction, m.work_of_adhesion_j_m2) = (1.0, 0.0, 0.0, 0.0);
+        let cfg = SimConfig {
+            dt_s: 0.2 * rayleigh_time_step(15e-6, &m),
+            gravity_m_s2: DVec3::ZERO,
+            model: ContactModel::PLAIN,
+            ..SimConfig::default()
+        };
+        let mut sim = Simulation::new(cfg, vec![m], &[]).expect("valid");
+        let (r_roller, r, v, z) = (5e-5, 15e-6, 0.05, 1e-4);
+        let roller = Roller {
+            centre_x_m: 0.0,
+            centre_z_m: z,
+            radius_m: r_roller,
+            velocity_m_s: DVec3::new(v, 0.0, 0.0),
+            omega_y_rad_s: 0.0,
+            angle_rad: 0.0,
+        };
+        let k = sim
+            .add_wall(WallShape::Roller(roller), crate::verify::validate::impact::rigid_wall())
+            .expect("wall");
+        sim.add_sphere(DVec3::new(r_roller + r + 1e-7, 0.0, z), DVec3::ZERO, DVec3::ZERO, r, 0)
+            .expect("sphere");
+        sim.run(600).expect("run");
+        assert_eq!(sim.wall_force_n[k], DVec3::ZERO, "the contact is over");
+        let (u, mass) = (sim.elements.vel[0], sim.elements.mass[0]);
+        assert!(
+            (u.x - 2.0 * v).abs() <= 1e-3 * v && u.y == 0.0 && u.z.abs() <= 1e-9 * v,
+            "velocity {u}"
+        );
+        let kinetic = 0.5 * mass * u.length_squared();
+        let work = sim.wall_work_j[k];
+        assert!(
+            (work - kinetic).abs() <= 1e-3 * kinetic,
+            "work {work} J against ½mu² {kinetic} J"
+        );
     }
 }
