@@ -720,4 +720,43 @@ mod tests {
             "work {work} J against ½mu² {kinetic} J"
         );
     }
+
+    /// When only fibres move (every sphere frozen), it is the fibres' displacement alone
+    /// that calls for a rebuild: a step that fuses the drift whenever the last kick allowed
+    /// it must rebuild at the same steps and reach the same bits as one that never fuses
+    /// (`elements_mut` before each step drops the prediction).
+    #[test]
+    fn the_fibres_alone_decide_a_rebuild_when_the_spheres_are_still() {
+        let case = crate::verify::bench::SettleCase {
+            n: 1500,
+            threads: 1,
+            cohesion: true,
+            velocity_jitter_m_s: 0.3,
+            seed: 4,
+            fibre_mass_fraction: 0.5,
+            min_work_per_thread: 0,
+        };
+        let run = |fused: bool| {
+            let mut sim = case.build().expect("case");
+            let spheres: Vec<usize> = (0..sim.elements.len())
+                .filter(|&i| sim.elements.body[i] == NO_BODY)
+                .collect();
+            assert!(!spheres.is_empty() && !sim.fibres.is_empty());
+            sim.set_frozen(&spheres, &[], true);
+            let mut builds = Vec::new();
+            for _ in 0..300 {
+                if !fused {
+                    sim.elements_mut();
+                }
+                sim.step().expect("step");
+                builds.push(sim.nl.builds);
+            }
+            (sim.state_hash(), builds)
+        };
+        let (h_sep, b_sep) = run(false);
+        assert!(b_sep.last() > b_sep.first(), "the fibres' motion rebuilds the lists");
+        let (h, b) = run(true);
+        assert_eq!(b, b_sep, "rebuild steps");
+        assert_eq!(h, h_sep, "state");
+    }
 }
