@@ -1,7 +1,7 @@
 //! The force pass: pair contacts by slab tasks in two interleaved phases, then wall
 //! contacts per element.
 
-use crate::contact::{pair_input, resolve, ContactHistory, ContactInput, ContactModel, PairSide};
+use crate::contact::{pair_input, resolve, ContactHistory, ContactInput, ContactModel, ContactOutput, PairSide};
 use crate::material::{PairParams, PairTable};
 use crate::neighbours::NeighbourList;
 use crate::particles::Wrench;
@@ -47,8 +47,15 @@ impl ElementView<'_> {
     /// Velocity and angular velocity predicted to the end of the step, v_{n+½} + ½Δt a_n:
     /// for a free sphere recomputed with `advance`'s arithmetic (the same bits it used to
     /// store), zero for a fixed or frozen one, stored for a fibre element.
-    #[inline]
+    #[inline(always)]
     fn pred(&self, win: &Window, i: usize) -> (DVec3, DVec3) {
+        self.pred_from(i, win.half_step(i))
+    }
+
+    /// [`ElementView::pred`] of element i given its half-step velocities (read once for
+    /// both uses by [`ElementView::side`]).
+    #[inline(always)]
+    fn pred_from(&self, i: usize, (v, w): (DVec3, DVec3)) -> (DVec3, DVec3) {
         let b = self.body[i];
         if b != crate::particles::NO_BODY {
             (self.vel_pred[i], self.fibre_omega_pred[b as usize])
@@ -64,8 +71,24 @@ impl ElementView<'_> {
                 self.g,
                 self.half,
             );
-            let (v, w) = win.half_step(i);
             (v + dv, w + dw)
+        }
+    }
+
+    /// Element k as the pair's input needs it: radius, mass, 1/I, and its velocities
+    /// predicted to the end of the step and at the half step.
+    #[inline(always)]
+    fn side(&self, win: &Window, k: usize) -> PairSide {
+        let (vel_half, omega_half) = win.half_step(k);
+        let (vel, omega) = self.pred_from(k, (vel_half, omega_half));
+        PairSide {
+            radius: self.radius[k],
+            mass: self.mass[k],
+            inv_inertia: self.inv_inertia[k],
+            vel,
+            omega,
+            vel_half,
+            omega_half,
         }
     }
 }
@@ -742,6 +765,31 @@ fn kick_range(
         .reduce(|| 0.0, f64::max)
 }
 
+/// The law of the pair (i, j) in contact range — j's centre at `d` from i's, |d|² =
+/// `dist2` > 0 — with its history: the output and the torques on i and j, or `None` when
+/// it gives no force. Out of line, so that the list loop, where most entries are not in
+/// contact, stays small; the sides' state and the laws are inlined here.
+#[inline(never)]
+fn pair_contact(
+    pass: &PairPass,
+    win: &Window,
+    i: usize,
+    j: usize,
+    d: DVec3,
+    dist2: f64,
+    h: &mut ContactHistory,
+) -> Option<(ContactOutput, DVec3, DVec3)> {
+    let v = &pass.view;
+    let (side_i, side_j) = (v.side(win, i), v.side(win, j));
+    let (input, li, lj) = pair_input(&side_i, &side_j, d, dist2.sqrt());
+    let n = input.normal;
+    let params: &PairParams = pass.pairs.get(v.material[i], v.material[j]);
+    let out = resolve(&input, params, pass.model, pass.dt, h)?;
+    let t_i = (n * li).cross(out.tangential) + out.rolling_torque;
+    let t_j = (n * lj).cross(out.tangential) - out.rolling_torque;
+    Some((out, t_i, t_j))
+}
+
 #[inline]
 fn slab_rows(pass: &PairPass, i: usize, others: &[u32], shifts: &[u8], hist: &mut [ContactHistory], win: &mut Window) {
     if others.is_empty() {
@@ -771,26 +819,8 @@ fn slab_rows(pass: &PairPass, i: usize, others: &[u32], shifts: &[u8], hist: &mu
         if dist2 == 0.0 {
             continue; // coincident centres: no defined normal this step
         }
-        let side = |k: usize, win: &Window| {
-            let ((vel, omega), (vel_half, omega_half)) = (v.pred(win, k), win.half_step(k));
-            PairSide {
-                radius: v.radius[k],
-                mass: v.mass[k],
-                inv_inertia: v.inv_inertia[k],
-                vel,
-                omega,
-                vel_half,
-                omega_half,
-            }
-        };
-        let (side_i, side_j) = (side(i, win), side(j, win));
-        let (input, li, lj) = pair_input(&side_i, &side_j, d, dist2.sqrt());
-        let n = input.normal;
-        let params: &PairParams = pass.pairs.get(v.material[i], v.material[j]);
-        if let Some(out) = resolve(&input, params, pass.model, pass.dt, h) {
+        if let Some((out, t_i, t_j)) = pair_contact(pass, win, i, j, d, dist2, h) {
             any = true;
-            let t_i = (n * li).cross(out.tangential) + out.rolling_torque;
-            let t_j = (n * lj).cross(out.tangential) - out.rolling_torque;
             acc.force += out.force;
             acc.torque += t_i;
             let wj = win.get(j);
