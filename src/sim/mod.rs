@@ -571,7 +571,8 @@ mod tests {
             fibre_mass_fraction: 0.0,
             min_work_per_thread: 0,
         };
-        let changes: [(&str, fn(&mut SimConfig)); 2] = [
+        type Change = (&'static str, fn(&mut SimConfig));
+        let changes: [Change; 2] = [
             ("Δt × 100", |c| c.dt_s *= 100.0),
             ("gravity × 1e8", |c| c.gravity_m_s2 *= 1e8),
         ];
