@@ -760,4 +760,60 @@ mod tests {
         assert_eq!(b, b_sep, "rebuild steps");
         assert_eq!(h, h_sep, "state");
     }
+
+    /// The torques a pair contact puts on its two spheres: for equal spheres the levers are
+    /// equal, so half the difference of the torques is the rolling couple on i,
+    /// −μ_r F_el R* ω̂_t (F_el = 4/3 E* √R* δ^{3/2}; below the cap here), and their sum is
+    /// 2 (n l) × F_t with l = r − δ/2 and F_t the tangential part of the force on i.
+    #[test]
+    fn a_pair_contact_gives_each_sphere_its_lever_torque_and_opposite_rolling_couples() {
+        let m = crate::verify::validate::impact::pa12();
+        let cfg = SimConfig {
+            dt_s: 0.2 * rayleigh_time_step(15e-6, &m),
+            gravity_m_s2: DVec3::ZERO,
+            model: ContactModel {
+                cohesion: false,
+                rolling: true,
+                clip_normal: false,
+            },
+            ..SimConfig::default()
+        };
+        let mut sim = Simulation::new(cfg, vec![m], &[]).expect("valid");
+        let (r, delta) = (15e-6, 1e-7);
+        sim.add_sphere(
+            DVec3::ZERO,
+            DVec3::new(0.0, 0.01, 0.0),
+            DVec3::new(0.0, 500.0, 20.0),
+            r,
+            0,
+        )
+        .expect("sphere");
+        sim.add_sphere(DVec3::new(2.0 * r - delta, 0.0, 0.0), DVec3::ZERO, DVec3::ZERO, r, 0)
+            .expect("sphere");
+        sim.prepare().expect("prepare");
+        let e = &sim.elements;
+        let (i, j) = if e.pos[0].x == 0.0 { (0, 1) } else { (1, 0) };
+        let (wi, wj) = (e.wrench[i], e.wrench[j]);
+        let p = sim.pairs.get(0, 0);
+        let r_eff = 0.5 * r;
+        let f_el = 4.0 / 3.0 * p.e_star * r_eff.sqrt() * delta.powf(1.5);
+        // ω_i − ω_j = (0, 500, 20) with n = x̂: its tangential part is (0, 500, 20).
+        let w_t = DVec3::new(0.0, 500.0, 20.0);
+        let rolling = -w_t.normalize() * (p.rolling_friction * f_el * r_eff);
+        let half_diff = 0.5 * (wi.torque - wj.torque);
+        assert!(
+            (half_diff - rolling).length() <= 1e-9 * rolling.length(),
+            "rolling couple on i {half_diff} against {rolling}"
+        );
+        let n = DVec3::X;
+        let f_t = wi.force - n * n.dot(wi.force);
+        assert!(f_t.length() > 0.0, "the spin and slide give a tangential force");
+        let levers = 2.0 * (n * (r - 0.5 * delta)).cross(f_t);
+        assert!(
+            (wi.torque + wj.torque - levers).length() <= 1e-9 * levers.length(),
+            "lever torques {} against {levers}",
+            wi.torque + wj.torque
+        );
+        assert_eq!(wi.force, -wj.force, "equal and opposite forces");
+    }
 }
