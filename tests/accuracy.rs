@@ -214,3 +214,46 @@ fn no_width_shortcut_is_listed_at_the_papers_width() {
         "{default:#?}"
     );
 }
+
+/// A sweep's claims header lists the shortcuts of its cases' own scenes: an axis that turns
+/// the active region off removes that line, one that turns it on in some cases says which,
+/// and a changed stiffness changes the stiffness line.
+#[test]
+fn a_sweeps_shortcuts_are_its_cases_own() {
+    use spreadscope::study::{sweep_shortcuts, SweepDef};
+    let csv = include_str!("../ui/assets/accuracy.csv");
+    let study = spreadscope::scene::presets::preset("study").expect("study preset");
+    let def = |axes: &str, scene: &spreadscope::scene::Scene| {
+        SweepDef::new("axes.toml", Some(axes), scene, &[], 2).expect("sweep definition")
+    };
+    let active = |lines: &[String]| {
+        lines
+            .iter()
+            .filter(|l| l.starts_with("active region"))
+            .cloned()
+            .collect::<Vec<_>>()
+    };
+    let plain = sweep_shortcuts(&def("[axes]\n\"roller.speed_mm_s\" = [50, 150]\n", &study), csv).expect("lines");
+    assert_eq!(
+        plain,
+        spreadscope::verify::accuracy::shortcut_costs(&study, csv),
+        "no axis touches a shortcut"
+    );
+    let off = sweep_shortcuts(&def("[axes]\n\"active_region.enabled\" = [false]\n", &study), csv).expect("lines");
+    assert!(active(&off).is_empty(), "{off:#?}");
+    assert_eq!(
+        off.len() + 1,
+        plain.len(),
+        "only the active region's line goes: {off:#?}"
+    );
+    let both =
+        sweep_shortcuts(&def("[axes]\n\"active_region.enabled\" = [true, false]\n", &study), csv).expect("lines");
+    let line = active(&both);
+    assert_eq!(line.len(), 1, "{both:#?}");
+    assert!(line[0].ends_with("— only in 1 of 2 cases: enabled-true"), "{}", line[0]);
+    let mut stiff = study.clone();
+    stiff.physics.stiffness_scale = 100.0;
+    let e100 = sweep_shortcuts(&def("[axes]\n\"roller.speed_mm_s\" = [50, 150]\n", &stiff), csv).expect("lines");
+    assert!(e100.iter().any(|l| l.starts_with("stiffness E/100 ")), "{e100:#?}");
+    assert!(!e100.iter().any(|l| l.starts_with("stiffness E/1000")), "{e100:#?}");
+}

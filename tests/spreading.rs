@@ -375,6 +375,15 @@ fn quick_is_deterministic_and_state_round_trips() {
         .map(|r| r.time_s)
         .collect();
     assert!(zero.is_empty(), "samples with no contacts at t = {zero:?} s");
+    // The bed's two halves: both hold powder, and their mean is the whole bed's ρ_d.
+    let f = a.measure();
+    let [rear, front] = f.packing_density_by_half;
+    assert!(rear > 0.0 && front > 0.0, "halves {rear}, {front}");
+    assert!(
+        (0.5 * (rear + front) - f.packing_density).abs() < 1e-12,
+        "halves {rear}, {front} against ρ_d {}",
+        f.packing_density
+    );
     let pile = a.pile.clone().expect("pile");
     let dir = std::env::temp_dir().join(format!("spreadscope-state-{}", std::process::id()));
     std::fs::create_dir_all(&dir).expect("tmp");

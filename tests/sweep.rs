@@ -198,6 +198,11 @@ fn a_two_by_two_sweep_shares_piles_resumes_and_refuses_a_changed_definition() {
     }
     let claims = std::fs::read_to_string(full.join("claims.md")).expect("claims.md");
     assert!(claims.contains("forward > counter"), "{claims}");
+    // The header says what the sweep changes in the scene its description names.
+    assert!(
+        claims.contains("; changed by the sweep: ") && claims.contains("axis roller.pattern = forward, counter"),
+        "{claims}"
+    );
     assert!(full.join("sweep.png").exists());
 
     // Stopped after its first case and run again: the same cases.csv.

@@ -1368,13 +1368,26 @@ fn sweep_cmd(
     bar.finish_and_clear();
     let runtime = start.elapsed().as_secs_f64();
     let cmdline: Vec<String> = std::env::args().collect();
-    let shortcuts = spreadscope::verify::accuracy::shortcut_costs(&def.base_scene()?, crate::live_spread::ACCURACY_CSV);
+    let shortcuts = spreadscope::study::sweep_shortcuts(&def, crate::live_spread::ACCURACY_CSV)?;
     let base = def.base_scene()?;
+    // The preset's description names its own shortcuts; what the sweep changes is said
+    // after it (and the shortcut lines below are the cases' own).
+    let changed: Vec<String> = def
+        .sets
+        .iter()
+        .map(|s| format!("--set {s}"))
+        .chain(
+            def.axes
+                .iter()
+                .map(|a| format!("axis {} = {}", a.path, a.values.join(", "))),
+        )
+        .collect();
     let mut header = format!(
-        "# Claims of SPEC §7: sweep `{}`\n\n- scene: `{}` ({}); substrate: {}\n- seeds: {} (scene seeds {} … {}), one shared pile per seed\n- command: `{}`\n- runtime of this invocation: {:.1} s ({} cases run now, {} in all)\n",
+        "# Claims of SPEC §7: sweep `{}`\n\n- scene: `{}` ({}); changed by the sweep: {}; substrate: {}\n- seeds: {} (scene seeds {} … {}), one shared pile per seed\n- command: `{}`\n- runtime of this invocation: {:.1} s ({} cases run now, {} in all)\n",
         def.name,
         base.name,
         base.description,
+        changed.join("; "),
         base.substrate.kind,
         def.seeds,
         base.seed,

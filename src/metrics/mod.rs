@@ -47,6 +47,25 @@ pub fn packing(bodies: &[BodySample], x0: f64, x1: f64, width: f64, z0: f64, h: 
     (m / (layer * ref_density), v / layer)
 }
 
+/// Eq. 8's packing density over the rear half [x0, x_m) and the front half [x_m, x1) of the
+/// bed area, x_m = (x0 + x1)/2. The halves have equal areas, so their mean is
+/// [`packing`]'s ρ_d (to rounding).
+pub fn packing_by_half(
+    bodies: &[BodySample],
+    x0: f64,
+    x1: f64,
+    width: f64,
+    z0: f64,
+    h: f64,
+    ref_density: f64,
+) -> [f64; 2] {
+    let xm = 0.5 * (x0 + x1);
+    [
+        packing(bodies, x0, xm, width, z0, h, ref_density).0,
+        packing(bodies, xm, x1, width, z0, h, ref_density).0,
+    ]
+}
+
 /// Mean number of distinct contacting bodies per body, over the bodies for which `inside`
 /// holds. `pairs` are body-key pairs of element contacts (duplicates allowed, walls not
 /// included). Returns 0 when no body is inside.
@@ -101,6 +120,31 @@ mod tests {
             mass: 1.0,
             volume: 0.5,
         }
+    }
+
+    #[test]
+    fn the_halves_of_the_bed_split_its_mass_by_position() {
+        // Mass 1, volume 0.5 each; layer 1 (x) × 1 (width) × 1 (h), reference density 2:
+        // ρ_d = M / (2 · area·h) per stretch.
+        let at = |k: u32, x: f64, z: f64| body(k, DVec3::new(x, 0.5, z));
+        // Three bodies in the rear half, one in the front half, one above the layer (not
+        // counted), one exactly at the midline (front: the halves are [x0, x_m), [x_m, x1)).
+        let b = [
+            at(1, 0.1, 0.5),
+            at(2, 0.2, 0.5),
+            at(3, 0.4, 0.5),
+            at(4, 0.7, 0.5),
+            at(5, 0.3, 1.5),
+            at(6, 0.5, 0.5),
+        ];
+        let [rear, front] = packing_by_half(&b, 0.0, 1.0, 1.0, 0.0, 1.0, 2.0);
+        assert!((rear - 3.0 / (2.0 * 0.5)).abs() < 1e-12, "rear {rear}");
+        assert!((front - 2.0 / (2.0 * 0.5)).abs() < 1e-12, "front {front}");
+        let (whole, _) = packing(&b, 0.0, 1.0, 1.0, 0.0, 1.0, 2.0);
+        assert!(
+            (0.5 * (rear + front) - whole).abs() < 1e-12,
+            "the mean of the halves is ρ_d"
+        );
     }
 
     #[test]

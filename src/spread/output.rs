@@ -3,7 +3,7 @@
 
 use super::{SpreadRun, ROLLER};
 use crate::error::SimError;
-use crate::metrics::{median_p90, packing, HeightMap};
+use crate::metrics::{median_p90, packing, packing_by_half, HeightMap};
 use crate::particles::NO_BODY;
 use crate::table::Table;
 use plotters::prelude::*;
@@ -31,6 +31,11 @@ pub struct Final {
     pub packing_density: f64,
     /// True solid fraction.
     pub solid_fraction: f64,
+    /// Eq. 8 over the bed area's rear and front halves in x (the roller crosses the rear
+    /// half first); their mean is `packing_density`. How much two stretches of one pass
+    /// differ, against how much whole passes differ between piles, says whether a longer
+    /// bed would average the seed-to-seed spread down.
+    pub packing_density_by_half: [f64; 2],
     /// The height map.
     pub heightmap: HeightMap,
     /// Mean coordination number in the region of interest over the spreading.
@@ -50,6 +55,15 @@ impl SpreadRun {
         let bodies = self.body_samples();
         let (x0, x1) = (l.bed_x0_m + l.bed_margin_m, l.bed_x1_m - l.bed_margin_m);
         let (rho, phi) = packing(
+            &bodies,
+            x0,
+            x1,
+            l.width_m,
+            self.z_ref_m,
+            l.gap_m,
+            self.scene.reference_density(),
+        );
+        let packing_density_by_half = packing_by_half(
             &bodies,
             x0,
             x1,
@@ -119,6 +133,7 @@ impl SpreadRun {
         Final {
             packing_density: rho,
             solid_fraction: phi,
+            packing_density_by_half,
             heightmap,
             coordination_mean,
             mass_flow_kg_s: mass_flow,
@@ -191,6 +206,10 @@ impl SpreadRun {
             "omega_rad_s": s.roller.omega_rad_s,
             "omega_y_rad_s": s.roller_omega_y(),
             "packing_density": f.packing_density,
+            "packing_density_by_half": {
+                "rear": f.packing_density_by_half[0],
+                "front": f.packing_density_by_half[1],
+            },
             "solid_fraction": f.solid_fraction,
             "roughness_um": f.heightmap.rms_roughness() * 1e6,
             "empty_fraction": f.heightmap.empty_fraction(),

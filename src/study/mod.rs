@@ -306,6 +306,40 @@ fn parse_axes(file: &str, text: &str) -> Result<Vec<Axis>, SimError> {
     Ok(out)
 }
 
+/// The shortcuts a sweep's cases take, each with its priced error from the accuracy report
+/// `csv` (as [`crate::verify::accuracy::shortcut_costs`] gives them for one scene), from the
+/// cases' own scenes: an axis or `--set` that removes a shortcut (say
+/// `active_region.enabled = false`) removes its line, one that changes it changes the line.
+/// A line that only some cases share ends with the cases it holds for.
+pub fn sweep_shortcuts(def: &SweepDef, csv: &str) -> Result<Vec<String>, SimError> {
+    let base = def.base_scene()?;
+    let cases = def.cases();
+    let mut lines: Vec<(String, Vec<String>)> = Vec::new();
+    for case in &cases {
+        for line in crate::verify::accuracy::shortcut_costs(&case.scene(&base, def, 0)?, csv) {
+            match lines.iter_mut().find(|(l, _)| *l == line) {
+                Some((_, holds)) => holds.push(case.dir_name()),
+                None => lines.push((line, vec![case.dir_name()])),
+            }
+        }
+    }
+    Ok(lines
+        .into_iter()
+        .map(|(line, holds)| {
+            if holds.len() == cases.len() {
+                line
+            } else {
+                format!(
+                    "{line} — only in {} of {} cases: {}",
+                    holds.len(),
+                    cases.len(),
+                    holds.join(", ")
+                )
+            }
+        })
+        .collect())
+}
+
 /// One case of a sweep: a value for every axis.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Case {
