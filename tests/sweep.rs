@@ -506,3 +506,74 @@ fn figure_fig6_draws_three_gap_views_and_the_overlays() {
     assert!(a != b && b != c && a != c, "the three patterns' views differ");
     let _ = std::fs::remove_dir_all(&work);
 }
+
+/// docs/sweeps/paired.py, the paired comparison of two sweeps' cases.csv that
+/// docs/study.md quotes: per case and seed B − A, mean ± SE, the paired t and its p (Student
+/// t, the same p as the claims' test), and the contrast mode. Skipped without python3.
+#[test]
+fn the_paired_comparison_script_pairs_cases_by_seed() {
+    let script = concat!(env!("CARGO_MANIFEST_DIR"), "/../docs/sweeps/paired.py");
+    if std::process::Command::new("python3").arg("--version").output().is_err() {
+        eprintln!("python3 not found: skipped");
+        return;
+    }
+    let dir = std::env::temp_dir().join(format!("spreadscope-paired-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).expect("tmp");
+    let a = dir.join("a.csv");
+    let b = dir.join("b.csv");
+    std::fs::write(
+        &a,
+        "roller.pattern,seed,packing_density\nforward,1,0.30\nforward,2,0.32\nforward,3,0.31\ncounter,1,0.28\ncounter,2,0.29\ncounter,3,0.30\n",
+    )
+    .expect("write");
+    // B: forward higher by 0.01, 0.02, 0.03 (mean 0.02, SD 0.01, t = 0.02/(0.01/√3) = 3.46,
+    // two-sided p with 2 degrees of freedom 0.074); counter the same.
+    std::fs::write(
+        &b,
+        "roller.pattern,seed,packing_density,active_region.enabled\nforward,1,0.31,false\nforward,2,0.34,false\nforward,3,0.34,false\ncounter,1,0.28,false\ncounter,2,0.29,false\ncounter,3,0.30,false\n",
+    )
+    .expect("write");
+    let run = |extra: &[&str]| {
+        let out = std::process::Command::new("python3")
+            .arg(script)
+            .arg(&a)
+            .arg(&b)
+            .args(extra)
+            .output()
+            .expect("python3");
+        (
+            out.status.code(),
+            String::from_utf8_lossy(&out.stdout).into_owned(),
+            String::from_utf8_lossy(&out.stderr).into_owned(),
+        )
+    };
+    let (code, text, err) = run(&["--where-b", "active_region.enabled=false"]);
+    assert_eq!(code, Some(0), "{err}");
+    let forward = text.lines().find(|l| l.contains("'forward'")).expect("forward row");
+    assert!(
+        forward.contains("+0.0200 ± 0.0058 (SE), SD 0.0100, n 3, t +3.46, p 0.074"),
+        "{forward}"
+    );
+    let counter = text.lines().find(|l| l.contains("'counter'")).expect("counter row");
+    assert!(
+        counter.contains("+0.0000 ± 0.0000 (SE), SD 0.0000, n 3, t +0.00, p 1.000"),
+        "{counter}"
+    );
+    // The contrast forward − counter: in A 0.02, 0.03, 0.01; in B 0.03, 0.05, 0.04.
+    let (code, text, err) = run(&["--contrast", "roller.pattern=forward,counter"]);
+    assert_eq!(code, Some(0), "{err}");
+    assert!(text.contains("(forward - counter): B - A: +0.0200 ± 0.0058"), "{text}");
+    assert!(text.contains("(forward - counter) in A: +0.0200 ± 0.0058"), "{text}");
+    assert!(text.contains("(forward - counter) in B: +0.0400 ± 0.0058"), "{text}");
+    // Two rows on one case and seed (A given twice) are refused, not silently overwritten.
+    let both = format!("{}+{}", a.display(), a.display());
+    let out = std::process::Command::new("python3")
+        .arg(script)
+        .arg(&both)
+        .arg(&b)
+        .output()
+        .expect("python3");
+    assert_ne!(out.status.code(), Some(0));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("two rows for"));
+    let _ = std::fs::remove_dir_all(&dir);
+}
