@@ -54,24 +54,9 @@ impl SpreadRun {
         let l = &self.layout;
         let bodies = self.body_samples();
         let (x0, x1) = (l.bed_x0_m + l.bed_margin_m, l.bed_x1_m - l.bed_margin_m);
-        let (rho, phi) = packing(
-            &bodies,
-            x0,
-            x1,
-            l.width_m,
-            self.z_ref_m,
-            l.gap_m,
-            self.scene.reference_density(),
-        );
-        let packing_density_by_half = packing_by_half(
-            &bodies,
-            x0,
-            x1,
-            l.width_m,
-            self.z_ref_m,
-            l.gap_m,
-            self.scene.reference_density(),
-        );
+        let (w, z0, h, rho_ref) = (l.width_m, self.z_ref_m, l.gap_m, self.scene.reference_density());
+        let (rho, phi) = packing(&bodies, x0, x1, w, z0, h, rho_ref);
+        let packing_density_by_half = packing_by_half(&bodies, x0, x1, w, z0, h, rho_ref);
         let e = &self.sim.elements;
         let powder = (0..e.len())
             .filter(|&i| e.inv_mass[i] > 0.0 || e.body[i] != NO_BODY)
