@@ -215,14 +215,21 @@ fn no_width_shortcut_is_listed_at_the_papers_width() {
     );
 }
 
-/// A sweep's claims header lists the shortcuts of its cases' own scenes: an axis that turns
-/// the active region off removes that line, one that turns it on in some cases says which,
+/// A sweep's claims header lists the shortcuts of its cases' own scenes (`study` with its
+/// active region turned on): an axis that turns the active region off removes that line, one that turns it on in some cases says which,
 /// and a changed stiffness changes the stiffness line.
 #[test]
 fn a_sweeps_shortcuts_are_its_cases_own() {
     use spreadscope::study::{sweep_shortcuts, SweepDef};
     let csv = include_str!("../ui/assets/accuracy.csv");
-    let study = spreadscope::scene::presets::preset("study").expect("study preset");
+    let mut study = spreadscope::scene::presets::preset("study").expect("study preset");
+    assert!(
+        !spreadscope::verify::accuracy::shortcut_costs(&study, csv)
+            .iter()
+            .any(|l| l.starts_with("active region")),
+        "`study` integrates every body: no active-region line"
+    );
+    study.active_region.enabled = true;
     let def = |axes: &str, scene: &spreadscope::scene::Scene| {
         SweepDef::new("axes.toml", Some(axes), scene, &[], 2).expect("sweep definition")
     };

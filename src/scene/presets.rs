@@ -1,4 +1,4 @@
-//! The built-in scenes of INTERFACE.md: `default`, `quick`, `paper`.
+//! The built-in scenes of INTERFACE.md: `default`, `quick`, `paper`, `study`.
 
 use super::*;
 
@@ -7,7 +7,7 @@ pub const PRESETS: [(&str, &str); 4] = [
     ("default", "the explorer's scene: a whole roller pass in about a minute on 2 cores (0.9 mm bed, shortcuts stated in the file)"),
     ("quick", "the smallest complete case for tests and CI (0.6 mm bed, ~4e8 element-steps, shortcuts stated in the file)"),
     ("paper", "the paper's parameters (E/100, fibres at D/2, Δt = 0.2 Δt_R, 0.5 mm wide) on a 2 mm bed; --set domain.length_mm=100 for the full domain"),
-    ("study", "the sweeps' scene (sweep fig3|fig5): `default`'s shortcuts at the paper's 0.5 mm width, 0.9 mm bed; ρ_d seed-to-seed SD and runtime in README"),
+    ("study", "the sweeps' scene (sweep fig3|fig5): `default`'s shortcuts but the active region, at the paper's 0.5 mm width, 0.9 mm bed; ρ_d seed-to-seed SD and runtime in README"),
 ];
 
 /// The paper's parameters (SPEC §1–§7) on a short domain.
@@ -128,21 +128,30 @@ pub fn default_scene() -> Scene {
     s
 }
 
-/// The sweeps' scene: `default` at the paper's periodic width (0.5 mm). The bed is 3.6× `quick`'s
-/// in area, which the seed-to-seed spread of ρ_d needs (it falls about as 1/√area: the
-/// deposited mass is a few hundred bodies); every other shortcut is `quick`'s, priced in the
-/// accuracy report and stated in each sweep's `claims.md`.
+/// The sweeps' scene: `default` at the paper's periodic width (0.5 mm) and without the active
+/// region. The bed is 3.6× `quick`'s in area, which the seed-to-seed spread of ρ_d needs (it
+/// falls about as 1/√area: the deposited mass is a few hundred bodies). Every body is
+/// integrated throughout: freezing resting bodies biased forward − counter at 100 mm/s by
+/// +0.030 ± 0.012 (8 seeds, paired; docs/study.md) for ~1.45× less work. Every other shortcut
+/// is `quick`'s, priced in the accuracy report and stated in each sweep's `claims.md`.
 pub fn study() -> Scene {
     let mut s = default_scene();
     s.name = "study".into();
     s.description = format!(
         "the sweeps' scene; {}",
-        s.description.replace("the explorer's scene; ", "").replace(
-            "0.21 mm periodic width, 0.9 mm bed",
-            "the paper's 0.5 mm periodic width, 0.9 mm bed"
-        )
+        s.description
+            .replace("the explorer's scene; ", "")
+            .replace(
+                "0.21 mm periodic width, 0.9 mm bed",
+                "the paper's 0.5 mm periodic width, 0.9 mm bed"
+            )
+            .replace(
+                ", active region: bodies slower than 5 mm/s frozen 0.3 mm behind the roller or out of its reach ahead",
+                "; no active region (every body integrated throughout)"
+            )
     );
     s.domain.width_mm = 0.5;
+    s.active_region.enabled = false;
     s
 }
 

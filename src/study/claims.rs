@@ -230,6 +230,27 @@ pub fn evaluate(def: &SweepDef, runs: &[CaseRun]) -> Vec<(String, Verdict, Vec<C
             format!("forward > {other} at every v")
         };
         out.push((name, all_of(&rows), rows));
+        if !many_omegas && speeds.len() > 1 {
+            // The same comparison with each seed's differences averaged over the speeds:
+            // one paired test that uses every run (a row per v alone rarely resolves at a
+            // few seeds); a seed missing any speed is left out.
+            let o = omega_sets[0];
+            let d = l.per_seed(|k| {
+                let diffs: Vec<f64> = v_list
+                    .iter()
+                    .map(|v| get(&at("forward", v, o), k) - get(&at(other, v, o), k))
+                    .collect();
+                diffs.iter().sum::<f64>() / diffs.len() as f64
+            });
+            let t = paired(&d);
+            let row = ClaimRow {
+                claim: format!("forward > {other}, mean over v = {} mm/s", v_list.join(", ")),
+                statistic: format!("mean over v of ρ_d(forward) − ρ_d({other})"),
+                verdict: verdict(&t, true),
+                test: t,
+            };
+            out.push((format!("forward > {other} on average over v"), row.verdict, vec![row]));
+        }
         if many_omegas {
             // The same comparison with each seed's differences averaged over the |ω| > 0
             // of a v: one paired test per v that uses every run of that speed (a row per
@@ -667,6 +688,53 @@ mod tests {
         let avg = claim(&claims, "forward > counter on average over |ω| > 0, at every v");
         assert_eq!((avg.1, avg.2.len()), (Verdict::Confirmed, 3));
         assert!((avg.2[0].test.diff.mean - 0.040_933).abs() < 1e-5, "{:?}", avg.2[0]);
+    }
+
+    /// A fig3 of 3 seeds at two speeds whose forward − counter differences alone do not
+    /// resolve at either v (0.010, 0.052, 0.030 and 0.048, 0.010, 0.030), while each seed's
+    /// mean over the two (0.029, 0.031, 0.030) does.
+    #[test]
+    fn a_fig3_pools_each_seeds_differences_over_v() {
+        let scene = crate::scene::presets::quick();
+        let def = SweepDef::new(
+            "two.toml",
+            Some("[axes]\n\"roller.pattern\" = [\"forward\", \"counter\"]\n\"roller.speed_mm_s\" = [50, 150]\n"),
+            &scene,
+            &[],
+            3,
+        )
+        .expect("sweep");
+        let diff = |v: &str, k: usize| {
+            if v == "50" {
+                [0.010, 0.052, 0.030][k]
+            } else {
+                [0.048, 0.010, 0.030][k]
+            }
+        };
+        let mut runs = Vec::new();
+        for (c, case) in def.cases().iter().enumerate() {
+            let get = |path: &str| &case.values.iter().find(|(q, _)| q == path).expect("axis").1;
+            let (p, v) = (get("roller.pattern"), get("roller.speed_mm_s"));
+            for k in 0..3 {
+                let rho = 0.3 + if p == "forward" { diff(v, k) } else { 0.0 };
+                runs.push(CaseRun {
+                    case: c,
+                    seed: k,
+                    values: vec![("packing_density".into(), rho)],
+                });
+            }
+        }
+        let claims = evaluate(&def, &runs);
+        let every = claim(&claims, "forward > counter at every v");
+        assert_eq!(every.2.len(), 2);
+        assert!(every.2.iter().all(|r| r.verdict == Verdict::NotResolved), "{every:?}");
+        let avg = claim(&claims, "forward > counter on average over v");
+        assert_eq!((avg.1, avg.2.len()), (Verdict::Confirmed, 1));
+        assert_eq!(avg.2[0].claim, "forward > counter, mean over v = 50, 150 mm/s");
+        let t = &avg.2[0].test;
+        assert!((t.diff.mean - 0.030).abs() < 1e-12 && t.diff.n == 3, "{t:?}");
+        // SD of (0.029, 0.031, 0.030) is 0.001: t = 0.030 / (0.001/√3) = 51.96.
+        assert!((t.t - 51.961_524).abs() < 1e-3, "{t:?}");
     }
 
     #[test]
