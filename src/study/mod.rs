@@ -202,7 +202,9 @@ impl SweepDef {
             .collect())
     }
 
-    /// What differs between two definitions, in words (None when equal).
+    /// What differs between two definitions, in words (None when they run the same cases).
+    /// The scenes are compared after the `--set`s, without their descriptions (prose): a
+    /// preset that came to hold what a `--set` gave, run without it, is the same sweep.
     pub fn difference(&self, other: &SweepDef) -> Option<String> {
         if self.name != other.name {
             return Some(format!("the sweep was `{}`, now `{}`", self.name, other.name));
@@ -222,8 +224,13 @@ impl SweepDef {
         }
         // Compared as scenes, so that a field added to the program since (with its default)
         // does not count as a change.
-        let same_scene = match (Scene::from_toml(&self.scene_toml), Scene::from_toml(&other.scene_toml)) {
-            (Ok(a), Ok(b)) => a == b,
+        let described = |text: &str| -> Option<Scene> {
+            let mut s = Scene::from_toml(text).ok()?;
+            s.description.clear();
+            Some(s)
+        };
+        let same_scene = match (described(&self.scene_toml), described(&other.scene_toml)) {
+            (Some(a), Some(b)) => a == b,
             _ => self.scene_toml == other.scene_toml,
         };
         if !same_scene {
@@ -231,13 +238,16 @@ impl SweepDef {
                 .scene_toml
                 .lines()
                 .zip(other.scene_toml.lines())
+                .filter(|(a, _)| !a.starts_with("description ="))
                 .find(|(a, b)| a != b)
                 .map(|(a, b)| format!("`{a}` is now `{b}`"))
                 .unwrap_or_else(|| "its length changed".into());
-            return Some(format!("the scene differs: {line}"));
-        }
-        if self.sets != other.sets {
-            return Some(format!("the --set list was {:?}, now {:?}", self.sets, other.sets));
+            let sets = if self.sets == other.sets {
+                String::new()
+            } else {
+                format!(" (the --set list was {:?}, now {:?})", self.sets, other.sets)
+            };
+            return Some(format!("the scene differs: {line}{sets}"));
         }
         None
     }
@@ -949,4 +959,36 @@ pub fn write_results(def: &SweepDef, out: &Path, header: &str) -> Result<Vec<Pat
     write_atomic(&p, claims::markdown(def, &runs, header).as_bytes())?;
     written.push(p);
     Ok(written)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn def(scene: &Scene, sets: &[&str]) -> SweepDef {
+        let sets: Vec<String> = sets.iter().map(|s| s.to_string()).collect();
+        let scene = apply_sets(scene, &sets).expect("sets");
+        SweepDef::new("fig3", None, &scene, &sets, 2).expect("fig3")
+    }
+
+    /// A definition is what it runs: the same resolved scene reached by a `--set` or by a
+    /// preset that holds it (its description changed) is the same sweep; a changed field
+    /// is named, with the `--set` lists when they differ.
+    #[test]
+    fn a_definition_is_its_resolved_scene_not_its_wording() {
+        let old = crate::scene::presets::default_scene();
+        let mut new = old.clone();
+        new.active_region.enabled = false;
+        new.description = "another wording".into();
+        let by_set = def(&old, &["active_region.enabled=false"]);
+        assert_eq!(by_set.difference(&def(&new, &[])), None);
+        let frozen = def(&old, &[]);
+        let d = frozen.difference(&def(&new, &[])).expect("a changed field");
+        assert!(d.contains("enabled = true` is now `enabled = false"), "{d}");
+        let d = frozen.difference(&by_set).expect("a changed field");
+        assert!(
+            d.ends_with("(the --set list was [], now [\"active_region.enabled=false\"])"),
+            "{d}"
+        );
+    }
 }
