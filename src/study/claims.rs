@@ -204,6 +204,15 @@ pub fn evaluate(def: &SweepDef, runs: &[CaseRun]) -> Vec<(String, Verdict, Vec<C
         if !(has("forward") && has(other)) {
             continue;
         }
+        // Seed k's forward − `other`, averaged over the (v, |ω|) cells given (NaN when a
+        // cell has no run: the seed is then left out).
+        let mean_lead = |cells: &[(&str, Option<&str>)], k: usize| -> f64 {
+            let sum: f64 = cells
+                .iter()
+                .map(|&(v, o)| get(&at("forward", v, o), k) - get(&at(other, v, o), k))
+                .sum();
+            sum / cells.len() as f64
+        };
         let mut rows: Vec<ClaimRow> = Vec::new();
         for v in &v_list {
             for &o in omega_sets
@@ -235,13 +244,8 @@ pub fn evaluate(def: &SweepDef, runs: &[CaseRun]) -> Vec<(String, Verdict, Vec<C
             // one paired test that uses every run (a row per v alone rarely resolves at a
             // few seeds); a seed missing any speed is left out.
             let o = omega_sets[0];
-            let d = l.per_seed(|k| {
-                let diffs: Vec<f64> = v_list
-                    .iter()
-                    .map(|v| get(&at("forward", v, o), k) - get(&at(other, v, o), k))
-                    .collect();
-                diffs.iter().sum::<f64>() / diffs.len() as f64
-            });
+            let cells: Vec<(&str, Option<&str>)> = v_list.iter().map(|v| (v.as_str(), o)).collect();
+            let d = l.per_seed(|k| mean_lead(&cells, k));
             let t = paired(&d);
             let row = ClaimRow {
                 claim: format!("forward > {other}, mean over v = {} mm/s", v_list.join(", ")),
@@ -263,13 +267,8 @@ pub fn evaluate(def: &SweepDef, runs: &[CaseRun]) -> Vec<(String, Verdict, Vec<C
             let rows: Vec<ClaimRow> = v_list
                 .iter()
                 .map(|v| {
-                    let d = l.per_seed(|k| {
-                        let diffs: Vec<f64> = turning
-                            .iter()
-                            .map(|&o| get(&at("forward", v, o), k) - get(&at(other, v, o), k))
-                            .collect();
-                        diffs.iter().sum::<f64>() / diffs.len() as f64
-                    });
+                    let cells: Vec<(&str, Option<&str>)> = turning.iter().map(|&o| (v.as_str(), o)).collect();
+                    let d = l.per_seed(|k| mean_lead(&cells, k));
                     let t = paired(&d);
                     ClaimRow {
                         claim: format!("forward > {other} at {}, mean over |ω| > 0", v_label(v)),
