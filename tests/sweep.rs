@@ -232,6 +232,48 @@ fn a_two_by_two_sweep_shares_piles_resumes_and_refuses_a_changed_definition() {
         claims.contains("not run yet: 2 of 4 runs") && claims.contains("pattern-forward, seed 1, 2"),
         "{claims}"
     );
+    // The other pattern's runs imported from the full sweep's cases.csv: the same table,
+    // nothing left to run; an import whose pile facts or shared results differ is refused.
+    let full_csv = full.join("cases.csv");
+    let import = full_csv.to_str().expect("utf-8");
+    let only_counter = ["--only", "roller.pattern=counter"];
+    let out = sweep(&file, &staged, &[&only_counter[..], &["--import", import]].concat());
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let imported = std::fs::read_to_string(staged.join("cases.csv")).expect("cases.csv");
+    assert_eq!(without_wall_clock(&imported), without_wall_clock(&cases));
+    let claims = std::fs::read_to_string(staged.join("claims.md")).expect("claims.md");
+    assert!(
+        !claims.contains("not run yet") && claims.contains(&format!("imported from `{import}`: 2 runs")),
+        "{claims}"
+    );
+    assert_eq!(std::fs::read_dir(staged.join("cases")).expect("cases").count(), 1);
+    let table: Vec<Vec<String>> = cases
+        .lines()
+        .map(|l| l.split(',').map(str::to_string).collect())
+        .collect();
+    for (key, pattern, why) in [
+        ("packing_density", "counter", "not the same sweep or engine"),
+        ("generated.mass_mg", "forward", "another pile or scene"),
+    ] {
+        let col = table[0].iter().position(|h| h == key).expect("column");
+        let mut t = table.clone();
+        let row = t.iter_mut().find(|r| r[0] == pattern && r[1] == "1").expect("row");
+        row[col] = format!("{}", row[col].parse::<f64>().expect("number") * (1.0 + 1e-12));
+        let bad = work.join(format!("bad-{key}.csv"));
+        let text: Vec<String> = t.iter().map(|r| r.join(",")).collect();
+        std::fs::write(&bad, text.join("\n") + "\n").expect("write");
+        let out = sweep(
+            &file,
+            &staged,
+            &[&only_counter[..], &["--import", bad.to_str().expect("utf-8")]].concat(),
+        );
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{key}: {err}");
+        assert!(
+            err.contains("--import") && err.contains(&format!("`{key}`")) && err.contains(why),
+            "{err}"
+        );
+    }
     let out = sweep(&file, &staged, &[]);
     assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
     let staged_cases = std::fs::read_to_string(staged.join("cases.csv")).expect("cases.csv");

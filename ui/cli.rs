@@ -263,6 +263,11 @@ enum Command {
         /// later invocation into the same DIR; the tables and claims cover every finished case.
         #[arg(long = "only", value_name = "PATH=VALUE")]
         only: Vec<String>,
+        /// Add the runs of another directory's sweep of the same definition, read from the
+        /// cases.csv it wrote (repeatable): each imported seed's pile is checked against a
+        /// run of that seed here, and a run both hold must agree to the bit.
+        #[arg(long = "import", value_name = "CASES.csv")]
+        import: Vec<PathBuf>,
         /// Stop after running this many cases (the rest are left for a re-run).
         #[arg(long, hide = true)]
         stop_after: Option<usize>,
@@ -1151,6 +1156,7 @@ fn dispatch(cli: Cli) -> Result<i32> {
             sets,
             out,
             only,
+            import,
             stop_after,
         }) => sweep_cmd(
             &which,
@@ -1161,6 +1167,7 @@ fn dispatch(cli: Cli) -> Result<i32> {
             &sets,
             &out,
             &only,
+            &import,
             stop_after,
         ),
         Some(Command::Figure {
@@ -1232,9 +1239,12 @@ fn sweep_cmd(
     sets: &[String],
     out: &Path,
     only: &[String],
+    import: &[PathBuf],
     stop_after: Option<usize>,
 ) -> Result<i32> {
-    use spreadscope::study::{run_sweep, unfinished, write_results, Event, SweepDef, SweepOptions};
+    use spreadscope::study::{
+        collect, import_cases, run_sweep, unfinished, write_results, Event, SweepDef, SweepOptions,
+    };
     if out.exists() && !out.is_dir() {
         return Err(SimError::invalid("--out", format!("{} is a file; --out names a directory", out.display())).into());
     }
@@ -1264,6 +1274,16 @@ fn sweep_cmd(
         return Err(SimError::invalid("--workers", format!("{workers} must be in 1..=1024")).into());
     }
     let selected = def.select(only)?;
+    // Read before the cases run (a missing file is refused at once); checked after them,
+    // against the runs of their seeds here.
+    let import_texts = import
+        .iter()
+        .map(|f| {
+            std::fs::read_to_string(f)
+                .map(|t| (f.display().to_string(), t))
+                .map_err(|e| SimError::invalid("--import", format!("{}: {e}", f.display())))
+        })
+        .collect::<std::result::Result<Vec<_>, _>>()?;
     let opts = SweepOptions {
         out: out.to_path_buf(),
         workers,
@@ -1405,7 +1425,18 @@ fn sweep_cmd(
             header += &format!("  - {s}\n");
         }
     }
-    let (failed_all, not_run) = unfinished(&def, out);
+    let mut known = collect(&def, out)?;
+    let mut imported = Vec::new();
+    for (name, text) in &import_texts {
+        let runs = import_cases(&def, name, text, &known)?;
+        header += &format!(
+            "- imported from `{name}`: {} runs (each seed's pile matched to the bit by a run of that seed here: generated mass and counts, shortcuts; the runs both hold agree to the bit)\n",
+            runs.len()
+        );
+        known.extend(runs.iter().cloned());
+        imported.extend(runs);
+    }
+    let (failed_all, not_run) = unfinished(&def, out, &imported);
     if !failed_all.is_empty() {
         header += "- runs that failed (left out of every comparison of their seed):\n";
         for (case, k) in &failed_all {
@@ -1429,7 +1460,7 @@ fn sweep_cmd(
             header += &format!("  - {case}, seed {}\n", seeds.join(", "));
         }
     }
-    let written = write_results(&def, out, &header)?;
+    let written = write_results(&def, out, &header, &imported)?;
     for p in &written {
         println!("wrote {}", p.display());
     }

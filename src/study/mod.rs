@@ -791,14 +791,14 @@ impl CaseRun {
 /// A case's directory name and a seed index (0-based).
 pub type CaseSeed = (String, usize);
 
-/// The cases of the sweep not finished in `out`, (directory name, seed index) each: those
-/// whose run failed (a `.failed` file), then those not run yet.
-pub fn unfinished(def: &SweepDef, out: &Path) -> (Vec<CaseSeed>, Vec<CaseSeed>) {
+/// The cases of the sweep not finished in `out` nor `imported`, (directory name, seed index)
+/// each: those whose run failed (a `.failed` file), then those not run yet.
+pub fn unfinished(def: &SweepDef, out: &Path, imported: &[CaseRun]) -> (Vec<CaseSeed>, Vec<CaseSeed>) {
     let (mut failed, mut not_run) = (Vec::new(), Vec::new());
-    for case in def.cases() {
+    for (c, case) in def.cases().into_iter().enumerate() {
         for k in 0..def.seeds {
             let dir = case_dir(out, &case, k);
-            if dir.join("summary.json").exists() {
+            if dir.join("summary.json").exists() || imported.iter().any(|r| r.case == c && r.seed == k) {
                 continue;
             }
             if dir.with_extension("failed").exists() {
@@ -826,6 +826,159 @@ pub fn collect(def: &SweepDef, out: &Path) -> Result<Vec<CaseRun>, SimError> {
             }
         }
     }
+    Ok(runs)
+}
+
+/// Summary keys that are facts of a seed's pile or of the scene's shortcuts, not of a case:
+/// an imported run must agree to the bit with this directory's runs of its seed on each.
+pub const SAME_PILE_KEYS: [&str; 8] = [
+    "generated.mass_mg",
+    "generated.pa12",
+    "generated.fibres",
+    "dt_fraction",
+    "fibre_spacing_um",
+    "length_mm",
+    "modulus_cap_gpa",
+    "pulloff_to_weight",
+];
+
+/// Result keys an imported run must reproduce to the bit where this directory ran the same
+/// case and seed (the engine is deterministic, so the same definition gives the same bits).
+pub const SAME_RESULT_KEYS: [&str; 3] = ["packing_density", "solid_fraction", "coordination_number_mean"];
+
+/// Runs of this sweep finished elsewhere, read back from the `cases.csv` that sweep wrote
+/// (`sweep --import`): a sweep run in parts into several directories, or one whose case
+/// directories are gone, can still be compared case against case on the shared piles.
+/// `name` is the file's name (for messages), `finished` this directory's own runs.
+///
+/// Every row must name a case and a seed of this definition, once; each imported seed must
+/// have a finished run here whose pile facts ([`SAME_PILE_KEYS`]) the row matches to the bit
+/// (else the pile cannot be shown to be the same one); a row for a case and seed finished
+/// here must reproduce its results ([`SAME_RESULT_KEYS`]) to the bit and is then left out
+/// (this directory's run counts). Returns the runs to add, sorted by case and seed.
+pub fn import_cases(def: &SweepDef, name: &str, text: &str, finished: &[CaseRun]) -> Result<Vec<CaseRun>, SimError> {
+    let bad = |m: String| SimError::invalid("--import", format!("{name}: {m}"));
+    let mut reader = csv::ReaderBuilder::new().flexible(true).from_reader(text.as_bytes());
+    let head: Vec<String> = reader
+        .headers()
+        .map_err(|e| bad(format!("not a CSV file ({e})")))?
+        .iter()
+        .map(str::to_string)
+        .collect();
+    let mut want: Vec<&str> = def.axes.iter().map(|a| a.path.as_str()).collect();
+    want.push("seed");
+    if head.len() < want.len() || head[..want.len()] != want[..] {
+        return Err(bad(format!(
+            "its columns begin `{}`; a cases.csv of this sweep begins `{}`",
+            head.iter().take(want.len()).cloned().collect::<Vec<_>>().join(","),
+            want.join(",")
+        )));
+    }
+    let cases = def.cases();
+    let base = def.base_scene()?;
+    let n_axes = def.axes.len();
+    let mut runs: Vec<CaseRun> = Vec::new();
+    let mut seen: Vec<(usize, usize)> = Vec::new();
+    for (i, rec) in reader.records().enumerate() {
+        let line = i + 2;
+        let rec = rec.map_err(|e| bad(format!("line {line}: {e}")))?;
+        if rec.len() != head.len() {
+            return Err(bad(format!(
+                "line {line} has {} fields, the header {}",
+                rec.len(),
+                head.len()
+            )));
+        }
+        let Some(c) = cases.iter().position(|case| {
+            case.values
+                .iter()
+                .zip(rec.iter())
+                .all(|((_, v), field)| same_value(v, field.trim()))
+        }) else {
+            let row: Vec<String> = want[..n_axes]
+                .iter()
+                .zip(rec.iter())
+                .map(|(p, v)| format!("{p} = {v}"))
+                .collect();
+            return Err(bad(format!(
+                "line {line}: {} is not a case of this sweep",
+                row.join(", ")
+            )));
+        };
+        let seed_text = &rec[n_axes];
+        let k = seed_text
+            .trim()
+            .parse::<u64>()
+            .ok()
+            .and_then(|s| s.checked_sub(base.seed))
+            .filter(|&k| k < def.seeds as u64)
+            .ok_or_else(|| {
+                bad(format!(
+                    "line {line}: seed `{seed_text}` is not one of this sweep's ({} … {})",
+                    base.seed,
+                    base.seed + def.seeds as u64 - 1
+                ))
+            })? as usize;
+        if seen.contains(&(c, k)) {
+            return Err(bad(format!(
+                "line {line}: {} seed {} appears twice",
+                cases[c].dir_name(),
+                k + 1
+            )));
+        }
+        seen.push((c, k));
+        let mut values = vec![("seed".to_string(), (base.seed + k as u64) as f64)];
+        for (key, field) in head.iter().zip(rec.iter()).skip(n_axes + 1) {
+            let field = field.trim();
+            let v = if field.is_empty() {
+                f64::NAN
+            } else {
+                field
+                    .parse::<f64>()
+                    .map_err(|_| bad(format!("line {line}: `{key}` = `{field}` is not a number")))?
+            };
+            values.push((key.clone(), v));
+        }
+        values.sort_by(|a, b| a.0.cmp(&b.0));
+        let run = CaseRun {
+            case: c,
+            seed: k,
+            values,
+        };
+        let mine = |key: &str, other: &CaseRun| {
+            let (a, b) = (run.get(key), other.get(key));
+            a.to_bits() == b.to_bits() || (a.is_nan() && b.is_nan())
+        };
+        let Some(here) = finished.iter().find(|r| r.seed == k) else {
+            return Err(bad(format!(
+                "line {line}: this directory has no finished run of seed {} to show that its pile is the one the file's runs started from; run one case of that seed here first",
+                k + 1
+            )));
+        };
+        if let Some(key) = SAME_PILE_KEYS.iter().find(|key| !mine(key, here)) {
+            return Err(bad(format!(
+                "line {line}: `{key}` is {} in the file and {} in {} seed {} here: another pile or scene",
+                run.get(key),
+                here.get(key),
+                cases[here.case].dir_name(),
+                k + 1
+            )));
+        }
+        if let Some(same) = finished.iter().find(|r| r.case == c && r.seed == k) {
+            if let Some(key) = SAME_RESULT_KEYS.iter().find(|key| !mine(key, same)) {
+                return Err(bad(format!(
+                    "line {line}: {} seed {}: `{key}` is {} in the file and {} here: not the same sweep or engine",
+                    cases[c].dir_name(),
+                    k + 1,
+                    run.get(key),
+                    same.get(key)
+                )));
+            }
+            continue;
+        }
+        runs.push(run);
+    }
+    runs.sort_by_key(|r| (r.case, r.seed));
     Ok(runs)
 }
 
@@ -941,10 +1094,13 @@ pub fn runs_time_line(runs: &[CaseRun]) -> String {
     )
 }
 
-/// Writes `cases.csv`, `aggregate.csv`, the figures and `claims.md` from the finished cases.
-/// `header` is the claims' header (scene, shortcuts, substrate, command, runtime).
-pub fn write_results(def: &SweepDef, out: &Path, header: &str) -> Result<Vec<PathBuf>, SimError> {
-    let runs = collect(def, out)?;
+/// Writes `cases.csv`, `aggregate.csv`, the figures and `claims.md` from the finished cases
+/// and the `imported` runs ([`import_cases`]). `header` is the claims' header (scene,
+/// shortcuts, substrate, command, runtime).
+pub fn write_results(def: &SweepDef, out: &Path, header: &str, imported: &[CaseRun]) -> Result<Vec<PathBuf>, SimError> {
+    let mut runs = collect(def, out)?;
+    runs.extend(imported.iter().cloned());
+    runs.sort_by_key(|r| (r.case, r.seed));
     let header = format!("{header}{}{}", runs_time_line(&runs), jammed_line(def, &runs));
     let header = header.as_str();
     let mut written = Vec::new();
@@ -969,6 +1125,94 @@ mod tests {
         let sets: Vec<String> = sets.iter().map(|s| s.to_string()).collect();
         let scene = apply_sets(scene, &sets).expect("sets");
         SweepDef::new("fig3", None, &scene, &sets, 2).expect("fig3")
+    }
+
+    /// `--import` takes the rows of the same sweep and refuses, naming it, a row that is not
+    /// a case or seed of it, twice, without a run of its seed here, or from another pile.
+    #[test]
+    fn an_import_takes_the_same_sweeps_rows_and_refuses_the_rest() {
+        let d = def(&crate::scene::presets::default_scene(), &[]);
+        let cases = d.cases();
+        let seed0 = d.base_scene().expect("scene").seed;
+        let mut head: Vec<String> = d.axes.iter().map(|a| a.path.clone()).collect();
+        head.extend(["seed", "generated.mass_mg", "packing_density"].map(String::from));
+        let row = |c: usize, seed: u64, mass: &str, rho: &str| -> String {
+            let mut r: Vec<String> = cases[c].values.iter().map(|(_, v)| v.clone()).collect();
+            r.extend([seed.to_string(), mass.into(), rho.into()]);
+            r.join(",")
+        };
+        let text = |rows: &[String]| format!("{}\n{}\n", head.join(","), rows.join("\n"));
+        let here = |c: usize, k: usize, rho: f64| CaseRun {
+            case: c,
+            seed: k,
+            values: vec![("generated.mass_mg".into(), 0.5), ("packing_density".into(), rho)],
+        };
+        let finished = vec![here(0, 0, 0.3), here(0, 1, 0.31)];
+        // Case 0 is here (and agrees), case 1 is new; an empty field reads as NaN.
+        let got = import_cases(
+            &d,
+            "f.csv",
+            &text(&[
+                row(1, seed0 + 1, "0.5", ""),
+                row(0, seed0, "0.5", "0.3"),
+                row(1, seed0, "0.5", "0.28"),
+            ]),
+            &finished,
+        )
+        .expect("imports");
+        assert_eq!(
+            got.iter().map(|r| (r.case, r.seed)).collect::<Vec<_>>(),
+            vec![(1, 0), (1, 1)]
+        );
+        assert_eq!(got[0].get("packing_density"), 0.28);
+        assert!(got[1].get("packing_density").is_nan());
+        assert_eq!(got[0].get("seed"), seed0 as f64);
+        let refused = |rows: &[String], finished: &[CaseRun], needle: &str| {
+            let e = import_cases(&d, "f.csv", &text(rows), finished)
+                .expect_err(needle)
+                .to_string();
+            assert!(
+                e.contains("--import") && e.contains("f.csv") && e.contains(needle),
+                "{needle}: {e}"
+            );
+        };
+        refused(
+            &[row(1, seed0 + 7, "0.5", "0.3")],
+            &finished,
+            "is not one of this sweep's",
+        );
+        refused(
+            &[row(1, seed0, "0.5", "0.3"), row(1, seed0, "0.5", "0.3")],
+            &finished,
+            "appears twice",
+        );
+        refused(
+            &[row(1, seed0, "0.5", "0.3")],
+            &finished[1..],
+            "no finished run of seed 1",
+        );
+        refused(
+            &[row(1, seed0, "0.6", "0.3")],
+            &finished,
+            "`generated.mass_mg` is 0.6 in the file and 0.5",
+        );
+        refused(
+            &[row(0, seed0, "0.5", "0.2")],
+            &finished,
+            "`packing_density` is 0.2 in the file and 0.3 here",
+        );
+        refused(
+            &[row(1, seed0, "0.5", "x")],
+            &finished,
+            "`packing_density` = `x` is not a number",
+        );
+        let mut r = row(1, seed0, "0.5", "0.3");
+        r.replace_range(..r.find(',').expect("comma"), "sideways");
+        refused(&[r], &finished, "is not a case of this sweep");
+        let e = import_cases(&d, "f.csv", "seed,packing_density\n1,0.3\n", &finished)
+            .expect_err("header")
+            .to_string();
+        assert!(e.contains("a cases.csv of this sweep begins `roller."), "{e}");
     }
 
     /// A definition is what it runs: the same resolved scene reached by a `--set` or by a
