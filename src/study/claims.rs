@@ -450,26 +450,48 @@ pub fn evaluate(def: &SweepDef, runs: &[CaseRun]) -> Vec<(String, Verdict, Vec<C
                 }
                 let overall = rows[0].verdict;
                 out.push(("the forward optimum grows with v".into(), overall, rows));
-                // Claim 7: the optimum's ρ_d about the same at every v (highest v − lowest).
+                // Claim 7: the optimum's ρ_d about the same at every v (highest v − lowest),
+                // then step by step like claim 6; the claim's verdict is the first row's.
                 let (lo, hi) = (&speeds[0], &speeds[speeds.len() - 1]);
+                // A seed's best ρ_d over |ω| at v, NaN unless every |ω| of it is finished.
                 let best_rho = |v: &str, k: usize| -> f64 {
-                    omegas
-                        .iter()
-                        .map(|o| get(&at("forward", v, Some(o)), k))
-                        .fold(f64::NEG_INFINITY, f64::max)
+                    let y: Vec<f64> = omegas.iter().map(|o| get(&at("forward", v, Some(o)), k)).collect();
+                    if y.iter().all(|v| v.is_finite()) {
+                        y.iter().copied().fold(f64::NEG_INFINITY, f64::max)
+                    } else {
+                        f64::NAN
+                    }
                 };
-                let d = l.per_seed(|k| best_rho(hi, k) - best_rho(lo, k));
-                let t = paired(&d);
-                let row = ClaimRow {
-                    claim: format!("the forward optimum's ρ_d is about the same at every v (within ±{SAME_MARGIN})"),
-                    statistic: format!("max_|ω| ρ_d at {hi} − at {lo} mm/s"),
-                    verdict: same_verdict(&t, SAME_MARGIN),
-                    test: t,
+                let same = |a: &str, b: &str, claim: String| {
+                    let t = paired(&l.per_seed(|k| best_rho(b, k) - best_rho(a, k)));
+                    ClaimRow {
+                        claim,
+                        statistic: format!("max_|ω| ρ_d at {b} − at {a} mm/s"),
+                        verdict: same_verdict(&t, SAME_MARGIN),
+                        test: t,
+                    }
                 };
+                let mut rows = vec![same(
+                    lo,
+                    hi,
+                    format!("the forward optimum's ρ_d is about the same at every v (within ±{SAME_MARGIN})"),
+                )];
+                if speeds.len() > 2 {
+                    for w in speeds.windows(2) {
+                        rows.push(same(
+                            &w[0],
+                            &w[1],
+                            format!(
+                                "the forward optimum's ρ_d is about the same at {} and {} mm/s",
+                                w[0], w[1]
+                            ),
+                        ));
+                    }
+                }
                 out.push((
                     "the forward optimum's ρ_d is about the same at every v".into(),
-                    row.verdict,
-                    vec![row],
+                    rows[0].verdict,
+                    rows,
                 ));
             }
         }
@@ -756,6 +778,15 @@ mod tests {
         assert_eq!(grows.2[0].test.diff.n, 1);
         assert_eq!(grows.2[1].test.diff.n, 1);
         assert_eq!((grows.2[2].test.diff.n, grows.2[2].verdict), (3, Verdict::Confirmed));
+        // The optimum's ρ_d likewise: over every speed one seed, from 100 to 150 mm/s three.
+        let same = claim(&claims, "the forward optimum's ρ_d is about the same at every v");
+        let n: Vec<usize> = same.2.iter().map(|r| r.test.diff.n).collect();
+        assert_eq!(n, vec![1, 1, 3]);
+        assert_eq!(same.1, Verdict::NotResolved);
+        assert_eq!(
+            same.2[2].claim,
+            "the forward optimum's ρ_d is about the same at 100 and 150 mm/s"
+        );
         let opt = claim(&claims, "forward has an interior optimum in |ω|");
         assert!(opt.2[1].claim.ends_with("(best interior 2.4π)"), "{}", opt.2[1].claim);
         // Counter's steps at 50 mm/s have one seed each: not resolved, not confirmed.
