@@ -232,13 +232,15 @@ fn a_two_by_two_sweep_shares_piles_resumes_and_refuses_a_changed_definition() {
         claims.contains("not run yet: 2 of 4 runs") && claims.contains("pattern-forward, seed 1, 2"),
         "{claims}"
     );
-    // The other pattern's runs imported from the full sweep's cases.csv: the same table,
-    // nothing left to run; an import whose pile facts or shared results differ is refused.
+    // The other pattern's runs imported from the full sweep's cases.csv: not run here, the
+    // same table, nothing left to run; an import whose pile facts or shared results differ
+    // is refused.
     let full_csv = full.join("cases.csv");
     let import = full_csv.to_str().expect("utf-8");
-    let only_counter = ["--only", "roller.pattern=counter"];
-    let out = sweep(&file, &staged, &[&only_counter[..], &["--import", import]].concat());
+    let out = sweep(&file, &staged, &["--import", import]);
     assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let log = String::from_utf8_lossy(&out.stderr);
+    assert!(log.contains("4 runs in the --import files"), "{log}");
     let imported = std::fs::read_to_string(staged.join("cases.csv")).expect("cases.csv");
     assert_eq!(without_wall_clock(&imported), without_wall_clock(&cases));
     let claims = std::fs::read_to_string(staged.join("claims.md")).expect("claims.md");
@@ -262,11 +264,7 @@ fn a_two_by_two_sweep_shares_piles_resumes_and_refuses_a_changed_definition() {
         let bad = work.join(format!("bad-{key}.csv"));
         let text: Vec<String> = t.iter().map(|r| r.join(",")).collect();
         std::fs::write(&bad, text.join("\n") + "\n").expect("write");
-        let out = sweep(
-            &file,
-            &staged,
-            &[&only_counter[..], &["--import", bad.to_str().expect("utf-8")]].concat(),
-        );
+        let out = sweep(&file, &staged, &["--import", bad.to_str().expect("utf-8")]);
         let err = String::from_utf8_lossy(&out.stderr);
         assert_eq!(out.status.code(), Some(2), "{key}: {err}");
         assert!(
@@ -274,6 +272,12 @@ fn a_two_by_two_sweep_shares_piles_resumes_and_refuses_a_changed_definition() {
             "{err}"
         );
     }
+    // --stop-after 0 runs nothing and writes the tables of what is finished here.
+    let out = sweep(&file, &staged, &["--stop-after", "0"]);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let claims = std::fs::read_to_string(staged.join("claims.md")).expect("claims.md");
+    assert!(claims.contains("not run yet: 2 of 4 runs"), "{claims}");
+    assert_eq!(std::fs::read_dir(staged.join("cases")).expect("cases").count(), 1);
     let out = sweep(&file, &staged, &[]);
     assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
     let staged_cases = std::fs::read_to_string(staged.join("cases.csv")).expect("cases.csv");
@@ -343,6 +347,10 @@ fn bad_sweep_input_exits_2_naming_it() {
     let o = out.to_str().expect("utf-8");
     for (args, needle) in [
         (vec!["sweep", "fig9", "--out", o], "fig9"),
+        (
+            vec!["sweep", "fig3", "--import", "/nonexistent/cases.csv", "--out", o],
+            "--import",
+        ),
         (vec!["sweep", not_a_field.as_str(), "--out", o], "roller.colour"),
         (vec!["sweep", empty.as_str(), "--out", o], "empty"),
         (vec!["sweep", bad_value.as_str(), "--out", o], "roller.pattern"),

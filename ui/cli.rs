@@ -268,8 +268,9 @@ enum Command {
         /// run of that seed here, and a run both hold must agree to the bit.
         #[arg(long = "import", value_name = "CASES.csv")]
         import: Vec<PathBuf>,
-        /// Stop after running this many cases (the rest are left for a re-run).
-        #[arg(long, hide = true)]
+        /// Run at most this many cases now, then write the tables, figures and claims from
+        /// every finished case (0: only write them); the rest are left for a re-run.
+        #[arg(long, value_name = "N")]
         stop_after: Option<usize>,
     },
     /// The paper's one-pile figures: fig4 (height maps), fig6 (force networks, coordination,
@@ -1243,7 +1244,7 @@ fn sweep_cmd(
     stop_after: Option<usize>,
 ) -> Result<i32> {
     use spreadscope::study::{
-        collect, import_cases, run_sweep, unfinished, write_results, Event, SweepDef, SweepOptions,
+        check_import, collect, read_import, run_sweep, unfinished, write_results, Event, SweepDef, SweepOptions,
     };
     if out.exists() && !out.is_dir() {
         return Err(SimError::invalid("--out", format!("{} is a file; --out names a directory", out.display())).into());
@@ -1274,25 +1275,36 @@ fn sweep_cmd(
         return Err(SimError::invalid("--workers", format!("{workers} must be in 1..=1024")).into());
     }
     let selected = def.select(only)?;
-    // Read before the cases run (a missing file is refused at once); checked after them,
-    // against the runs of their seeds here.
-    let import_texts = import
+    // Read before the cases run (a bad file is refused at once, and the cases it holds are
+    // not run); checked after them, against the runs of their seeds here.
+    let mut import_rows = Vec::new();
+    for f in import {
+        let name = f.display().to_string();
+        let text = std::fs::read_to_string(f).map_err(|e| SimError::invalid("--import", format!("{name}: {e}")))?;
+        let rows = read_import(&def, &name, &text)?;
+        import_rows.push((name, rows));
+    }
+    let imported_pairs: Vec<(usize, usize)> = import_rows
         .iter()
-        .map(|f| {
-            std::fs::read_to_string(f)
-                .map(|t| (f.display().to_string(), t))
-                .map_err(|e| SimError::invalid("--import", format!("{}: {e}", f.display())))
-        })
-        .collect::<std::result::Result<Vec<_>, _>>()?;
+        .flat_map(|(_, rows)| rows.iter().map(|(_, r)| (r.case, r.seed)))
+        .collect();
+    let imported_pairs = {
+        let mut p = imported_pairs;
+        p.sort_unstable();
+        p.dedup();
+        p
+    };
     let opts = SweepOptions {
         out: out.to_path_buf(),
         workers,
         threads_per_worker: (cores / workers).max(1),
         stop_after,
         selected: if only.is_empty() { Vec::new() } else { selected.clone() },
+        imported: imported_pairs.clone(),
     };
     let all_runs = def.cases().len() * def.seeds;
-    let total = selected.iter().filter(|&&s| s).count() * def.seeds;
+    let total = selected.iter().filter(|&&s| s).count() * def.seeds
+        - imported_pairs.iter().filter(|(c, _)| selected[*c]).count();
     let tty = std::io::stderr().is_terminal();
     let bar = if tty {
         indicatif::ProgressBar::with_draw_target(Some(total as u64), indicatif::ProgressDrawTarget::stderr())
@@ -1307,15 +1319,20 @@ fn sweep_cmd(
     );
     let start = std::time::Instant::now();
     eprintln!(
-        "sweep {}: {}{} cases × {} seeds on {} worker(s) × {} thread(s), into {}",
+        "sweep {}: {}{} cases × {} seeds{} on {} worker(s) × {} thread(s), into {}",
         def.name,
-        total / def.seeds,
+        selected.iter().filter(|&&s| s).count(),
         if only.is_empty() {
             String::new()
         } else {
             format!(" of {} (--only {})", def.cases().len(), only.join(", "))
         },
         def.seeds,
+        if imported_pairs.is_empty() {
+            String::new()
+        } else {
+            format!(", {} runs in the --import files", imported_pairs.len())
+        },
         opts.workers,
         opts.threads_per_worker,
         out.display()
@@ -1427,8 +1444,8 @@ fn sweep_cmd(
     }
     let mut known = collect(&def, out)?;
     let mut imported = Vec::new();
-    for (name, text) in &import_texts {
-        let runs = import_cases(&def, name, text, &known)?;
+    for (name, rows) in import_rows {
+        let runs = check_import(&def, &name, rows, &known)?;
         header += &format!(
             "- imported from `{name}`: {} runs (each seed's pile matched to the bit by a run of that seed here: generated mass and counts, shortcuts; the runs both hold agree to the bit)\n",
             runs.len()

@@ -417,11 +417,13 @@ pub struct SweepOptions {
     pub workers: usize,
     /// Threads of each worker's simulation pool (W × threads ≤ cores).
     pub threads_per_worker: usize,
-    /// Stop after this many cases have run (for tests of resuming; None: all).
+    /// Run at most this many cases (None: all; 0: none, and no pile is made).
     pub stop_after: Option<usize>,
     /// Which cases to run ([`SweepDef::select`]; empty: all). The others are left for a
     /// later invocation; the results cover every finished case.
     pub selected: Vec<bool>,
+    /// (case, seed index) pairs not to run: runs imported from another directory.
+    pub imported: Vec<(usize, usize)>,
 }
 
 /// What a sweep reports while it runs.
@@ -561,7 +563,9 @@ pub fn run_sweep(
     claim_directory(def, &opts.out)?;
     let base = def.base_scene()?;
     std::fs::create_dir_all(opts.out.join("piles")).map_err(io(&opts.out))?;
-    on_workers(opts.workers, def.seeds, |k| {
+    // With no case to run (`--stop-after 0`: only the tables), no pile is made either.
+    let pile_seeds = if opts.stop_after == Some(0) { 0 } else { def.seeds };
+    on_workers(opts.workers, pile_seeds, |k| {
         let path = pile_path(&opts.out, k);
         if path.exists() {
             report(Event::Pile {
@@ -595,7 +599,7 @@ pub fn run_sweep(
     let selected = |c: usize| opts.selected.is_empty() || opts.selected.get(c).copied().unwrap_or(false);
     let jobs: Vec<(usize, usize)> = (0..def.seeds)
         .flat_map(|k| (0..cases.len()).map(move |c| (c, k)))
-        .filter(|&(c, _)| selected(c))
+        .filter(|&(c, k)| selected(c) && !opts.imported.contains(&(c, k)))
         .collect();
     let total = jobs.len();
     let done = AtomicUsize::new(0);
@@ -648,10 +652,12 @@ pub fn run_sweep(
             });
             return Ok(());
         }
-        if opts.stop_after.is_some_and(|m| ran.load(Ordering::Relaxed) >= m) {
+        // Count this case in before running it, so that W workers never start more than
+        // `stop_after` between them.
+        if ran.fetch_add(1, Ordering::Relaxed) >= opts.stop_after.unwrap_or(usize::MAX) {
+            ran.fetch_sub(1, Ordering::Relaxed);
             return Ok(());
         }
-        ran.fetch_add(1, Ordering::Relaxed);
         let start = std::time::Instant::now();
         let scene = case.scene(&base, def, k)?;
         let pile = PileState::load(&pile_path(&opts.out, k))?;
@@ -857,6 +863,16 @@ pub const SAME_RESULT_KEYS: [&str; 3] = ["packing_density", "solid_fraction", "c
 /// here must reproduce its results ([`SAME_RESULT_KEYS`]) to the bit and is then left out
 /// (this directory's run counts). Returns the runs to add, sorted by case and seed.
 pub fn import_cases(def: &SweepDef, name: &str, text: &str, finished: &[CaseRun]) -> Result<Vec<CaseRun>, SimError> {
+    check_import(def, name, read_import(def, name, text)?, finished)
+}
+
+/// A row of an imported `cases.csv`: its line and its run.
+pub type ImportedRow = (usize, CaseRun);
+
+/// The first half of [`import_cases`]: the file's rows as runs of this definition (each a
+/// case and seed of it, once, every field a number or empty), before any is checked
+/// against this directory's runs, so that a sweep can leave the imported cases unrun.
+pub fn read_import(def: &SweepDef, name: &str, text: &str) -> Result<Vec<ImportedRow>, SimError> {
     let bad = |m: String| SimError::invalid("--import", format!("{name}: {m}"));
     let mut reader = csv::ReaderBuilder::new().flexible(true).from_reader(text.as_bytes());
     let head: Vec<String> = reader
@@ -877,7 +893,7 @@ pub fn import_cases(def: &SweepDef, name: &str, text: &str, finished: &[CaseRun]
     let cases = def.cases();
     let base = def.base_scene()?;
     let n_axes = def.axes.len();
-    let mut runs: Vec<CaseRun> = Vec::new();
+    let mut rows: Vec<ImportedRow> = Vec::new();
     let mut seen: Vec<(usize, usize)> = Vec::new();
     for (i, rec) in reader.records().enumerate() {
         let line = i + 2;
@@ -940,11 +956,31 @@ pub fn import_cases(def: &SweepDef, name: &str, text: &str, finished: &[CaseRun]
             values.push((key.clone(), v));
         }
         values.sort_by(|a, b| a.0.cmp(&b.0));
-        let run = CaseRun {
-            case: c,
-            seed: k,
-            values,
-        };
+        rows.push((
+            line,
+            CaseRun {
+                case: c,
+                seed: k,
+                values,
+            },
+        ));
+    }
+    Ok(rows)
+}
+
+/// The second half of [`import_cases`]: the rows' piles and shared runs checked against
+/// `finished`; the runs to add, sorted by case and seed.
+pub fn check_import(
+    def: &SweepDef,
+    name: &str,
+    rows: Vec<ImportedRow>,
+    finished: &[CaseRun],
+) -> Result<Vec<CaseRun>, SimError> {
+    let bad = |m: String| SimError::invalid("--import", format!("{name}: {m}"));
+    let cases = def.cases();
+    let mut runs = Vec::new();
+    for (line, run) in rows {
+        let (c, k) = (run.case, run.seed);
         let mine = |key: &str, other: &CaseRun| {
             let (a, b) = (run.get(key), other.get(key));
             a.to_bits() == b.to_bits() || (a.is_nan() && b.is_nan())
