@@ -240,12 +240,16 @@ fn a_two_by_two_sweep_shares_piles_resumes_and_refuses_a_changed_definition() {
     let out = sweep(&file, &staged, &["--import", import]);
     assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
     let log = String::from_utf8_lossy(&out.stderr);
-    assert!(log.contains("4 runs in the --import files"), "{log}");
+    assert!(log.contains("4 runs imported (not run here)"), "{log}");
     let imported = std::fs::read_to_string(staged.join("cases.csv")).expect("cases.csv");
     assert_eq!(without_wall_clock(&imported), without_wall_clock(&cases));
     let claims = std::fs::read_to_string(staged.join("claims.md")).expect("claims.md");
     assert!(
-        !claims.contains("not run yet") && claims.contains(&format!("imported from `{import}`: 2 runs")),
+        !claims.contains("not run yet")
+            && claims.contains(&format!(
+                "imported from `{import}`: 2 runs added, 2 rows this directory ran too, reproduced to the bit;"
+            ))
+            && claims.contains("is this sweep's"),
         "{claims}"
     );
     assert_eq!(std::fs::read_dir(staged.join("cases")).expect("cases").count(), 1);
@@ -272,6 +276,24 @@ fn a_two_by_two_sweep_shares_piles_resumes_and_refuses_a_changed_definition() {
             "{err}"
         );
     }
+    // A cases.csv beside another sweep's definition is refused before anything runs.
+    let other = work.join("other");
+    std::fs::create_dir_all(&other).expect("dir");
+    std::fs::copy(&full_csv, other.join("cases.csv")).expect("copy");
+    let json = std::fs::read_to_string(full.join("sweep.json")).expect("sweep.json");
+    assert!(json.contains("\"seeds\": 2"), "{json}");
+    std::fs::write(other.join("sweep.json"), json.replace("\"seeds\": 2", "\"seeds\": 3")).expect("write");
+    let out = sweep(
+        &file,
+        &staged,
+        &["--import", other.join("cases.csv").to_str().expect("utf-8")],
+    );
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{err}");
+    assert!(
+        err.contains("--import") && err.contains("another sweep's table: --seeds was 3, now 2"),
+        "{err}"
+    );
     // --stop-after 0 runs nothing and writes the tables of what is finished here.
     let out = sweep(&file, &staged, &["--stop-after", "0"]);
     assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));

@@ -1275,25 +1275,26 @@ fn sweep_cmd(
         return Err(SimError::invalid("--workers", format!("{workers} must be in 1..=1024")).into());
     }
     let selected = def.select(only)?;
-    // Read before the cases run (a bad file is refused at once, and the cases it holds are
-    // not run); checked after them, against the runs of their seeds here.
+    // Read before the cases run (a bad file, or one beside another sweep's definition, is
+    // refused at once); checked after them, against the runs of their seeds here. The
+    // cases a file holds are not run here where their seed has a run here to check the
+    // file against; the others run as usual.
     let mut import_rows = Vec::new();
     for f in import {
         let name = f.display().to_string();
         let text = std::fs::read_to_string(f).map_err(|e| SimError::invalid("--import", format!("{name}: {e}")))?;
+        let beside = spreadscope::study::check_import_definition(&def, f)?;
         let rows = read_import(&def, &name, &text)?;
-        import_rows.push((name, rows));
+        import_rows.push((name, beside, rows));
     }
-    let imported_pairs: Vec<(usize, usize)> = import_rows
+    let seeds_here: Vec<usize> = collect(&def, out)?.iter().map(|r| r.seed).collect();
+    let mut imported_pairs: Vec<(usize, usize)> = import_rows
         .iter()
-        .flat_map(|(_, rows)| rows.iter().map(|(_, r)| (r.case, r.seed)))
+        .flat_map(|(_, _, rows)| rows.iter().map(|(_, r)| (r.case, r.seed)))
+        .filter(|(_, k)| seeds_here.contains(k))
         .collect();
-    let imported_pairs = {
-        let mut p = imported_pairs;
-        p.sort_unstable();
-        p.dedup();
-        p
-    };
+    imported_pairs.sort_unstable();
+    imported_pairs.dedup();
     let opts = SweepOptions {
         out: out.to_path_buf(),
         workers,
@@ -1331,7 +1332,7 @@ fn sweep_cmd(
         if imported_pairs.is_empty() {
             String::new()
         } else {
-            format!(", {} runs in the --import files", imported_pairs.len())
+            format!(", {} runs imported (not run here)", imported_pairs.len())
         },
         opts.workers,
         opts.threads_per_worker,
@@ -1444,14 +1445,30 @@ fn sweep_cmd(
     }
     let mut known = collect(&def, out)?;
     let mut imported = Vec::new();
-    for (name, rows) in import_rows {
-        let runs = check_import(&def, &name, rows, &known)?;
+    for (name, beside, rows) in import_rows {
+        let got = check_import(&def, &name, rows, &known)?;
+        let left_out = if got.unchecked_seeds.is_empty() {
+            String::new()
+        } else {
+            let seeds: Vec<String> = got.unchecked_seeds.iter().map(|k| (k + 1).to_string()).collect();
+            let line = format!(
+                "the rows of seed {} left out (no run of that seed here to check the pile against)",
+                seeds.join(", ")
+            );
+            eprintln!("--import {name}: {line}");
+            format!("; {line}")
+        };
         header += &format!(
-            "- imported from `{name}`: {} runs (each seed's pile matched to the bit by a run of that seed here: generated mass and counts, shortcuts; the runs both hold agree to the bit)\n",
-            runs.len()
+            "- imported from `{name}`: {} runs added, {} rows this directory ran too, reproduced to the bit{left_out}; each row checked against a run of its seed here on the pile and shortcut keys of `summary.json` (generated mass and counts, Δt, pull-off/weight, stiffness, modulus cap, fibre spacing, domain), to the bit; {}\n",
+            got.runs.len(),
+            got.reproduced,
+            match &beside {
+                Some(p) => format!("its definition `{}` is this sweep's", p.display()),
+                None => "no sweep.json beside it, so a change the keys do not show (a friction, a restitution) is not checked".into(),
+            }
         );
-        known.extend(runs.iter().cloned());
-        imported.extend(runs);
+        known.extend(got.runs.iter().cloned());
+        imported.extend(got.runs);
     }
     let (failed_all, not_run) = unfinished(&def, out, &imported);
     if !failed_all.is_empty() {

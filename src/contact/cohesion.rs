@@ -16,7 +16,8 @@ use std::f64::consts::PI;
 /// as the Newton steps, for every cohesive contact at every step): δ_c < 0, so a contact in
 /// compression (δ ≥ 0) is held without it; and where the quartic start beats the cubic one
 /// by a margin (q³ > x (1 + 10⁻⁹), far beyond the few ulps of error in q³ and in `cbrt`),
-/// `max` would pick q, so q is taken without `cbrt(x)`. The result is bit-identical to the
+/// `max` would pick q, so q is taken without `cbrt(x)`. For R* > 0 and a normal (not
+/// subnormal) 2R*k — every contact a scene can make — the result is bit-identical to the
 /// plain formula (test `the_shortcuts_give_the_plain_formulas_bits`).
 #[inline]
 pub fn jkr_contact_radius(overlap: f64, r_eff: f64, e_star: f64, work: f64) -> Option<f64> {

@@ -451,7 +451,7 @@ pub fn evaluate(def: &SweepDef, runs: &[CaseRun]) -> Vec<(String, Verdict, Vec<C
                 let overall = rows[0].verdict;
                 out.push(("the forward optimum grows with v".into(), overall, rows));
                 // Claim 7: the optimum's ρ_d about the same at every v (highest v − lowest),
-                // then step by step like claim 6; the claim's verdict is the first row's.
+                // then step by step like claim 6; confirmed only if every row is.
                 let (lo, hi) = (&speeds[0], &speeds[speeds.len() - 1]);
                 // A seed's best ρ_d over |ω| at v, NaN unless every |ω| of it is finished.
                 let best_rho = |v: &str, k: usize| -> f64 {
@@ -490,7 +490,7 @@ pub fn evaluate(def: &SweepDef, runs: &[CaseRun]) -> Vec<(String, Verdict, Vec<C
                 }
                 out.push((
                     "the forward optimum's ρ_d is about the same at every v".into(),
-                    rows[0].verdict,
+                    all_of(&rows),
                     rows,
                 ));
             }

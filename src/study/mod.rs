@@ -835,17 +835,28 @@ pub fn collect(def: &SweepDef, out: &Path) -> Result<Vec<CaseRun>, SimError> {
     Ok(runs)
 }
 
-/// Summary keys that are facts of a seed's pile or of the scene's shortcuts, not of a case:
-/// an imported run must agree to the bit with this directory's runs of its seed on each.
-pub const SAME_PILE_KEYS: [&str; 8] = [
-    "generated.mass_mg",
-    "generated.pa12",
-    "generated.fibres",
-    "dt_fraction",
-    "fibre_spacing_um",
-    "length_mm",
-    "modulus_cap_gpa",
-    "pulloff_to_weight",
+/// Summary keys that are facts of a seed's pile or of the scene's shortcuts, each with the
+/// scene paths that can change it within one sweep (an axis starting with one of them makes
+/// the key the case's, so it is not compared): an imported run must agree to the bit with
+/// this directory's runs of its seed on each of the others. `generated.*` describe the pile,
+/// which every case of a seed shares; `dt_s` and `pulloff_to_weight` follow from the
+/// materials, the stiffness scale, the time-step rule and the powder.
+pub const SAME_PILE_KEYS: [(&str, &[&str]); 12] = [
+    ("generated.mass_mg", &[]),
+    ("generated.pa12", &[]),
+    ("generated.fibres", &[]),
+    ("dt_s", &["physics.", "materials.", "powder.", "material_set"]),
+    (
+        "pulloff_to_weight",
+        &["physics.", "materials.", "powder.", "material_set"],
+    ),
+    ("dt_fraction", &["physics.dt_fraction"]),
+    ("stiffness_scale", &["physics.stiffness_scale"]),
+    ("modulus_cap_gpa", &["physics.modulus_cap_gpa"]),
+    ("fibre_spacing_um", &["powder.fibre_spacing_um"]),
+    ("mass_split_pa12", &["powder."]),
+    ("length_mm", &["domain.length_mm"]),
+    ("width_mm", &["domain.width_mm"]),
 ];
 
 /// Result keys an imported run must reproduce to the bit where this directory ran the same
@@ -857,13 +868,33 @@ pub const SAME_RESULT_KEYS: [&str; 3] = ["packing_density", "solid_fraction", "c
 /// directories are gone, can still be compared case against case on the shared piles.
 /// `name` is the file's name (for messages), `finished` this directory's own runs.
 ///
-/// Every row must name a case and a seed of this definition, once; each imported seed must
-/// have a finished run here whose pile facts ([`SAME_PILE_KEYS`]) the row matches to the bit
-/// (else the pile cannot be shown to be the same one); a row for a case and seed finished
-/// here must reproduce its results ([`SAME_RESULT_KEYS`]) to the bit and is then left out
-/// (this directory's run counts). Returns the runs to add, sorted by case and seed.
-pub fn import_cases(def: &SweepDef, name: &str, text: &str, finished: &[CaseRun]) -> Result<Vec<CaseRun>, SimError> {
+/// Every row must name a case and a seed of this definition, once; a row must match a
+/// finished run of its seed here on the pile and shortcut keys ([`SAME_PILE_KEYS`]) to the
+/// bit (rows of a seed with no run here are left out and counted: nothing to check them
+/// against); a row for a case and seed finished here must reproduce its results
+/// ([`SAME_RESULT_KEYS`]) to the bit and is then not added (this directory's run counts).
+/// What the keys cannot show (a friction or a restitution changed by `--set`) the
+/// definition beside the file shows where there is one ([`check_import_definition`]).
+pub fn import_cases(def: &SweepDef, name: &str, text: &str, finished: &[CaseRun]) -> Result<ImportOutcome, SimError> {
     check_import(def, name, read_import(def, name, text)?, finished)
+}
+
+/// Where the imported `cases.csv` has its sweep's `sweep.json` beside it (an imported sweep
+/// directory's own table), the definitions must be the same; `None` when there is none.
+pub fn check_import_definition(def: &SweepDef, file: &Path) -> Result<Option<PathBuf>, SimError> {
+    let Some(json) = file.parent().map(|d| d.join("sweep.json")).filter(|p| p.exists()) else {
+        return Ok(None);
+    };
+    let text = std::fs::read_to_string(&json).map_err(io(&json))?;
+    let other: SweepDef = serde_json::from_str(&text)
+        .map_err(|e| SimError::invalid("--import", format!("{}: not a sweep definition ({e})", json.display())))?;
+    match other.difference(def) {
+        Some(d) => Err(SimError::invalid(
+            "--import",
+            format!("{} is another sweep's table: {d}", file.display()),
+        )),
+        None => Ok(Some(json)),
+    }
 }
 
 /// A row of an imported `cases.csv`: its line and its run.
@@ -975,10 +1006,10 @@ pub fn check_import(
     name: &str,
     rows: Vec<ImportedRow>,
     finished: &[CaseRun],
-) -> Result<Vec<CaseRun>, SimError> {
+) -> Result<ImportOutcome, SimError> {
     let bad = |m: String| SimError::invalid("--import", format!("{name}: {m}"));
     let cases = def.cases();
-    let mut runs = Vec::new();
+    let mut out = ImportOutcome::default();
     for (line, run) in rows {
         let (c, k) = (run.case, run.seed);
         let mine = |key: &str, other: &CaseRun| {
@@ -986,12 +1017,17 @@ pub fn check_import(
             a.to_bits() == b.to_bits() || (a.is_nan() && b.is_nan())
         };
         let Some(here) = finished.iter().find(|r| r.seed == k) else {
-            return Err(bad(format!(
-                "line {line}: this directory has no finished run of seed {} to show that its pile is the one the file's runs started from; run one case of that seed here first",
-                k + 1
-            )));
+            // Nothing here to show that the pile is the same: left out, and said.
+            if !out.unchecked_seeds.contains(&k) {
+                out.unchecked_seeds.push(k);
+            }
+            continue;
         };
-        if let Some(key) = SAME_PILE_KEYS.iter().find(|key| !mine(key, here)) {
+        let compared = SAME_PILE_KEYS
+            .iter()
+            .filter(|(_, by)| !def.axes.iter().any(|a| by.iter().any(|b| a.path.starts_with(b))))
+            .map(|(key, _)| *key);
+        if let Some(key) = compared.into_iter().find(|key| !mine(key, here)) {
             return Err(bad(format!(
                 "line {line}: `{key}` is {} in the file and {} in {} seed {} here: another pile or scene",
                 run.get(key),
@@ -1010,12 +1046,26 @@ pub fn check_import(
                     same.get(key)
                 )));
             }
+            out.reproduced += 1;
             continue;
         }
-        runs.push(run);
+        out.runs.push(run);
     }
-    runs.sort_by_key(|r| (r.case, r.seed));
-    Ok(runs)
+    out.runs.sort_by_key(|r| (r.case, r.seed));
+    out.unchecked_seeds.sort_unstable();
+    Ok(out)
+}
+
+/// What [`check_import`] took from a file.
+#[derive(Clone, Debug, Default)]
+pub struct ImportOutcome {
+    /// The runs added, sorted by case and seed.
+    pub runs: Vec<CaseRun>,
+    /// Rows for runs this directory holds too, each reproduced to the bit (not added).
+    pub reproduced: usize,
+    /// Seed indices whose rows were left out: no finished run of the seed here to check
+    /// the pile against.
+    pub unchecked_seeds: Vec<usize>,
 }
 
 /// `cases.csv`: one row per case and seed: the axes, `seed` (the scene's), every numeric
@@ -1196,6 +1246,8 @@ mod tests {
             &finished,
         )
         .expect("imports");
+        assert_eq!((got.reproduced, got.unchecked_seeds.len()), (1, 0));
+        let got = got.runs;
         assert_eq!(
             got.iter().map(|r| (r.case, r.seed)).collect::<Vec<_>>(),
             vec![(1, 0), (1, 1)]
@@ -1203,6 +1255,9 @@ mod tests {
         assert_eq!(got[0].get("packing_density"), 0.28);
         assert!(got[1].get("packing_density").is_nan());
         assert_eq!(got[0].get("seed"), seed0 as f64);
+        // A seed with no run here to check its pile against: its rows left out, and counted.
+        let got = import_cases(&d, "f.csv", &text(&[row(1, seed0, "0.5", "0.3")]), &finished[1..]).expect("imports");
+        assert!(got.runs.is_empty() && got.unchecked_seeds == vec![0], "{got:?}");
         let refused = |rows: &[String], finished: &[CaseRun], needle: &str| {
             let e = import_cases(&d, "f.csv", &text(rows), finished)
                 .expect_err(needle)
@@ -1221,11 +1276,6 @@ mod tests {
             &[row(1, seed0, "0.5", "0.3"), row(1, seed0, "0.5", "0.3")],
             &finished,
             "appears twice",
-        );
-        refused(
-            &[row(1, seed0, "0.5", "0.3")],
-            &finished[1..],
-            "no finished run of seed 1",
         );
         refused(
             &[row(1, seed0, "0.6", "0.3")],
@@ -1249,6 +1299,39 @@ mod tests {
             .expect_err("header")
             .to_string();
         assert!(e.contains("a cases.csv of this sweep begins `roller."), "{e}");
+
+        // A shortcut key is the pile's unless an axis can change it: Δt must agree in a
+        // sweep over the roller, not in one over the time-step fraction.
+        let scene = crate::scene::presets::default_scene();
+        let over_dt = SweepDef::new(
+            "dt.toml",
+            Some("[axes]\n\"physics.dt_fraction\" = [0.2, 0.25]\n"),
+            &scene,
+            &[],
+            1,
+        )
+        .expect("sweep");
+        let dt_here = |c: usize| CaseRun {
+            case: c,
+            seed: 0,
+            values: vec![("dt_s".into(), 1e-7 * (c + 1) as f64)],
+        };
+        let dt_text = format!("physics.dt_fraction,seed,dt_s\n0.25,{seed0},2e-7\n");
+        let got = import_cases(&over_dt, "dt.csv", &dt_text, &[dt_here(0)]).expect("Δt is the case's");
+        assert_eq!(got.runs.len(), 1);
+        let d_text = format!(
+            "{}\n{}\n",
+            [&head[..head.len() - 2], &["dt_s".to_string()]].concat().join(","),
+            {
+                let mut r: Vec<String> = cases[1].values.iter().map(|(_, v)| v.clone()).collect();
+                r.extend([seed0.to_string(), "2e-7".into()]);
+                r.join(",")
+            }
+        );
+        let e = import_cases(&d, "f.csv", &d_text, &[dt_here(0)])
+            .expect_err("Δt is the pile's")
+            .to_string();
+        assert!(e.contains("`dt_s` is 0.0000002 in the file and 0.0000001"), "{e}");
     }
 
     /// A definition is what it runs: the same resolved scene reached by a `--set` or by a
