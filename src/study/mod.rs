@@ -841,7 +841,7 @@ pub fn collect(def: &SweepDef, out: &Path) -> Result<Vec<CaseRun>, SimError> {
 /// this directory's runs of its seed on each of the others. `generated.*` describe the pile,
 /// which every case of a seed shares; `dt_s` and `pulloff_to_weight` follow from the
 /// materials, the stiffness scale, the time-step rule and the powder.
-pub const SAME_PILE_KEYS: [(&str, &[&str]); 12] = [
+pub const SAME_PILE_KEYS: [(&str, &[&str]); 11] = [
     ("generated.mass_mg", &[]),
     ("generated.pa12", &[]),
     ("generated.fibres", &[]),
@@ -854,7 +854,6 @@ pub const SAME_PILE_KEYS: [(&str, &[&str]); 12] = [
     ("stiffness_scale", &["physics.stiffness_scale"]),
     ("modulus_cap_gpa", &["physics.modulus_cap_gpa"]),
     ("fibre_spacing_um", &["powder.fibre_spacing_um"]),
-    ("mass_split_pa12", &["powder."]),
     ("length_mm", &["domain.length_mm"]),
     ("width_mm", &["domain.width_mm"]),
 ];
