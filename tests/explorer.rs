@@ -269,7 +269,7 @@ fn window_takes_roller_commands_keeps_drawing_and_its_3d_view_changes() {
     let opts = ExplorerOptions {
         scene: SceneSource::Preset(WINDOW_SCENE.to_owned()),
         // A safety net: the test quits the window itself long before.
-        exit_after_s: Some(300.0),
+        exit_after_s: Some(900.0),
         verbose: true,
         test_hooks: Some(hooks),
         ..ExplorerOptions::default()
@@ -286,7 +286,9 @@ fn window_takes_roller_commands_keeps_drawing_and_its_3d_view_changes() {
     assert!(driver.act(UiAction::SetPattern(Pattern::Counter)));
     assert!(driver.act(UiAction::SetSpeedMmS(150.0)));
     assert!(driver.act(UiAction::SetOmegaRadS(3.0 * PI)));
-    let took = driver.wait_for(secs(120), |r| {
+    // The pile settles first (~37 000 steps of `quick`): a minute on an idle core, several
+    // beside other work, so the wait is a ceiling for a loaded machine, not a speed target.
+    let took = driver.wait_for(secs(480), |r| {
         let s = &r.stats;
         (s.roller_omega_y_rad_s + 3.0 * PI).abs() < 1e-6
             && s.stage == "spreading"
