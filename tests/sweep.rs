@@ -237,10 +237,14 @@ fn a_two_by_two_sweep_shares_piles_resumes_and_refuses_a_changed_definition() {
     // is refused.
     let full_csv = full.join("cases.csv");
     let import = full_csv.to_str().expect("utf-8");
+    // With nothing left to run, no pile is made (and none is there to be found).
+    std::fs::remove_dir_all(staged.join("piles")).expect("piles");
     let out = sweep(&file, &staged, &["--import", import]);
     assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
     let log = String::from_utf8_lossy(&out.stderr);
     assert!(log.contains("4 runs imported (not run here)"), "{log}");
+    assert!(!log.contains("pile of seed"), "{log}");
+    assert_eq!(std::fs::read_dir(staged.join("piles")).expect("piles").count(), 0);
     let imported = std::fs::read_to_string(staged.join("cases.csv")).expect("cases.csv");
     assert_eq!(without_wall_clock(&imported), without_wall_clock(&cases));
     let claims = std::fs::read_to_string(staged.join("claims.md")).expect("claims.md");
@@ -276,6 +280,19 @@ fn a_two_by_two_sweep_shares_piles_resumes_and_refuses_a_changed_definition() {
             "{err}"
         );
     }
+    // A case that failed here and has a result in the file: one of the two is from another
+    // build; refused, naming the case and the file to delete.
+    let failed = staged.join("cases").join("pattern-forward").join("seed_2.failed");
+    std::fs::create_dir_all(failed.parent().expect("parent")).expect("dir");
+    std::fs::write(&failed, "blow-up\n").expect("write");
+    let out = sweep(&file, &staged, &["--import", import]);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{err}");
+    assert!(
+        err.contains("pattern-forward seed 2 has a result there but failed here") && err.contains("seed_2.failed"),
+        "{err}"
+    );
+    std::fs::remove_dir_all(failed.parent().expect("parent")).expect("remove");
     // A cases.csv beside another sweep's definition is refused before anything runs.
     let other = work.join("other");
     std::fs::create_dir_all(&other).expect("dir");

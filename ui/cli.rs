@@ -1295,6 +1295,26 @@ fn sweep_cmd(
         .collect();
     imported_pairs.sort_unstable();
     imported_pairs.dedup();
+    // A case that failed here cannot have a result elsewhere from the same definition (the
+    // engine is deterministic): one of the two came from another build.
+    let cases = def.cases();
+    for (name, _, rows) in &import_rows {
+        for (line, r) in rows {
+            let failed = spreadscope::study::case_dir(out, &cases[r.case], r.seed).with_extension("failed");
+            if failed.exists() {
+                return Err(SimError::invalid(
+                    "--import",
+                    format!(
+                        "{name} line {line}: case {} seed {} has a result there but failed here ({}); the same definition gives the same run on one engine, so one of them is from another build: delete the .failed file to take the imported row",
+                        cases[r.case].dir_name(),
+                        r.seed + 1,
+                        failed.display()
+                    ),
+                )
+                .into());
+            }
+        }
+    }
     let opts = SweepOptions {
         out: out.to_path_buf(),
         workers,
@@ -1340,6 +1360,19 @@ fn sweep_cmd(
     );
     let beat = crate::loglines::Heartbeat::start(format!("sweep {}: settling the seeds' piles", def.name));
     let piles = std::sync::atomic::AtomicUsize::new(0);
+    // Cases found done or failed before: out of the bar and the ETA, which are of the
+    // cases run now (a resumed sweep's first hundred cases pass in a second).
+    let skipped = std::sync::atomic::AtomicUsize::new(0);
+    let skip = || {
+        let s = skipped.fetch_add(1, std::sync::atomic::Ordering::Relaxed) + 1;
+        bar.set_length(total.saturating_sub(s) as u64);
+        s
+    };
+    let progress = |done: usize, total: usize| {
+        let s = skipped.load(std::sync::atomic::Ordering::Relaxed);
+        bar.set_position(done.saturating_sub(s) as u64);
+        beat.set(done.saturating_sub(s), total.saturating_sub(s));
+    };
     // A line above the bar on a terminal, else on stderr.
     let say = |line: String| {
         if tty {
@@ -1351,26 +1384,30 @@ fn sweep_cmd(
     let report = |e: Event| match e {
         Event::Pile { seed, made, wall_s } => {
             let n = piles.fetch_add(1, std::sync::atomic::Ordering::Relaxed) + 1;
-            beat.relabel(if n < def.seeds {
-                format!("sweep {}: {n} of {} piles ready", def.name, def.seeds)
-            } else {
-                format!("sweep {}: cases running", def.name)
-            });
+            beat.relabel(format!("sweep {}: {n} piles ready", def.name));
             say(if made {
                 format!("pile of seed {} settled in {wall_s:.1} s", seed + 1)
             } else {
                 format!("pile of seed {} found", seed + 1)
             });
         }
+        Event::PilesReady => {
+            beat.relabel(format!("sweep {}: cases running", def.name));
+            beat.restart_rate();
+            bar.reset_eta();
+        }
         Event::Failed {
             case,
             seed,
             message,
+            before,
             done,
             total,
         } => {
-            bar.set_position(done as u64);
-            beat.set(done, total);
+            if before {
+                skip();
+            }
+            progress(done, total);
             say(format!("[{done}/{total}] {case} seed {}: FAILED: {message}", seed + 1));
         }
         Event::Case {
@@ -1382,8 +1419,10 @@ fn sweep_cmd(
             done,
             total,
         } => {
-            bar.set_position(done as u64);
-            beat.set(done, total);
+            if !ran {
+                skip();
+            }
+            progress(done, total);
             let line = format!(
                 "[{done}/{total}] {case} seed {}: ρ_d {packing_density:.4}{}",
                 seed + 1,

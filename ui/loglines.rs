@@ -72,16 +72,21 @@ impl LogLines {
     }
 }
 
-fn head(elapsed: Duration, fraction: f64) -> String {
-    head_from(elapsed, 0.0, fraction)
-}
-
 /// The head of a line for work that went from `first` to `fraction` in `elapsed`: the ETA
 /// at the rate so far.
 fn head_from(elapsed: Duration, first: f64, fraction: f64) -> String {
+    head_rate(elapsed, elapsed, first, fraction)
+}
+
+/// The same, the rate measured over `rate_elapsed` (the time since the work stood at
+/// `first`), the line stamped with `elapsed`.
+fn head_rate(elapsed: Duration, rate_elapsed: Duration, first: f64, fraction: f64) -> String {
     let el = elapsed.as_secs_f64();
     let eta = if fraction > first {
-        format!("{:.0} s", el * (1.0 - fraction).max(0.0) / (fraction - first))
+        format!(
+            "{:.0} s",
+            rate_elapsed.as_secs_f64() * (1.0 - fraction).max(0.0) / (fraction - first)
+        )
     } else {
         "?".into()
     };
@@ -96,6 +101,9 @@ pub struct Heartbeat {
     /// Units done, in thousandths of the total (set by the caller).
     pub done_per_mille: Arc<AtomicU64>,
     label: Arc<std::sync::Mutex<String>>,
+    /// Where the rate behind the ETA is measured from: a time and the fraction done then
+    /// (the start and 0 until [`Heartbeat::restart_rate`]).
+    origin: Arc<std::sync::Mutex<(Instant, f64)>>,
 }
 
 impl Heartbeat {
@@ -104,10 +112,11 @@ impl Heartbeat {
         let stop = Arc::new(AtomicBool::new(false));
         let done = Arc::new(AtomicU64::new(0));
         let label = Arc::new(std::sync::Mutex::new(label));
+        let start = Instant::now();
+        let origin = Arc::new(std::sync::Mutex::new((start, 0.0)));
         let thread = (!std::io::stderr().is_terminal()).then(|| {
-            let (stop, done, label) = (stop.clone(), done.clone(), label.clone());
+            let (stop, done, label, origin) = (stop.clone(), done.clone(), label.clone(), origin.clone());
             let every = interval();
-            let start = Instant::now();
             std::thread::spawn(move || {
                 let mut next = start + every;
                 while !stop.load(Ordering::Relaxed) {
@@ -116,7 +125,8 @@ impl Heartbeat {
                         next += every;
                         let f = done.load(Ordering::Relaxed) as f64 / 1000.0;
                         let l = label.lock().map(|l| l.clone()).unwrap_or_default();
-                        eprintln!("{} {l}", head(start.elapsed(), f));
+                        let (from, first) = origin.lock().map(|o| *o).unwrap_or((start, 0.0));
+                        eprintln!("{} {l}", head_rate(start.elapsed(), from.elapsed(), first, f));
                     }
                 }
             })
@@ -126,6 +136,16 @@ impl Heartbeat {
             thread,
             done_per_mille: done,
             label,
+            origin,
+        }
+    }
+
+    /// Measures the rate behind the ETA from now on (e.g. once the piles are settled and
+    /// the cases start: their minutes say nothing about the cases').
+    pub fn restart_rate(&self) {
+        let f = self.done_per_mille.load(Ordering::Relaxed) as f64 / 1000.0;
+        if let Ok(mut o) = self.origin.lock() {
+            *o = (Instant::now(), f);
         }
     }
 
@@ -167,11 +187,14 @@ mod tests {
         // difference of two fractions rounds below 0.01, 11th thousandth.
         assert!((90..=99).contains(&lines), "{lines}");
         assert!(
-            head(Duration::from_secs(10), 0.25).contains("ETA 30 s"),
+            head_from(Duration::from_secs(10), 0.0, 0.25).contains("ETA 30 s"),
             "{}",
-            head(Duration::from_secs(10), 0.25)
+            head_from(Duration::from_secs(10), 0.0, 0.25)
         );
         // From a saved pile the work starts part-way: the rate is of the work done here.
         assert!(head_from(Duration::from_secs(10), 0.4, 0.5).contains("ETA 50 s"));
+        // The rate from a later origin: 10 % in the last 20 s of 100 s, 50 % left.
+        let l = head_rate(Duration::from_secs(100), Duration::from_secs(20), 0.4, 0.5);
+        assert!(l.contains("[  100.0 s]") && l.contains("ETA 100 s"), "{l}");
     }
 }

@@ -455,6 +455,8 @@ pub enum Event {
         /// Cases in all.
         total: usize,
     },
+    /// Every pile the cases to run need is ready; the cases start.
+    PilesReady,
     /// A case's run failed (now, or in an earlier invocation).
     Failed {
         /// Directory name.
@@ -463,6 +465,8 @@ pub enum Event {
         seed: usize,
         /// The error.
         message: String,
+        /// Failed in an earlier invocation (found as a `.failed` file, not run now).
+        before: bool,
         /// Cases done so far (run, skipped or failed).
         done: usize,
         /// Cases in all.
@@ -563,9 +567,28 @@ pub fn run_sweep(
     claim_directory(def, &opts.out)?;
     let base = def.base_scene()?;
     std::fs::create_dir_all(opts.out.join("piles")).map_err(io(&opts.out))?;
-    // With no case to run (`--stop-after 0`: only the tables), no pile is made either.
-    let pile_seeds = if opts.stop_after == Some(0) { 0 } else { def.seeds };
-    on_workers(opts.workers, pile_seeds, |k| {
+    let cases = def.cases();
+    let selected = |c: usize| opts.selected.is_empty() || opts.selected.get(c).copied().unwrap_or(false);
+    let jobs: Vec<(usize, usize)> = (0..def.seeds)
+        .flat_map(|k| (0..cases.len()).map(move |c| (c, k)))
+        .filter(|&(c, k)| selected(c) && !opts.imported.contains(&(c, k)))
+        .collect();
+    // A pile only for a seed with a case to run: none finished here, failed before or
+    // imported (and none at all with `--stop-after 0`: only the tables).
+    let mut pile_seeds: Vec<usize> = jobs
+        .iter()
+        .filter(|&&(c, k)| {
+            let dir = case_dir(&opts.out, &cases[c], k);
+            !dir.join("summary.json").exists() && !dir.with_extension("failed").exists()
+        })
+        .map(|&(_, k)| k)
+        .collect();
+    pile_seeds.dedup();
+    if opts.stop_after == Some(0) {
+        pile_seeds.clear();
+    }
+    on_workers(opts.workers, pile_seeds.len(), |j| {
+        let k = pile_seeds[j];
         let path = pile_path(&opts.out, k);
         if path.exists() {
             report(Event::Pile {
@@ -595,23 +618,19 @@ pub fn run_sweep(
         });
         Ok(())
     })?;
-    let cases = def.cases();
-    let selected = |c: usize| opts.selected.is_empty() || opts.selected.get(c).copied().unwrap_or(false);
-    let jobs: Vec<(usize, usize)> = (0..def.seeds)
-        .flat_map(|k| (0..cases.len()).map(move |c| (c, k)))
-        .filter(|&(c, k)| selected(c) && !opts.imported.contains(&(c, k)))
-        .collect();
+    report(Event::PilesReady);
     let total = jobs.len();
     let done = AtomicUsize::new(0);
     let ran = AtomicUsize::new(0);
     let failures: Mutex<Vec<(String, usize)>> = Mutex::new(Vec::new());
     // A failed case: counted, reported and listed.
-    let failed = |case: &Case, k: usize, message: String| -> Result<(), SimError> {
+    let failed = |case: &Case, k: usize, message: String, before: bool| -> Result<(), SimError> {
         let d = done.fetch_add(1, Ordering::Relaxed) + 1;
         report(Event::Failed {
             case: case.dir_name(),
             seed: k,
             message,
+            before,
             done: d,
             total,
         });
@@ -636,6 +655,7 @@ pub fn run_sweep(
                     message.trim(),
                     failed_file.display()
                 ),
+                true,
             );
         }
         if dir.join("summary.json").exists() {
@@ -679,7 +699,7 @@ pub fn run_sweep(
                         std::fs::create_dir_all(parent).map_err(io(parent))?;
                     }
                     write_atomic(&failed_file, format!("{e}\n").as_bytes())?;
-                    return failed(case, k, e.to_string());
+                    return failed(case, k, e.to_string(), false);
                 }
                 Err(e) => return Err(e),
             }
