@@ -481,6 +481,73 @@ mod tests {
         assert!(checked > 1000, "turning fibre elements checked: {checked}");
     }
 
+    /// `run(n)` leaves out the fibre elements' end-of-step velocity writes of all but its
+    /// last step (the next step overwrites them unread): the same state to the bit as n
+    /// single steps, each observable, in chunks of any size, through rebuilds and contacts,
+    /// and between runs the elements carry their fibres' end-of-step motion.
+    #[test]
+    fn a_run_gives_the_bits_of_its_steps_taken_one_by_one() {
+        // Two copies of the shipped `default` pile (settled, with fibres), every body
+        // integrated (no active region), the roller entering it.
+        let ready = || {
+            let text = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/ui/assets/default_pile.json"))
+                .expect("the shipped pile");
+            let pile: crate::spread::PileState = serde_json::from_str(&text).expect("pile");
+            let scene = crate::scene::overrides::apply_sets(
+                &crate::scene::presets::default_scene(),
+                &["active_region.enabled=false".to_string()],
+            )
+            .expect("scene");
+            let mut r = crate::spread::SpreadRun::from_state(scene, pile, 1).expect("run");
+            r.advance(300).expect("pass");
+            r.sim
+        };
+        let (mut a, mut b) = (ready(), ready());
+        let (steps, chunks) = (1200, [1, 499, 700]);
+        let builds_before = a.neighbours().builds;
+        for _ in 0..steps {
+            a.step().expect("step");
+        }
+        for n in chunks {
+            b.run(n).expect("run");
+        }
+        assert_eq!(chunks.iter().sum::<u64>(), steps);
+        let builds = a.neighbours().builds - builds_before;
+        let fibre_elements = a.elements.body.iter().filter(|&&k| k != NO_BODY).count();
+        assert!(
+            builds > 2 && a.contact_count() > 500 && fibre_elements > 500,
+            "{builds} builds, {} contacts, {fibre_elements} fibre elements",
+            a.contact_count()
+        );
+        // Every array by its Debug text (each f64 written to the bit), the first difference shown.
+        let same = |x: String, y: String, what: &str| {
+            let at = x
+                .bytes()
+                .zip(y.bytes())
+                .position(|(p, q)| p != q)
+                .unwrap_or(x.len().min(y.len()));
+            let around = |t: &str| {
+                t.get(at.saturating_sub(80)..(at + 80).min(t.len()))
+                    .unwrap_or("")
+                    .to_string()
+            };
+            assert!(
+                x == y,
+                "{what} differ at byte {at}: …{}… against …{}…",
+                around(&x),
+                around(&y)
+            );
+        };
+        same(format!("{:?}", a.elements), format!("{:?}", b.elements), "elements");
+        same(format!("{:?}", a.fibres), format!("{:?}", b.fibres), "fibres");
+        let (e, f) = (&b.elements, &b.fibres);
+        for i in (0..e.len()).filter(|&i| e.body[i] != NO_BODY) {
+            let k = e.body[i] as usize;
+            let r = crate::bodies::axis(f.quat[k]) * e.axial_offset_m[i];
+            assert_eq!(e.vel[i], f.vel[k] + f.omega[k].cross(r), "element {i}: velocity");
+        }
+    }
+
     /// The fibre sync's largest squared displacement since the build (the rebuild decision
     /// for fibre elements) is the largest over every unfrozen fibre element, to the bit, in a
     /// scene with more fibre elements than one of the sync's chunks (1 024).

@@ -109,11 +109,17 @@ impl Simulation {
             self.prepare()?;
         }
         let pool = self.pool.clone();
-        pool.install(|| self.step_in_pool());
+        pool.install(|| self.step_in_pool(true));
         Ok(())
     }
 
-    pub(super) fn step_in_pool(&mut self) {
+    /// One step. `observed`: someone may read the elements before the next step (the
+    /// step is the last of a run, or an observer follows it). Otherwise the fibres'
+    /// elements keep the half-step velocities the step began with: their end-of-step
+    /// velocities would be written only to be overwritten by the next step's element
+    /// update before anything reads them (the next step's force pass reads the half-step
+    /// and predicted velocities written there), so the results are the same to the bit.
+    pub(super) fn step_in_pool(&mut self, observed: bool) {
         let t_start = std::time::Instant::now();
         let dt = self.cfg.dt_s;
         let g = self.cfg.gravity_m_s2;
@@ -183,7 +189,9 @@ impl Simulation {
             self.pool.install(|| {
                 fibres.gather(e.loads(damping));
                 fibres.kick(g, half);
-                sync_fibre_velocities(e, fibres);
+                if observed {
+                    sync_fibre_velocities(e, fibres);
+                }
             });
         }
         self.timings.integrate_s += t_kick.elapsed().as_secs_f64();
@@ -192,13 +200,22 @@ impl Simulation {
     }
 
     /// Advances `n` steps, all inside one hand-over to the pool.
+    /// The elements are read only after the last step (see [`Simulation::step_in_pool`]).
     pub fn run(&mut self, n: u64) -> Result<(), SimError> {
-        self.run_with(n, |_| true).map(|_| ())
+        self.run_steps(n, false, |_| true).map(|_| ())
     }
 
     /// Advances up to `max_steps` steps inside one hand-over to the pool, calling `observe`
     /// after each; stops early when it returns false. Returns the steps taken.
-    pub fn run_with<F>(&mut self, max_steps: u64, mut observe: F) -> Result<u64, SimError>
+    pub fn run_with<F>(&mut self, max_steps: u64, observe: F) -> Result<u64, SimError>
+    where
+        F: FnMut(&mut Simulation) -> bool + Send,
+    {
+        self.run_steps(max_steps, true, observe)
+    }
+
+    /// `run_with`; `every`: each step is observed (else only the last).
+    fn run_steps<F>(&mut self, max_steps: u64, every: bool, mut observe: F) -> Result<u64, SimError>
     where
         F: FnMut(&mut Simulation) -> bool + Send,
     {
@@ -210,7 +227,7 @@ impl Simulation {
             let step_serial = self.helpers_idle.clone();
             keep_team_awake(pool.current_num_threads(), &step_serial, || {
                 for k in 0..max_steps {
-                    self.step_in_pool();
+                    self.step_in_pool(every || k + 1 == max_steps);
                     if !observe(self) {
                         return k + 1;
                     }
