@@ -420,7 +420,8 @@ fn bad_sweep_input_exits_2_naming_it() {
 }
 
 /// Off a terminal (the test's pipe), `run` prints a thermo-like line every 1 % of the work
-/// (or ~10 s), and a sweep a heartbeat with the share of cases done every interval.
+/// (or ~10 s), and a sweep and a figure a heartbeat with the share of runs done every
+/// interval, the runs in flight counted by their share.
 #[test]
 fn off_a_terminal_run_and_sweep_print_log_lines() {
     let dir = tmp("loglines");
@@ -447,17 +448,42 @@ fn off_a_terminal_run_and_sweep_print_log_lines() {
 
     let file = sweep_file(&dir);
     let out = sweep_command(&file, &dir.join("sweep"), "1", &[])
-        .env("SPREADSCOPE_LOG_INTERVAL_S", "0.5")
+        .env("SPREADSCOPE_LOG_INTERVAL_S", "0.1")
         .output()
         .expect("runs");
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(out.status.success(), "{err}");
-    assert!(
-        err.lines()
-            .any(|l| l.contains("% ETA") && l.contains("sweep patterns: cases running")),
-        "{err}"
-    );
+    moves_before_the_first_run_ends(&err, "sweep patterns: cases running", "[1/2]", 2);
+
+    let mut c = bin();
+    tiny(c.args(["figure", "fig4", "--preset", "quick", "--workers", "1"]));
+    let out = c
+        .arg("--out")
+        .arg(dir.join("fig4"))
+        .env("SPREADSCOPE_LOG_INTERVAL_S", "0.1")
+        .output()
+        .expect("runs");
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "{err}");
+    moves_before_the_first_run_ends(&err, "figure fig4: runs going", "[1/3]", 3);
     let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// The heartbeat lines `label` count the runs in flight by their share done: with one worker
+/// one says more than 0 % and none more than one run's share (of `runs`) before the
+/// line `first` of the first run ending. (Each tiny run takes ~20 chunks of steps and over a
+/// second here; a line every 0.1 s.)
+fn moves_before_the_first_run_ends(err: &str, label: &str, first: &str, runs: usize) {
+    let before: Vec<f64> = err
+        .lines()
+        .take_while(|l| !l.starts_with(first))
+        .filter(|l| l.contains("% ETA") && l.contains(label))
+        .filter_map(|l| l.split(']').nth(1)?.split('%').next()?.trim().parse().ok())
+        .collect();
+    assert!(
+        before.iter().any(|&p| p > 0.0) && before.iter().all(|&p| p <= 100.0 / runs as f64),
+        "{before:?}\n{err}"
+    );
 }
 
 /// Runs `figure WHICH` on TINY from `pile` (or generating one) into `out`.

@@ -1327,14 +1327,15 @@ fn sweep_cmd(
     let total = selected.iter().filter(|&&s| s).count() * def.seeds
         - imported_pairs.iter().filter(|(c, _)| selected[*c]).count();
     let tty = std::io::stderr().is_terminal();
+    // The bar counts thousandths of a case, so that the cases in flight move it.
     let bar = if tty {
-        indicatif::ProgressBar::with_draw_target(Some(total as u64), indicatif::ProgressDrawTarget::stderr())
+        indicatif::ProgressBar::with_draw_target(Some(1000 * total as u64), indicatif::ProgressDrawTarget::stderr())
     } else {
         indicatif::ProgressBar::hidden()
     };
     bar.set_style(
         indicatif::ProgressStyle::with_template(
-            "{spinner} [{elapsed_precise}] {bar:30} {pos}/{len} cases {msg} (ETA {eta})",
+            "{spinner} [{elapsed_precise}] {bar:30} {prefix} cases {msg} (ETA {eta})",
         )
         .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
     );
@@ -1365,14 +1366,24 @@ fn sweep_cmd(
     let skipped = std::sync::atomic::AtomicUsize::new(0);
     let skip = || {
         let s = skipped.fetch_add(1, std::sync::atomic::Ordering::Relaxed) + 1;
-        bar.set_length(total.saturating_sub(s) as u64);
+        bar.set_length(1000 * total.saturating_sub(s) as u64);
         s
     };
-    let progress = |done: usize, total: usize| {
+    // Cases done (run, skipped or failed) as last reported, and the share of each running.
+    let done_so_far = std::sync::atomic::AtomicUsize::new(0);
+    let running = crate::loglines::InFlight::default();
+    let progress = || {
         let s = skipped.load(std::sync::atomic::Ordering::Relaxed);
-        bar.set_position(done.saturating_sub(s) as u64);
-        beat.set(done.saturating_sub(s), total.saturating_sub(s));
+        let (d, n) = (
+            done_so_far.load(std::sync::atomic::Ordering::Relaxed).saturating_sub(s),
+            total.saturating_sub(s),
+        );
+        let f = running.fraction(d, n);
+        bar.set_prefix(format!("{d}/{n}"));
+        bar.set_position((1000.0 * f * n as f64) as u64);
+        beat.set_fraction(f);
     };
+    let key = |case: &str, seed: usize| format!("{case} seed {}", seed + 1);
     // A line above the bar on a terminal, else on stderr.
     let say = |line: String| {
         if tty {
@@ -1384,7 +1395,11 @@ fn sweep_cmd(
     let report = |e: Event| match e {
         Event::Pile { seed, made, wall_s } => {
             let n = piles.fetch_add(1, std::sync::atomic::Ordering::Relaxed) + 1;
-            beat.relabel(format!("sweep {}: {n} piles ready", def.name));
+            beat.relabel(format!(
+                "sweep {}: {n} pile{} ready",
+                def.name,
+                if n == 1 { "" } else { "s" }
+            ));
             say(if made {
                 format!("pile of seed {} settled in {wall_s:.1} s", seed + 1)
             } else {
@@ -1395,6 +1410,10 @@ fn sweep_cmd(
             beat.relabel(format!("sweep {}: cases running", def.name));
             beat.restart_rate();
             bar.reset_eta();
+        }
+        Event::Running { case, seed, fraction } => {
+            running.update(&key(&case, seed), fraction);
+            progress();
         }
         Event::Failed {
             case,
@@ -1407,7 +1426,9 @@ fn sweep_cmd(
             if before {
                 skip();
             }
-            progress(done, total);
+            running.finish(&key(&case, seed));
+            done_so_far.fetch_max(done, std::sync::atomic::Ordering::Relaxed);
+            progress();
             say(format!("[{done}/{total}] {case} seed {}: FAILED: {message}", seed + 1));
         }
         Event::Case {
@@ -1422,7 +1443,9 @@ fn sweep_cmd(
             if !ran {
                 skip();
             }
-            progress(done, total);
+            running.finish(&key(&case, seed));
+            done_so_far.fetch_max(done, std::sync::atomic::Ordering::Relaxed);
+            progress();
             let line = format!(
                 "[{done}/{total}] {case} seed {}: ρ_d {packing_density:.4}{}",
                 seed + 1,
@@ -1682,6 +1705,8 @@ fn figure_cmd(
         state_file: state.map(Path::to_path_buf).or_else(|| Some(out.join("pile.state"))),
     };
     let beat = crate::loglines::Heartbeat::start(format!("figure {}: runs going", fig.name()));
+    let running = crate::loglines::InFlight::default();
+    let finished = std::sync::atomic::AtomicUsize::new(0);
     let report = |e: FigureEvent| match e {
         FigureEvent::Run {
             label,
@@ -1690,8 +1715,14 @@ fn figure_cmd(
             done,
             total,
         } => {
-            beat.set(done, total);
+            running.finish(&label);
+            finished.fetch_max(done, std::sync::atomic::Ordering::Relaxed);
+            beat.set_fraction(running.fraction(done, total));
             eprintln!("[{done}/{total}] {label}: ρ_d {packing_density:.4} ({wall_s:.1} s)");
+        }
+        FigureEvent::Running { label, fraction } => {
+            running.update(&label, fraction);
+            beat.set_fraction(running.fraction(finished.load(std::sync::atomic::Ordering::Relaxed), runs));
         }
     };
     let written = make_figure(fig, &scene, &pile, &opts, &report)?;

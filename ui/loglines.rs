@@ -161,6 +161,48 @@ impl Heartbeat {
         let f = (1000 * done).checked_div(total).unwrap_or(0) as u64;
         self.done_per_mille.store(f, Ordering::Relaxed);
     }
+
+    /// Records that `fraction` (0–1) of the work is done (whole units and the shares of
+    /// those in flight, [`InFlight`]).
+    pub fn set_fraction(&self, fraction: f64) {
+        let f = (1000.0 * fraction.clamp(0.0, 1.0)).floor() as u64;
+        self.done_per_mille.store(f, Ordering::Relaxed);
+    }
+}
+
+/// The units of work in flight (runs of a sweep or a figure, each minutes long) and the
+/// share of each done, by name: the progress of `done` finished units out of `total` counts
+/// them too, so the bar and the ETA move before the first unit ends.
+#[derive(Default)]
+pub struct InFlight(std::sync::Mutex<Vec<(String, f64)>>);
+
+impl InFlight {
+    /// `key` has done `fraction` (0–1) of its work.
+    pub fn update(&self, key: &str, fraction: f64) {
+        if let Ok(mut v) = self.0.lock() {
+            let f = fraction.clamp(0.0, 1.0);
+            match v.iter_mut().find(|(k, _)| k == key) {
+                Some(e) => e.1 = f,
+                None => v.push((key.to_string(), f)),
+            }
+        }
+    }
+
+    /// `key` is finished (or failed): it counts among the done units from now on.
+    pub fn finish(&self, key: &str) {
+        if let Ok(mut v) = self.0.lock() {
+            v.retain(|(k, _)| k != key);
+        }
+    }
+
+    /// The share (0–1) of `total` units done: `done` whole ones and those in flight.
+    pub fn fraction(&self, done: usize, total: usize) -> f64 {
+        if total == 0 {
+            return 1.0;
+        }
+        let partial: f64 = self.0.lock().map(|v| v.iter().map(|(_, f)| f).sum()).unwrap_or(0.0);
+        ((done as f64 + partial) / total as f64).clamp(0.0, 1.0)
+    }
 }
 
 impl Drop for Heartbeat {
@@ -196,5 +238,24 @@ mod tests {
         // The rate from a later origin: 10 % in the last 20 s of 100 s, 50 % left.
         let l = head_rate(Duration::from_secs(100), Duration::from_secs(20), 0.4, 0.5);
         assert!(l.contains("[  100.0 s]") && l.contains("ETA 100 s"), "{l}");
+    }
+
+    /// Units in flight count by their share done; a finished one leaves the partial sum.
+    #[test]
+    fn units_in_flight_count_by_their_share() {
+        let f = InFlight::default();
+        assert_eq!(f.fraction(0, 4), 0.0);
+        f.update("a seed 1", 0.5);
+        f.update("b seed 1", 0.25);
+        f.update("a seed 1", 0.75);
+        assert_eq!(f.fraction(0, 4), 0.25);
+        f.finish("a seed 1");
+        assert_eq!(f.fraction(1, 4), 0.3125);
+        f.update("c seed 1", 7.0); // clamped to a whole unit
+        assert_eq!(f.fraction(1, 4), 0.5625);
+        assert_eq!(f.fraction(0, 0), 1.0);
+        let beat = Heartbeat::start("t".into());
+        beat.set_fraction(0.5625);
+        assert_eq!(beat.done_per_mille.load(Ordering::Relaxed), 562);
     }
 }

@@ -457,6 +457,16 @@ pub enum Event {
     },
     /// Every pile the cases to run need is ready; the cases start.
     PilesReady,
+    /// A case running now has done `fraction` (0–1) of its pass from the pile (reported
+    /// every chunk of steps, so that progress and ETA move before the first case ends).
+    Running {
+        /// Directory name.
+        case: String,
+        /// Seed index, 0-based.
+        seed: usize,
+        /// Share of the run done.
+        fraction: f64,
+    },
     /// A case's run failed (now, or in an earlier invocation).
     Failed {
         /// Directory name.
@@ -689,9 +699,14 @@ pub fn run_sweep(
             sets,
             Some(&pile_path(&opts.out, k)),
         )?;
+        let from = run.progress();
         while run.stage != Stage::Done {
             match run.advance(2000) {
-                Ok(_) => {}
+                Ok(_) => report(Event::Running {
+                    case: case.dir_name(),
+                    seed: k,
+                    fraction: share_done(&run, from),
+                }),
                 // A run that fails (a blow-up) is recorded and the sweep goes on: the case
                 // is left out of that seed's comparisons and the sweep exits 1 at the end.
                 Err(e @ SimError::Blowup { .. }) => {
@@ -734,6 +749,15 @@ pub fn run_sweep(
         ran: ran.load(Ordering::Relaxed),
         failed,
     })
+}
+
+/// The share (0–1) of its work a run has done since it stood at `from` of its
+/// [`SpreadRun::progress`] (a run from a saved pile starts part-way).
+pub fn share_done(run: &SpreadRun, from: f64) -> f64 {
+    if from >= 1.0 {
+        return 1.0;
+    }
+    ((run.progress() - from) / (1.0 - from)).clamp(0.0, 1.0)
 }
 
 /// What [`run_sweep`] did.

@@ -169,6 +169,13 @@ pub enum FigureEvent {
         /// Runs in all.
         total: usize,
     },
+    /// A run going now has done `fraction` (0–1) of its pass (every chunk of steps).
+    Running {
+        /// Its label.
+        label: String,
+        /// Share of the run done.
+        fraction: f64,
+    },
 }
 
 /// What a figure keeps of each run.
@@ -195,6 +202,7 @@ fn one_run(
     fr: FigureRun,
     capture: bool,
     opts: &FigureOptions,
+    progress: &dyn Fn(f64),
 ) -> Result<RunResult, SimError> {
     let scene = apply_sets(base, &fr.sets())?;
     let mut run = SpreadRun::from_state(scene, pile.clone(), opts.threads_per_worker)?;
@@ -211,6 +219,7 @@ fn one_run(
     let start = std::time::Instant::now();
     let target = capture_x_m(&run);
     let mut frame = None;
+    let from = run.progress();
     while run.stage != Stage::Done {
         let mut chunk = 2000;
         if capture && frame.is_none() && run.stage == Stage::Spreading {
@@ -225,6 +234,7 @@ fn one_run(
             }
         }
         run.advance(chunk)?;
+        progress(super::share_done(&run, from));
     }
     let dir = opts.out.join("runs").join(fr.label());
     let fin = run.write_outputs(&dir, start.elapsed().as_secs_f64())?;
@@ -277,7 +287,12 @@ pub fn make_figure(
     let done = std::sync::atomic::AtomicUsize::new(0);
     on_workers(opts.workers, total, |k| {
         let start = std::time::Instant::now();
-        let r = one_run(base, pile, runs[k], fig == Figure::Fig6, opts)?;
+        let r = one_run(base, pile, runs[k], fig == Figure::Fig6, opts, &|fraction| {
+            report(FigureEvent::Running {
+                label: runs[k].label(),
+                fraction,
+            })
+        })?;
         let d = done.fetch_add(1, std::sync::atomic::Ordering::Relaxed) + 1;
         report(FigureEvent::Run {
             label: runs[k].label(),
