@@ -1300,8 +1300,9 @@ fn sweep_cmd(
     let cases = def.cases();
     for (name, _, rows) in &import_rows {
         for (line, r) in rows {
-            let failed = spreadscope::study::case_dir(out, &cases[r.case], r.seed).with_extension("failed");
-            if failed.exists() {
+            let dir = spreadscope::study::case_dir(out, &cases[r.case], r.seed);
+            if spreadscope::study::CaseState::of(&dir) == spreadscope::study::CaseState::Failed {
+                let failed = spreadscope::study::failed_file(&dir);
                 return Err(SimError::invalid(
                     "--import",
                     format!(

@@ -494,6 +494,35 @@ pub fn case_dir(out: &Path, case: &Case, k: usize) -> PathBuf {
     out.join("cases").join(case.dir_name()).join(format!("seed_{}", k + 1))
 }
 
+/// Where a case and seed stands in a sweep directory.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum CaseState {
+    /// Its run finished: `summary.json` in its directory (this wins over a `.failed` file).
+    Finished,
+    /// Its run failed: the `.failed` file beside its directory ([`failed_file`]).
+    Failed,
+    /// Neither: to run.
+    NotRun,
+}
+
+impl CaseState {
+    /// The state of the case whose directory ([`case_dir`]) is `dir`.
+    pub fn of(dir: &Path) -> CaseState {
+        if dir.join("summary.json").exists() {
+            CaseState::Finished
+        } else if failed_file(dir).exists() {
+            CaseState::Failed
+        } else {
+            CaseState::NotRun
+        }
+    }
+}
+
+/// The file that records a failed run of the case whose directory is `dir` (its error).
+pub fn failed_file(dir: &Path) -> PathBuf {
+    dir.with_extension("failed")
+}
+
 fn io(p: &Path) -> impl Fn(std::io::Error) -> SimError + '_ {
     move |source| SimError::Io {
         path: p.display().to_string(),
@@ -587,10 +616,7 @@ pub fn run_sweep(
     // imported (and none at all with `--stop-after 0`: only the tables).
     let mut pile_seeds: Vec<usize> = jobs
         .iter()
-        .filter(|&&(c, k)| {
-            let dir = case_dir(&opts.out, &cases[c], k);
-            !dir.join("summary.json").exists() && !dir.with_extension("failed").exists()
-        })
+        .filter(|&&(c, k)| CaseState::of(&case_dir(&opts.out, &cases[c], k)) == CaseState::NotRun)
         .map(|&(_, k)| k)
         .collect();
     pile_seeds.dedup();
@@ -654,33 +680,36 @@ pub fn run_sweep(
         let (c, k) = jobs[j];
         let case = &cases[c];
         let dir = case_dir(&opts.out, case, k);
-        let failed_file = dir.with_extension("failed");
-        if failed_file.exists() {
-            let message = std::fs::read_to_string(&failed_file).unwrap_or_default();
-            return failed(
-                case,
-                k,
-                format!(
-                    "{} (before; delete {} to run it again)",
-                    message.trim(),
-                    failed_file.display()
-                ),
-                true,
-            );
-        }
-        if dir.join("summary.json").exists() {
-            let rho = read_summary(&dir).map(|s| s["packing_density"].as_f64().unwrap_or(f64::NAN))?;
-            let d = done.fetch_add(1, Ordering::Relaxed) + 1;
-            report(Event::Case {
-                case: case.dir_name(),
-                seed: k,
-                ran: false,
-                packing_density: rho,
-                wall_s: 0.0,
-                done: d,
-                total,
-            });
-            return Ok(());
+        let failed_path = failed_file(&dir);
+        match CaseState::of(&dir) {
+            CaseState::Finished => {
+                let rho = read_summary(&dir).map(|s| s["packing_density"].as_f64().unwrap_or(f64::NAN))?;
+                let d = done.fetch_add(1, Ordering::Relaxed) + 1;
+                report(Event::Case {
+                    case: case.dir_name(),
+                    seed: k,
+                    ran: false,
+                    packing_density: rho,
+                    wall_s: 0.0,
+                    done: d,
+                    total,
+                });
+                return Ok(());
+            }
+            CaseState::Failed => {
+                let message = std::fs::read_to_string(&failed_path).unwrap_or_default();
+                return failed(
+                    case,
+                    k,
+                    format!(
+                        "{} (before; delete {} to run it again)",
+                        message.trim(),
+                        failed_path.display()
+                    ),
+                    true,
+                );
+            }
+            CaseState::NotRun => {}
         }
         // Count this case in before running it, so that W workers never start more than
         // `stop_after` between them.
@@ -713,7 +742,7 @@ pub fn run_sweep(
                     if let Some(parent) = dir.parent() {
                         std::fs::create_dir_all(parent).map_err(io(parent))?;
                     }
-                    write_atomic(&failed_file, format!("{e}\n").as_bytes())?;
+                    write_atomic(&failed_path, format!("{e}\n").as_bytes())?;
                     return failed(case, k, e.to_string(), false);
                 }
                 Err(e) => return Err(e),
@@ -847,14 +876,13 @@ pub fn unfinished(def: &SweepDef, out: &Path, imported: &[CaseRun]) -> (Vec<Case
     let (mut failed, mut not_run) = (Vec::new(), Vec::new());
     for (c, case) in def.cases().into_iter().enumerate() {
         for k in 0..def.seeds {
-            let dir = case_dir(out, &case, k);
-            if dir.join("summary.json").exists() || imported.iter().any(|r| r.case == c && r.seed == k) {
+            if imported.iter().any(|r| r.case == c && r.seed == k) {
                 continue;
             }
-            if dir.with_extension("failed").exists() {
-                failed.push((case.dir_name(), k));
-            } else {
-                not_run.push((case.dir_name(), k));
+            match CaseState::of(&case_dir(out, &case, k)) {
+                CaseState::Finished => {}
+                CaseState::Failed => failed.push((case.dir_name(), k)),
+                CaseState::NotRun => not_run.push((case.dir_name(), k)),
             }
         }
     }
@@ -867,7 +895,7 @@ pub fn collect(def: &SweepDef, out: &Path) -> Result<Vec<CaseRun>, SimError> {
     for (c, case) in def.cases().iter().enumerate() {
         for k in 0..def.seeds {
             let dir = case_dir(out, case, k);
-            if dir.join("summary.json").exists() {
+            if CaseState::of(&dir) == CaseState::Finished {
                 runs.push(CaseRun {
                     case: c,
                     seed: k,
@@ -1254,6 +1282,40 @@ mod tests {
         let sets: Vec<String> = sets.iter().map(|s| s.to_string()).collect();
         let scene = apply_sets(scene, &sets).expect("sets");
         SweepDef::new("fig3", None, &scene, &sets, 2).expect("fig3")
+    }
+
+    /// A case's state from its files: none → to run, a `.failed` file → failed, a
+    /// `summary.json` → finished, also beside a `.failed` file (the tables take it).
+    #[test]
+    fn a_cases_state_is_read_from_its_files() {
+        let out = std::env::temp_dir().join(format!("spreadscope-case-state-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&out);
+        let d = def(&crate::scene::presets::default_scene(), &[]);
+        let dir = case_dir(&out, &d.cases()[0], 1);
+        assert_eq!(CaseState::of(&dir), CaseState::NotRun);
+        std::fs::create_dir_all(dir.parent().expect("parent")).expect("dir");
+        std::fs::write(failed_file(&dir), "blow-up\n").expect("write");
+        assert_eq!(CaseState::of(&dir), CaseState::Failed);
+        assert!(
+            failed_file(&dir).ends_with("seed_2.failed"),
+            "{}",
+            failed_file(&dir).display()
+        );
+        std::fs::create_dir_all(&dir).expect("dir");
+        assert_eq!(
+            CaseState::of(&dir),
+            CaseState::Failed,
+            "an empty directory is no result"
+        );
+        std::fs::write(dir.join("summary.json"), "{}").expect("write");
+        assert_eq!(CaseState::of(&dir), CaseState::Finished);
+        let (failed, not_run) = unfinished(&d, &out, &[]);
+        assert!(!failed.is_empty() || !not_run.is_empty());
+        assert!(!failed
+            .iter()
+            .chain(&not_run)
+            .any(|(c, k)| *c == d.cases()[0].dir_name() && *k == 1));
+        let _ = std::fs::remove_dir_all(&out);
     }
 
     /// `--import` takes the rows of the same sweep and refuses, naming it, a row that is not
