@@ -291,7 +291,7 @@ pub fn make_figure(
             report(FigureEvent::Running {
                 label: runs[k].label(),
                 fraction,
-            })
+            });
         })?;
         let d = done.fetch_add(1, std::sync::atomic::Ordering::Relaxed) + 1;
         report(FigureEvent::Run {
