@@ -332,6 +332,124 @@ fn a_two_by_two_sweep_shares_piles_resumes_and_refuses_a_changed_definition() {
     let _ = std::fs::remove_dir_all(&work);
 }
 
+/// Forward and counter at |ω| = 0 are one run (`Scene::physics`): the sweep runs forward's
+/// and writes counter's summary from it, naming the run. The rule held to the bit: counter at
+/// rest run alone from the same pile gives every result of that summary; counter turning is
+/// run, and differs.
+#[test]
+fn the_patterns_at_rest_share_one_run_equal_to_each_alone() {
+    let work = tmp("shared");
+    std::fs::create_dir_all(&work).expect("dir");
+    let file = work.join("rest.toml");
+    std::fs::write(
+        &file,
+        "[axes]\n\"roller.pattern\" = [\"forward\", \"counter\"]\n\"roller.omega_rad_s\" = [0.0, 6.0]\n",
+    )
+    .expect("write");
+    let out_dir = work.join("out");
+    let out = sweep_seeds(&file, &out_dir, "1", &[]);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "{err}");
+    let cases_dir = out_dir.join("cases");
+    let mut names: Vec<String> = std::fs::read_dir(&cases_dir)
+        .expect("cases")
+        .map(|e| e.expect("entry").file_name().to_string_lossy().into_owned())
+        .collect();
+    names.sort();
+    assert_eq!(names.len(), 4, "{names:?}");
+    let name = |pattern: &str, rest: bool| -> String {
+        names
+            .iter()
+            .find(|n| n.contains(pattern) && n.contains("omega_rad_s-6") != rest)
+            .expect("case")
+            .clone()
+    };
+    let (fwd_rest, ctr_rest, ctr_turning) = (name("forward", true), name("counter", true), name("counter", false));
+    // Three runs, one shared case, each named in the log.
+    let ran = err
+        .lines()
+        .filter(|l| l.starts_with('[') && l.contains("/4] ") && l.ends_with(" s)"))
+        .count();
+    assert_eq!(ran, 3, "{err}");
+    assert!(
+        err.contains(&format!("{ctr_rest} seed 1: ρ_d"))
+            && err.contains(&format!("(the run of {fwd_rest}: the same physics)")),
+        "{err}"
+    );
+    let shared = read_json(cases_dir.join(&ctr_rest).join("seed_1").join("summary.json"));
+    assert_eq!(shared["same_run_as"], format!("cases/{fwd_rest}/seed_1"));
+    assert_eq!(shared["shared_run"], 1);
+    assert_eq!(shared["pattern"], "counter");
+    assert!(!cases_dir.join(&ctr_rest).join("seed_1").join("timeseries.csv").exists());
+
+    // Counter at rest alone from the same pile: every result equal to the shared summary's.
+    let pile = out_dir.join("piles").join("seed_1.state");
+    let alone_dir = work.join("alone");
+    let mut c = bin();
+    tiny(c.args(["run", "--preset", "quick"]));
+    c.args([
+        "--set",
+        "roller.pattern=counter",
+        "--set",
+        "roller.omega_rad_s=0",
+        "--from-state",
+    ])
+    .arg(&pile)
+    .args(["--threads", "1", "--out"])
+    .arg(&alone_dir);
+    let r = c.output().expect("runs");
+    assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+    let alone = read_json(alone_dir.join("summary.json"));
+    let provenance = [
+        "wall_s",
+        "element_steps_per_s",
+        "time_breakdown_s",
+        "command",
+        "sets",
+        "same_run_as",
+        "shared_run",
+    ];
+    let alone_map = alone.as_object().expect("object");
+    let mut compared = 0;
+    for (k, v) in shared.as_object().expect("object") {
+        if provenance.contains(&k.as_str()) {
+            continue;
+        }
+        assert_eq!(alone_map.get(k), Some(v), "{k}");
+        compared += 1;
+    }
+    assert!(compared > 30, "{compared} keys compared");
+    assert!(alone["packing_density"].as_f64().is_some_and(f64::is_finite));
+    // Turning, counter is its own run, and another bed.
+    let turning = read_json(cases_dir.join(&ctr_turning).join("seed_1").join("summary.json"));
+    assert!(turning.get("same_run_as").is_none());
+    assert_ne!(turning["packing_density"], shared["packing_density"]);
+
+    // The tables: four rows, `shared_run` 1 on counter at rest only, and the runtime line
+    // counts three runs and the shared case.
+    let csv = std::fs::read_to_string(out_dir.join("cases.csv")).expect("cases.csv");
+    let rows: Vec<Vec<&str>> = csv.lines().map(|l| l.split(',').collect()).collect();
+    assert_eq!(rows.len(), 5, "{csv}");
+    let col = rows[0]
+        .iter()
+        .position(|h| *h == "shared_run")
+        .expect("shared_run column");
+    let flagged: Vec<usize> = (1..rows.len()).filter(|&i| rows[i][col] == "1").collect();
+    assert_eq!(flagged.len(), 1, "{csv}");
+    assert!(rows[flagged[0]].contains(&"counter"), "{csv}");
+    let claims = std::fs::read_to_string(out_dir.join("claims.md")).expect("claims.md");
+    assert!(
+        claims.contains("summed over 3 runs") && claims.contains("1 case shared another case's run"),
+        "{claims}"
+    );
+    // A re-run finds all four done and runs nothing.
+    let again = sweep_seeds(&file, &out_dir, "1", &[]);
+    let err = String::from_utf8_lossy(&again.stderr);
+    assert!(again.status.success(), "{err}");
+    assert_eq!(err.matches("(done before)").count(), 4, "{err}");
+    let _ = std::fs::remove_dir_all(&work);
+}
+
 /// A case whose run fails (here: the overlap watchdog set far below any real overlap) is
 /// recorded as `.failed` and the sweep goes on; it exits 1 naming it, the tables leave it
 /// out, and a re-run skips it.

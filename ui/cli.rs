@@ -1436,6 +1436,7 @@ fn sweep_cmd(
             case,
             seed,
             ran,
+            shared,
             packing_density,
             wall_s,
             done,
@@ -1450,10 +1451,10 @@ fn sweep_cmd(
             let line = format!(
                 "[{done}/{total}] {case} seed {}: ρ_d {packing_density:.4}{}",
                 seed + 1,
-                if ran {
-                    format!(" ({wall_s:.1} s)")
-                } else {
-                    " (done before)".into()
+                match (ran, shared) {
+                    (true, _) => format!(" ({wall_s:.1} s)"),
+                    (false, Some(of)) => format!(" (the run of {of}: the same physics)"),
+                    (false, None) => " (done before)".into(),
                 }
             );
             if tty {

@@ -439,7 +439,8 @@ impl Pattern {
     pub fn omega_y(self, magnitude: f64) -> f64 {
         match self {
             Pattern::Forward => magnitude,
-            Pattern::Counter => -magnitude,
+            // 0 − |ω|: a counter roller at rest turns at +0, not −0, like the others.
+            Pattern::Counter => 0.0 - magnitude,
             Pattern::None => 0.0,
         }
     }
@@ -849,6 +850,18 @@ impl Scene {
     /// Signed ω_y of the roller (rad/s).
     pub fn roller_omega_y(&self) -> f64 {
         self.roller.pattern.omega_y(self.roller.omega_rad_s)
+    }
+
+    /// The scene as the engine reads it: of the roller's pattern and |ω| the engine reads
+    /// only the signed ω_y ([`Scene::roller_omega_y`]), so here they are the pattern of that
+    /// ω_y and its size. Two scenes with equal `physics()` are one run to the bit; forward
+    /// and counter at |ω| = 0 are both the non-rotating roller (a sweep runs them once).
+    pub fn physics(&self) -> Scene {
+        let mut s = self.clone();
+        let w = self.roller_omega_y();
+        s.roller.pattern = Pattern::of_omega_y(w);
+        s.roller.omega_rad_s = w.abs();
+        s
     }
 
     /// The roller's translation velocity (m/s, along +x): the one place the scene's mm/s

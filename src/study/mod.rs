@@ -444,8 +444,10 @@ pub enum Event {
         case: String,
         /// Seed index, 0-based.
         seed: usize,
-        /// Run now (false: skipped as done).
+        /// Run now (false: skipped as done, or shared).
         ran: bool,
+        /// Shares this case's run (the same physics, [`Scene::physics`]), written now.
+        shared: Option<String>,
         /// ρ_d of the case.
         packing_density: f64,
         /// Wall time of the run (s).
@@ -608,9 +610,18 @@ pub fn run_sweep(
     std::fs::create_dir_all(opts.out.join("piles")).map_err(io(&opts.out))?;
     let cases = def.cases();
     let selected = |c: usize| opts.selected.is_empty() || opts.selected.get(c).copied().unwrap_or(false);
-    let jobs: Vec<(usize, usize)> = (0..def.seeds)
+    let all_jobs: Vec<(usize, usize)> = (0..def.seeds)
         .flat_map(|k| (0..cases.len()).map(move |c| (c, k)))
         .filter(|&(c, k)| selected(c) && !opts.imported.contains(&(c, k)))
+        .collect();
+    // A case whose scene the engine reads as an earlier case's of its seed ([`Scene::physics`]:
+    // forward and counter at |ω| = 0) shares that case's run ([`write_shared`]): the others
+    // are the jobs.
+    let shared = shared_runs(def, &base, &all_jobs)?;
+    let jobs: Vec<(usize, usize)> = all_jobs
+        .iter()
+        .copied()
+        .filter(|job| !shared.iter().any(|(alias, _)| alias == job))
         .collect();
     // A pile only for a seed with a case to run: none finished here, failed before or
     // imported (and none at all with `--stop-after 0`: only the tables).
@@ -655,7 +666,7 @@ pub fn run_sweep(
         Ok(())
     })?;
     report(Event::PilesReady);
-    let total = jobs.len();
+    let total = all_jobs.len();
     let done = AtomicUsize::new(0);
     let ran = AtomicUsize::new(0);
     let failures: Mutex<Vec<(String, usize)>> = Mutex::new(Vec::new());
@@ -676,7 +687,57 @@ pub fn run_sweep(
             .push((case.dir_name(), k));
         Ok(())
     };
-    on_workers(opts.workers, total, |j| {
+    // The shared cases whose run is done (before, or now by the workers) are written; those
+    // of a run still to do wait for it (a later invocation), those of a failed run fail.
+    let share = |after: bool| -> Result<(), SimError> {
+        for &((c, k), source) in &shared {
+            let dir = case_dir(&opts.out, &cases[c], k);
+            let from = case_dir(&opts.out, &cases[source], k);
+            let state = CaseState::of(&dir);
+            if state == CaseState::Finished && after {
+                continue;
+            }
+            let d = || done.fetch_add(1, Ordering::Relaxed) + 1;
+            match (state, CaseState::of(&from)) {
+                (CaseState::Finished, _) => report(Event::Case {
+                    case: cases[c].dir_name(),
+                    seed: k,
+                    ran: false,
+                    shared: None,
+                    packing_density: read_summary(&dir)?["packing_density"].as_f64().unwrap_or(f64::NAN),
+                    wall_s: 0.0,
+                    done: d(),
+                    total,
+                }),
+                (_, CaseState::Finished) => {
+                    let scene = cases[c].scene(&base, def, k)?;
+                    let mut sets = def.sets.clone();
+                    sets.extend(cases[c].sets(&base, k));
+                    let rho = write_shared(&from, &dir, &scene, &sets, &opts.out)?;
+                    report(Event::Case {
+                        case: cases[c].dir_name(),
+                        seed: k,
+                        ran: false,
+                        shared: Some(cases[source].dir_name()),
+                        packing_density: rho,
+                        wall_s: 0.0,
+                        done: d(),
+                        total,
+                    });
+                }
+                (_, CaseState::Failed) if after => failed(
+                    &cases[c],
+                    k,
+                    format!("its run is {}'s, which failed", cases[source].dir_name()),
+                    false,
+                )?,
+                _ => {}
+            }
+        }
+        Ok(())
+    };
+    share(false)?;
+    on_workers(opts.workers, jobs.len(), |j| {
         let (c, k) = jobs[j];
         let case = &cases[c];
         let dir = case_dir(&opts.out, case, k);
@@ -689,6 +750,7 @@ pub fn run_sweep(
                     case: case.dir_name(),
                     seed: k,
                     ran: false,
+                    shared: None,
                     packing_density: rho,
                     wall_s: 0.0,
                     done: d,
@@ -763,6 +825,7 @@ pub fn run_sweep(
             case: case.dir_name(),
             seed: k,
             ran: true,
+            shared: None,
             packing_density: fin.packing_density,
             wall_s,
             done: d,
@@ -770,6 +833,7 @@ pub fn run_sweep(
         });
         Ok(())
     })?;
+    share(true)?;
     let mut failed = failures
         .into_inner()
         .map_err(|_| SimError::invalid("sweep", "a worker panicked"))?;
@@ -778,6 +842,57 @@ pub fn run_sweep(
         ran: ran.load(Ordering::Relaxed),
         failed,
     })
+}
+
+/// The cases of `jobs` that share an earlier job's run, each (alias, source): the source is
+/// the first job of the same seed whose scene the engine reads the same ([`Scene::physics`]).
+pub fn shared_runs(
+    def: &SweepDef,
+    base: &Scene,
+    jobs: &[(usize, usize)],
+) -> Result<Vec<((usize, usize), usize)>, SimError> {
+    let cases = def.cases();
+    let mut seen: Vec<((usize, usize), Scene)> = Vec::new();
+    let mut shared = Vec::new();
+    for &(c, k) in jobs {
+        let physics = cases[c].scene(base, def, k)?.physics();
+        match seen.iter().find(|((_, k2), p)| *k2 == k && *p == physics) {
+            Some(&((source, _), _)) => shared.push(((c, k), source)),
+            None => seen.push(((c, k), physics)),
+        }
+    }
+    Ok(shared)
+}
+
+/// Writes the `summary.json` of a case that shares the finished run in `from` (the same
+/// physics, [`Scene::physics`]): that run's summary with this case's labels (`pattern`,
+/// `omega_rad_s`, `omega_y_rad_s`, `sets`), `same_run_as` (the run's directory, relative to
+/// the sweep's `out`) and `shared_run` = 1. Returns ρ_d.
+pub fn write_shared(from: &Path, dir: &Path, scene: &Scene, sets: &[String], out: &Path) -> Result<f64, SimError> {
+    let mut summary = read_summary(from)?;
+    let rel = from.strip_prefix(out).unwrap_or(from);
+    let fields = [
+        ("pattern", serde_json::json!(scene.roller.pattern)),
+        ("omega_rad_s", serde_json::json!(scene.roller.omega_rad_s)),
+        ("omega_y_rad_s", serde_json::json!(scene.roller_omega_y())),
+        ("sets", serde_json::json!(sets)),
+        ("same_run_as", serde_json::json!(rel.display().to_string())),
+        ("shared_run", serde_json::json!(1)),
+    ];
+    let map = summary
+        .as_object_mut()
+        .ok_or_else(|| SimError::invalid(from.join("summary.json").display().to_string(), "not a JSON object"))?;
+    for (k, v) in fields {
+        map.insert(k.to_string(), v);
+    }
+    let rho = map
+        .get("packing_density")
+        .and_then(serde_json::Value::as_f64)
+        .unwrap_or(f64::NAN);
+    std::fs::create_dir_all(dir).map_err(io(dir))?;
+    let text = serde_json::to_string_pretty(&summary).map_err(|e| SimError::invalid("summary", e.to_string()))?;
+    write_atomic(&dir.join("summary.json"), text.as_bytes())?;
+    Ok(rho)
 }
 
 /// The share (0–1) of its work a run has done since it stood at `from` of its
@@ -1144,16 +1259,14 @@ pub struct ImportOutcome {
 pub fn cases_csv(def: &SweepDef, runs: &[CaseRun]) -> Result<String, SimError> {
     let cases = def.cases();
     let base = def.base_scene()?;
+    // Every key any run has (`shared_run` is only a shared case's), sorted.
     let keys: Vec<String> = runs
-        .first()
-        .map(|r| {
-            r.values
-                .iter()
-                .map(|(k, _)| k.clone())
-                .filter(|k| k != "seed")
-                .collect()
-        })
-        .unwrap_or_default();
+        .iter()
+        .flat_map(|r| r.values.iter().map(|(k, _)| k.clone()))
+        .filter(|k| k != "seed")
+        .collect::<std::collections::BTreeSet<_>>()
+        .into_iter()
+        .collect();
     let mut head: Vec<String> = def.axes.iter().map(|a| a.path.clone()).collect();
     head.push("seed".into());
     head.extend(keys.iter().cloned());
@@ -1225,9 +1338,23 @@ pub fn jammed_line(def: &SweepDef, runs: &[CaseRun]) -> String {
 /// invocation of a sweep run in stages, which the invocation's runtime is not), with the
 /// median and range per run; runs without a wall time are counted apart.
 pub fn runs_time_line(runs: &[CaseRun]) -> String {
+    // A shared case's summary carries its run's wall time: that run is counted once.
+    let shared = runs.iter().filter(|r| r.get("shared_run") == 1.0).count();
+    let runs: Vec<&CaseRun> = runs.iter().filter(|r| r.get("shared_run") != 1.0).collect();
+    let shared_note = if shared > 0 {
+        format!(
+            "; {shared} case{} shared another case's run (the same physics: forward and counter at |ω| = 0)",
+            if shared == 1 { "" } else { "s" }
+        )
+    } else {
+        String::new()
+    };
     let mut walls: Vec<f64> = runs.iter().map(|r| r.get("wall_s")).filter(|w| w.is_finite()).collect();
     if walls.is_empty() {
-        return format!("- wall time of the finished runs: not recorded ({} runs)\n", runs.len());
+        return format!(
+            "- wall time of the finished runs: not recorded ({} runs){shared_note}\n",
+            runs.len()
+        );
     }
     walls.sort_by(f64::total_cmp);
     let n = walls.len();
@@ -1239,7 +1366,7 @@ pub fn runs_time_line(runs: &[CaseRun]) -> String {
     let total: f64 = walls.iter().sum();
     let missing = runs.len() - n;
     format!(
-        "- wall time of the finished runs: {:.2} h summed over {n} runs (median {median:.0} s, {:.0}–{:.0} s; each on its worker's threads, the piles not counted){}\n",
+        "- wall time of the finished runs: {:.2} h summed over {n} runs (median {median:.0} s, {:.0}–{:.0} s; each on its worker's threads, the piles not counted){}{shared_note}\n",
         total / 3600.0,
         walls[0],
         walls[n - 1],
@@ -1282,6 +1409,44 @@ mod tests {
         let sets: Vec<String> = sets.iter().map(|s| s.to_string()).collect();
         let scene = apply_sets(scene, &sets).expect("sets");
         SweepDef::new("fig3", None, &scene, &sets, 2).expect("fig3")
+    }
+
+    /// In fig5 the one pair of cases per seed and speed that the engine reads the same is
+    /// forward and counter at |ω| = 0: counter's shares forward's run; fig3 shares none (its
+    /// non-rotating roller is its own case); a turning roller's patterns never share.
+    #[test]
+    fn only_the_patterns_at_rest_share_a_run() {
+        let scene = crate::scene::presets::default_scene();
+        let fig5 = SweepDef::new("fig5", None, &scene, &[], 2).expect("fig5");
+        let cases = fig5.cases();
+        let jobs: Vec<(usize, usize)> = (0..2).flat_map(|k| (0..cases.len()).map(move |c| (c, k))).collect();
+        let shared = shared_runs(&fig5, &fig5.base_scene().expect("base"), &jobs).expect("shared");
+        let value = |c: usize, p: &str| cases[c].values.iter().find(|(q, _)| q == p).expect("axis").1.clone();
+        assert_eq!(shared.len(), 2 * FIG5_SPEEDS.len(), "{shared:?}");
+        for &((alias, k), source) in &shared {
+            assert_eq!(value(alias, "roller.pattern"), "counter");
+            assert_eq!(value(source, "roller.pattern"), "forward");
+            assert_eq!(value(alias, "roller.omega_rad_s"), "0");
+            assert_eq!(value(source, "roller.omega_rad_s"), "0");
+            assert_eq!(value(alias, "roller.speed_mm_s"), value(source, "roller.speed_mm_s"));
+            assert!(k < 2);
+        }
+        // Seed 2's pair is seed 2's: a source is a case of the alias's seed, listed before it.
+        assert!(shared.iter().all(|&((a, _), s)| s < a));
+        let fig3 = SweepDef::new("fig3", None, &scene, &[], 1).expect("fig3");
+        let jobs: Vec<(usize, usize)> = (0..fig3.cases().len()).map(|c| (c, 0)).collect();
+        assert!(shared_runs(&fig3, &fig3.base_scene().expect("base"), &jobs)
+            .expect("shared")
+            .is_empty());
+        // The scene as the engine reads it: counter at rest is +0, not −0.
+        let mut rest = scene.clone();
+        rest.roller.pattern = crate::scene::Pattern::Counter;
+        rest.roller.omega_rad_s = 0.0;
+        assert_eq!(rest.roller_omega_y().to_bits(), 0.0f64.to_bits());
+        assert_eq!(rest.physics().roller.pattern, crate::scene::Pattern::None);
+        rest.roller.omega_rad_s = 2.0;
+        assert_eq!(rest.roller_omega_y(), -2.0);
+        assert_eq!(rest.physics(), rest);
     }
 
     /// A case's state from its files: none → to run, a `.failed` file → failed, a
