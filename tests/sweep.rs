@@ -376,6 +376,11 @@ fn the_patterns_at_rest_share_one_run_equal_to_each_alone() {
             && err.contains(&format!("(the run of {fwd_rest}: the same physics)")),
         "{err}"
     );
+    // Written as soon as its run is done: the line comes before the next run's.
+    let at = |needle: &str| err.find(needle).unwrap_or_else(|| panic!("{needle}: {err}"));
+    let turning_line = at(&format!("{} seed 1: ρ_d", name("forward", false)));
+    assert!(at(&format!("{fwd_rest} seed 1: ρ_d")) < at("(the run of "), "{err}");
+    assert!(at("(the run of ") < turning_line, "{err}");
     let shared = read_json(cases_dir.join(&ctr_rest).join("seed_1").join("summary.json"));
     assert_eq!(shared["same_run_as"], format!("cases/{fwd_rest}/seed_1"));
     assert_eq!(shared["shared_run"], 1);
@@ -447,6 +452,39 @@ fn the_patterns_at_rest_share_one_run_equal_to_each_alone() {
     let err = String::from_utf8_lossy(&again.stderr);
     assert!(again.status.success(), "{err}");
     assert_eq!(err.matches("(done before)").count(), 4, "{err}");
+    // Counter's cases alone (`--only`), its case at rest gone: it shares forward's finished
+    // run (outside the selection) again, and nothing runs.
+    std::fs::remove_dir_all(cases_dir.join(&ctr_rest)).expect("remove");
+    let only = sweep_seeds(&file, &out_dir, "1", &["--only", "roller.pattern=counter"]);
+    let err = String::from_utf8_lossy(&only.stderr);
+    assert!(only.status.success(), "{err}");
+    assert!(
+        err.contains(&format!("(the run of {fwd_rest}: the same physics)")),
+        "{err}"
+    );
+    assert_eq!(err.matches("(done before)").count(), 1, "{err}");
+    assert_eq!(
+        read_json(cases_dir.join(&ctr_rest).join("seed_1").join("summary.json"))["packing_density"],
+        shared["packing_density"]
+    );
+    // A run that fails fails its sharers too: each gets a `.failed` naming the run, and a
+    // re-run reports both as failed before.
+    let failing = work.join("failing");
+    let watchdog = ["--set", "physics.max_overlap_fraction=0.0001"];
+    let out = sweep_seeds(&file, &failing, "1", &watchdog);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(1), "{err}");
+    let note = std::fs::read_to_string(failing.join("cases").join(&ctr_rest).join("seed_1.failed")).expect(".failed");
+    assert!(
+        note.contains(&format!("its run is {fwd_rest}'s, which failed")),
+        "{note}"
+    );
+    assert_eq!(err.matches("FAILED").count(), 4, "{err}");
+    let again = sweep_seeds(&file, &failing, "1", &watchdog);
+    let err = String::from_utf8_lossy(&again.stderr);
+    assert_eq!(again.status.code(), Some(1), "{err}");
+    assert_eq!(err.matches("FAILED").count(), 4, "{err}");
+    assert!(err.contains("which failed") && err.contains("(before)"), "{err}");
     let _ = std::fs::remove_dir_all(&work);
 }
 

@@ -59,7 +59,11 @@ pub fn lines_plot(
         let (mut y0, mut y1) = pts.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), p| {
             (a.min(p.1 - se(p.2)), b.max(p.1 + se(p.2)))
         });
-        if !(x1 > x0) {
+        if pts.is_empty() {
+            // Nothing finished (every run failed): empty axes over [0, 1], not ±∞ (on which
+            // the tick search never ends).
+            (x0, x1) = (0.0, 1.0);
+        } else if !(x1 > x0) {
             (x0, x1) = (x0.min(0.0).min(x1), x0.max(1.0) + 1.0);
         }
         if !(y1 > y0) {
@@ -319,5 +323,20 @@ mod tests {
         assert_eq!(super::seeds_label(&[3, 4, 4]), "3–4 seeds");
         assert_eq!(super::seeds_label(&[1]), "1 seed");
         assert_eq!(super::seeds_label(&[0, 0]), "no finished seeds");
+    }
+
+    /// A sweep whose every run failed still gets its figure: empty axes, no endless tick
+    /// search over an infinite range.
+    #[test]
+    fn a_plot_without_a_finite_point_is_drawn_empty() {
+        let path = std::env::temp_dir().join(format!("spreadscope-empty-plot-{}.png", std::process::id()));
+        let series = vec![
+            ("forward".to_string(), vec![(1.0, f64::NAN, f64::NAN)]),
+            ("counter".to_string(), vec![]),
+        ];
+        super::series_plot(&path, "empty", "x", "y", &series).expect("plot");
+        let img = image::open(&path).expect("png");
+        assert_eq!((img.width(), img.height()), (800, 500));
+        let _ = std::fs::remove_file(&path);
     }
 }

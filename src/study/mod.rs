@@ -614,10 +614,20 @@ pub fn run_sweep(
         .flat_map(|k| (0..cases.len()).map(move |c| (c, k)))
         .filter(|&(c, k)| selected(c) && !opts.imported.contains(&(c, k)))
         .collect();
-    // A case whose scene the engine reads as an earlier case's of its seed ([`Scene::physics`]:
-    // forward and counter at |ω| = 0) shares that case's run ([`write_shared`]): the others
-    // are the jobs.
-    let shared = shared_runs(def, &base, &all_jobs)?;
+    // Cases the engine reads as one scene ([`Scene::physics`]: forward and counter at |ω| = 0)
+    // are one run: of each such group of a seed one case is run (or found finished) and the
+    // others share its run ([`shared_runs`], [`write_shared`]); the rest are the jobs.
+    let candidates: Vec<(usize, usize)> = (0..def.seeds)
+        .flat_map(|k| (0..cases.len()).map(move |c| (c, k)))
+        .filter(|c| !opts.imported.contains(c))
+        .collect();
+    let shared = shared_runs(
+        def,
+        &base,
+        &candidates,
+        |job| all_jobs.contains(&job),
+        |(c, k)| CaseState::of(&case_dir(&opts.out, &cases[c], k)) == CaseState::Finished,
+    )?;
     let jobs: Vec<(usize, usize)> = all_jobs
         .iter()
         .copied()
@@ -687,18 +697,14 @@ pub fn run_sweep(
             .push((case.dir_name(), k));
         Ok(())
     };
-    // The shared cases whose run is done (before, or now by the workers) are written; those
-    // of a run still to do wait for it (a later invocation), those of a failed run fail.
-    let share = |after: bool| -> Result<(), SimError> {
-        for &((c, k), source) in &shared {
+    // The cases that share the run of `source` at seed k, once that run is done: their
+    // summaries written from it, or, where it failed, their `.failed` files naming it.
+    let share = |source: usize, k: usize| -> Result<(), SimError> {
+        let from = case_dir(&opts.out, &cases[source], k);
+        for &((c, _), _) in shared.iter().filter(|&&((_, k2), s)| s == source && k2 == k) {
             let dir = case_dir(&opts.out, &cases[c], k);
-            let from = case_dir(&opts.out, &cases[source], k);
-            let state = CaseState::of(&dir);
-            if state == CaseState::Finished && after {
-                continue;
-            }
             let d = || done.fetch_add(1, Ordering::Relaxed) + 1;
-            match (state, CaseState::of(&from)) {
+            match (CaseState::of(&dir), CaseState::of(&from)) {
                 (CaseState::Finished, _) => report(Event::Case {
                     case: cases[c].dir_name(),
                     seed: k,
@@ -725,18 +731,36 @@ pub fn run_sweep(
                         total,
                     });
                 }
-                (_, CaseState::Failed) if after => failed(
-                    &cases[c],
-                    k,
-                    format!("its run is {}'s, which failed", cases[source].dir_name()),
-                    false,
-                )?,
-                _ => {}
+                (state, CaseState::Failed) => {
+                    let before = state == CaseState::Failed;
+                    let message = format!(
+                        "its run is {}'s, which failed ({}){}",
+                        cases[source].dir_name(),
+                        failed_file(&from).display(),
+                        if before { " (before)" } else { "" }
+                    );
+                    if !before {
+                        if let Some(parent) = dir.parent() {
+                            std::fs::create_dir_all(parent).map_err(io(parent))?;
+                        }
+                        write_atomic(&failed_file(&dir), format!("{message}\n").as_bytes())?;
+                    }
+                    failed(&cases[c], k, message, before)?;
+                }
+                (_, CaseState::NotRun) => {}
             }
         }
         Ok(())
     };
-    share(false)?;
+    // Groups whose run is done already (here before, or a case outside `--only`).
+    let mut sources: Vec<(usize, usize)> = shared.iter().map(|&((_, k), s)| (s, k)).collect();
+    sources.sort();
+    sources.dedup();
+    for &(source, k) in &sources {
+        if CaseState::of(&case_dir(&opts.out, &cases[source], k)) != CaseState::NotRun {
+            share(source, k)?;
+        }
+    }
     on_workers(opts.workers, jobs.len(), |j| {
         let (c, k) = jobs[j];
         let case = &cases[c];
@@ -805,7 +829,8 @@ pub fn run_sweep(
                         std::fs::create_dir_all(parent).map_err(io(parent))?;
                     }
                     write_atomic(&failed_path, format!("{e}\n").as_bytes())?;
-                    return failed(case, k, e.to_string(), false);
+                    failed(case, k, e.to_string(), false)?;
+                    return share(c, k);
                 }
                 Err(e) => return Err(e),
             }
@@ -819,6 +844,10 @@ pub fn run_sweep(
         if let Some(parent) = dir.parent() {
             std::fs::create_dir_all(parent).map_err(io(parent))?;
         }
+        // (A directory without a summary: a shared summary's write, killed part-way.)
+        if dir.exists() {
+            std::fs::remove_dir_all(&dir).map_err(io(&dir))?;
+        }
         std::fs::rename(&partial, &dir).map_err(io(&dir))?;
         let d = done.fetch_add(1, Ordering::Relaxed) + 1;
         report(Event::Case {
@@ -831,9 +860,8 @@ pub fn run_sweep(
             done: d,
             total,
         });
-        Ok(())
+        share(c, k)
     })?;
-    share(true)?;
     let mut failed = failures
         .into_inner()
         .map_err(|_| SimError::invalid("sweep", "a worker panicked"))?;
@@ -844,23 +872,41 @@ pub fn run_sweep(
     })
 }
 
-/// The cases of `jobs` that share an earlier job's run, each (alias, source): the source is
-/// the first job of the same seed whose scene the engine reads the same ([`Scene::physics`]).
+/// The cases that share another case's run, each ((case, seed), source case). `candidates`
+/// are the (case, seed) pairs of this directory (not imported), grouped by seed and by the
+/// scene as the engine reads it ([`Scene::physics`]). A group's run is its first finished
+/// case's, else its first job's (`is_job`); every other job of the group shares it.
 pub fn shared_runs(
     def: &SweepDef,
     base: &Scene,
-    jobs: &[(usize, usize)],
+    candidates: &[(usize, usize)],
+    is_job: impl Fn((usize, usize)) -> bool,
+    is_finished: impl Fn((usize, usize)) -> bool,
 ) -> Result<Vec<((usize, usize), usize)>, SimError> {
     let cases = def.cases();
-    let mut seen: Vec<((usize, usize), Scene)> = Vec::new();
-    let mut shared = Vec::new();
-    for &(c, k) in jobs {
+    let mut groups: Vec<(usize, Scene, Vec<usize>)> = Vec::new();
+    for &(c, k) in candidates {
         let physics = cases[c].scene(base, def, k)?.physics();
-        match seen.iter().find(|((_, k2), p)| *k2 == k && *p == physics) {
-            Some(&((source, _), _)) => shared.push(((c, k), source)),
-            None => seen.push(((c, k), physics)),
+        match groups.iter_mut().find(|(k2, p, _)| *k2 == k && *p == physics) {
+            Some((_, _, members)) => members.push(c),
+            None => groups.push((k, physics, vec![c])),
         }
     }
+    let mut shared = Vec::new();
+    for (k, _, members) in groups {
+        let source = members
+            .iter()
+            .copied()
+            .find(|&c| is_finished((c, k)))
+            .or_else(|| members.iter().copied().find(|&c| is_job((c, k))));
+        let Some(source) = source else { continue };
+        for &c in &members {
+            if c != source && is_job((c, k)) {
+                shared.push(((c, k), source));
+            }
+        }
+    }
+    shared.sort();
     Ok(shared)
 }
 
@@ -870,13 +916,17 @@ pub fn shared_runs(
 /// the sweep's `out`) and `shared_run` = 1. Returns ρ_d.
 pub fn write_shared(from: &Path, dir: &Path, scene: &Scene, sets: &[String], out: &Path) -> Result<f64, SimError> {
     let mut summary = read_summary(from)?;
-    let rel = from.strip_prefix(out).unwrap_or(from);
+    // A source that shares a run itself names that run.
+    let rel = match summary.get("same_run_as").and_then(serde_json::Value::as_str) {
+        Some(run) => run.to_string(),
+        None => from.strip_prefix(out).unwrap_or(from).display().to_string(),
+    };
     let fields = [
         ("pattern", serde_json::json!(scene.roller.pattern)),
         ("omega_rad_s", serde_json::json!(scene.roller.omega_rad_s)),
         ("omega_y_rad_s", serde_json::json!(scene.roller_omega_y())),
         ("sets", serde_json::json!(sets)),
-        ("same_run_as", serde_json::json!(rel.display().to_string())),
+        ("same_run_as", serde_json::json!(rel)),
         ("shared_run", serde_json::json!(1)),
     ];
     let map = summary
@@ -1307,10 +1357,12 @@ pub fn aggregate_csv(def: &SweepDef, runs: &[CaseRun]) -> Result<String, SimErro
 /// generated powder mass, naming that run; "none" when no run removed one.
 pub fn jammed_line(def: &SweepDef, runs: &[CaseRun]) -> String {
     let cases = def.cases();
+    // A shared case's bodies are its run's, counted with that run.
+    let runs: Vec<&CaseRun> = runs.iter().filter(|r| r.get("shared_run") != 1.0).collect();
     let mut with = 0;
     let mut bodies = 0.0;
     let mut worst: Option<(f64, &CaseRun)> = None;
-    for r in runs {
+    for &r in &runs {
         let n = r.get("removed_jammed.pa12") + r.get("removed_jammed.fibres");
         if !(n > 0.0) {
             continue;
@@ -1420,7 +1472,7 @@ mod tests {
         let fig5 = SweepDef::new("fig5", None, &scene, &[], 2).expect("fig5");
         let cases = fig5.cases();
         let jobs: Vec<(usize, usize)> = (0..2).flat_map(|k| (0..cases.len()).map(move |c| (c, k))).collect();
-        let shared = shared_runs(&fig5, &fig5.base_scene().expect("base"), &jobs).expect("shared");
+        let shared = shared_runs(&fig5, &fig5.base_scene().expect("base"), &jobs, |_| true, |_| false).expect("shared");
         let value = |c: usize, p: &str| cases[c].values.iter().find(|(q, _)| q == p).expect("axis").1.clone();
         assert_eq!(shared.len(), 2 * FIG5_SPEEDS.len(), "{shared:?}");
         for &((alias, k), source) in &shared {
@@ -1434,10 +1486,35 @@ mod tests {
         // Seed 2's pair is seed 2's: a source is a case of the alias's seed, listed before it.
         assert!(shared.iter().all(|&((a, _), s)| s < a));
         let fig3 = SweepDef::new("fig3", None, &scene, &[], 1).expect("fig3");
-        let jobs: Vec<(usize, usize)> = (0..fig3.cases().len()).map(|c| (c, 0)).collect();
-        assert!(shared_runs(&fig3, &fig3.base_scene().expect("base"), &jobs)
-            .expect("shared")
-            .is_empty());
+        let fig3_jobs: Vec<(usize, usize)> = (0..fig3.cases().len()).map(|c| (c, 0)).collect();
+        assert!(shared_runs(
+            &fig3,
+            &fig3.base_scene().expect("base"),
+            &fig3_jobs,
+            |_| true,
+            |_| false
+        )
+        .expect("shared")
+        .is_empty());
+        // A finished case is the source before a job; a case outside the jobs (`--only`,
+        // imported) is shared into by none, and shares nothing unless it is finished.
+        let base = fig5.base_scene().expect("base");
+        let counter = |c: usize| value(c, "roller.pattern") == "counter";
+        let flipped = shared_runs(&fig5, &base, &jobs, |_| true, |(c, k)| k == 0 && counter(c)).expect("shared");
+        assert_eq!(flipped.len(), shared.len());
+        for &((alias, k), source) in &flipped {
+            assert_eq!(
+                counter(source),
+                k == 0,
+                "seed {k}: the finished counter run is the source"
+            );
+            assert_eq!(counter(alias), k != 0);
+        }
+        let counters_only = shared_runs(&fig5, &base, &jobs, |(c, _)| counter(c), |_| false).expect("shared");
+        assert!(counters_only.is_empty(), "{counters_only:?}");
+        let from_finished = shared_runs(&fig5, &base, &jobs, |(c, _)| counter(c), |(c, _)| !counter(c)).expect("s");
+        assert_eq!(from_finished.len(), shared.len());
+        assert!(from_finished.iter().all(|&((a, _), s)| counter(a) && !counter(s)));
         // The scene as the engine reads it: counter at rest is +0, not −0.
         let mut rest = scene.clone();
         rest.roller.pattern = crate::scene::Pattern::Counter;
