@@ -872,6 +872,9 @@ pub fn run_sweep(
     })
 }
 
+/// A case that shares another's run: ((case, seed index), the case whose run it is).
+pub type SharedRun = ((usize, usize), usize);
+
 /// The cases that share another case's run, each ((case, seed), source case). `candidates`
 /// are the (case, seed) pairs of this directory (not imported), grouped by seed and by the
 /// scene as the engine reads it ([`Scene::physics`]). A group's run is its first finished
@@ -882,7 +885,7 @@ pub fn shared_runs(
     candidates: &[(usize, usize)],
     is_job: impl Fn((usize, usize)) -> bool,
     is_finished: impl Fn((usize, usize)) -> bool,
-) -> Result<Vec<((usize, usize), usize)>, SimError> {
+) -> Result<Vec<SharedRun>, SimError> {
     let cases = def.cases();
     let mut groups: Vec<(usize, Scene, Vec<usize>)> = Vec::new();
     for &(c, k) in candidates {
