@@ -20,49 +20,55 @@ pub(super) fn sync_fibre_elements(e: &mut Elements, f: &Fibres, with_pred: bool)
         .enumerate()
         .with_min_len(if f.serial { usize::MAX } else { 1 })
         .map(|(c, (((pos, vel), omega), vp))| {
+            let first = c * CHUNK;
+            let (offset, ref_pos) = (&offset[first..first + pos.len()], &ref_pos[first..first + pos.len()]);
             let mut worst: f64 = 0.0;
-            fibre_arms(f, body, offset, c * CHUNK, pos.len(), |k, b, r| {
-                let i = c * CHUNK + k;
-                pos[k] = f.com[b] + r;
-                vel[k] = f.vel[b] + f.omega[b].cross(r);
-                omega[k] = f.omega[b];
+            fibre_runs(f, body, first, pos.len(), |run, b, a| {
+                let (com, v, w) = (f.com[b], f.vel[b], f.omega[b]);
+                for k in run.clone() {
+                    let r = a * offset[k];
+                    pos[k] = com + r;
+                    vel[k] = v + w.cross(r);
+                    omega[k] = w;
+                    worst = farther(worst, pos[k].distance_squared(ref_pos[k]));
+                }
                 if with_pred {
                     // (The predicted ω is the fibre's: the force pass reads it there.)
-                    vp[k] = f.vel_pred[b] + f.omega_pred[b].cross(r);
+                    let (vp0, wp) = (f.vel_pred[b], f.omega_pred[b]);
+                    for k in run {
+                        vp[k] = vp0 + wp.cross(a * offset[k]);
+                    }
                 }
-                worst = farther(worst, pos[k].distance_squared(ref_pos[i]));
             });
             worst
         })
         .reduce(|| 0.0, f64::max)
 }
 
-/// Calls `each(k, b, r)` for the elements of unfrozen fibres among `first..first + len` (k
-/// from 0): b their fibre, r = a·offset their arm from its centre of mass. A fibre's elements are
-/// contiguous, so its axis a is computed once per run of them.
+/// Calls `each(run, b, a)` for each run of the elements of one unfrozen fibre among
+/// `first..first + len` (`run` counts from 0): b their fibre, a its axis, so an element k of
+/// the run has the arm r = a·offset from the fibre's centre of mass. A fibre's elements are
+/// contiguous, so a run is a whole fibre except where a chunk boundary cuts one.
 #[inline]
-pub(super) fn fibre_arms(
+pub(super) fn fibre_runs(
     f: &Fibres,
     body: &[u32],
-    offset: &[f64],
     first: usize,
     len: usize,
-    mut each: impl FnMut(usize, usize, DVec3),
+    mut each: impl FnMut(std::ops::Range<usize>, usize, DVec3),
 ) {
-    let (mut last, mut a) = (NO_BODY, DVec3::ZERO);
-    for k in 0..len {
-        let i = first + k;
-        let b = body[i];
+    let body = &body[first..first + len];
+    let mut k = 0;
+    while k < len {
+        let b = body[k];
+        let end = k + 1 + body[k + 1..].iter().take_while(|&&o| o == b).count();
         // A frozen fibre's elements hold what a sync would write: their place from the last
         // sync before the freeze (the fibre has not moved since) and zero velocities
         // (`set_frozen` writes them).
-        if b == NO_BODY || f.frozen[b as usize] {
-            continue;
+        if b != NO_BODY && !f.frozen[b as usize] {
+            each(k..end, b as usize, crate::bodies::axis(f.quat[b as usize]));
         }
-        if b != last {
-            (last, a) = (b, crate::bodies::axis(f.quat[b as usize]));
-        }
-        each(k, b as usize, a * offset[i]);
+        k = end;
     }
 }
 
@@ -80,9 +86,14 @@ pub(super) fn sync_fibre_velocities(e: &mut Elements, f: &Fibres) {
         .enumerate()
         .with_min_len(if f.serial { usize::MAX } else { 1 })
         .for_each(|(c, (vel, omega))| {
-            fibre_arms(f, body, offset, c * CHUNK, vel.len(), |k, b, r| {
-                vel[k] = f.vel[b] + f.omega[b].cross(r);
-                omega[k] = f.omega[b];
+            let first = c * CHUNK;
+            let offset = &offset[first..first + vel.len()];
+            fibre_runs(f, body, first, vel.len(), |run, b, a| {
+                let (v, w) = (f.vel[b], f.omega[b]);
+                for k in run {
+                    vel[k] = v + w.cross(a * offset[k]);
+                    omega[k] = w;
+                }
             });
         });
 }
