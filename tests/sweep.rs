@@ -33,6 +33,24 @@ fn tiny(c: &mut Command) -> &mut Command {
     c
 }
 
+/// `run --preset quick` on TINY from `pile` with `sets`, 1 thread, into `out`: its summary.
+fn run_alone(pile: &Path, sets: &[String], out: &Path) -> serde_json::Value {
+    let mut c = bin();
+    tiny(c.args(["run", "--preset", "quick"]));
+    for s in sets {
+        c.args(["--set", s]);
+    }
+    let r = c
+        .arg("--from-state")
+        .arg(pile)
+        .args(["--threads", "1", "--out"])
+        .arg(out)
+        .output()
+        .expect("runs");
+    assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+    read_json(out.join("summary.json"))
+}
+
 fn sweep_seeds(file: &Path, out: &Path, seeds: &str, extra: &[&str]) -> std::process::Output {
     sweep_command(file, out, seeds, extra).output().expect("runs")
 }
@@ -101,24 +119,8 @@ fn a_two_by_two_sweep_shares_piles_resumes_and_refuses_a_changed_definition() {
     let pile = full.join("piles").join("seed_1.state");
     assert!(pile.exists() && full.join("piles").join("seed_2.state").exists());
     let again = work.join("again");
-    let mut c = bin();
-    tiny(c.args(["run", "--preset", "quick"]));
-    c.args([
-        "--set",
-        "roller.pattern=counter",
-        "--from-state",
-        pile.to_str().expect("utf-8"),
-        "--out",
-    ])
-    .arg(&again)
-    .args(["--threads", "1"]);
-    let r = c.output().expect("runs");
-    assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
-    let read = |p: PathBuf| -> serde_json::Value {
-        serde_json::from_str(&std::fs::read_to_string(p).expect("summary")).expect("json")
-    };
-    let lone = read(again.join("summary.json"));
-    let case = read(
+    let lone = run_alone(&pile, &["roller.pattern=counter".into()], &again);
+    let case = read_json(
         full.join("cases")
             .join("pattern-counter")
             .join("seed_1")
@@ -133,7 +135,7 @@ fn a_two_by_two_sweep_shares_piles_resumes_and_refuses_a_changed_definition() {
         assert_eq!(lone[k], case[k], "{k}");
     }
     // Different patterns on one pile give different beds.
-    let fwd = read(
+    let fwd = read_json(
         full.join("cases")
             .join("pattern-forward")
             .join("seed_1")
@@ -159,7 +161,7 @@ fn a_two_by_two_sweep_shares_piles_resumes_and_refuses_a_changed_definition() {
         .output()
         .expect("runs");
     assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
-    let rerun = read(third.join("summary.json"));
+    let rerun = read_json(third.join("summary.json"));
     for k in [
         "packing_density",
         "coordination_number_mean",
@@ -323,6 +325,32 @@ fn a_two_by_two_sweep_shares_piles_resumes_and_refuses_a_changed_definition() {
     assert_eq!(without_wall_clock(&staged_cases), without_wall_clock(&cases));
     let claims = std::fs::read_to_string(staged.join("claims.md")).expect("claims.md");
     assert!(!claims.contains("not run yet"), "{claims}");
+    assert!(
+        claims.contains("- measure judged: relative packing density ρ_d over the bed area (`packing_density`)"),
+        "{claims}"
+    );
+    // Another measure of the bed: its own claims and figure beside the default ones, which
+    // stay as they were.
+    let out = sweep(
+        &file,
+        &staged,
+        &["--stop-after", "0", "--metric", "packing_density_by_half.rear"],
+    );
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let rear = std::fs::read_to_string(staged.join("claims_packing_density_by_half_rear.md")).expect("rear claims");
+    assert!(
+        rear.contains("- measure judged: ρ_d over the half of the bed area the roller crossed first (`packing_density_by_half.rear`)"),
+        "{rear}"
+    );
+    assert!(staged.join("sweep_packing_density_by_half_rear.png").exists());
+    let tables = |c: &str| c[c.find("\nTest:").expect("the tables")..].to_string();
+    let again = std::fs::read_to_string(staged.join("claims.md")).expect("claims.md");
+    assert_eq!(tables(&again), tables(&claims));
+    // (A sweep without a v axis names its one row by the patterns alone.)
+    assert!(
+        claims.contains("| forward > counter | ρ_d(forward) − ρ_d(counter) |"),
+        "{claims}"
+    );
 
     // A changed definition into the same directory: refused, naming what changed.
     let out = sweep_seeds(&file, &part, "3", &[]);
@@ -390,21 +418,11 @@ fn the_patterns_at_rest_share_one_run_equal_to_each_alone() {
     // Counter at rest alone from the same pile: every result equal to the shared summary's.
     let pile = out_dir.join("piles").join("seed_1.state");
     let alone_dir = work.join("alone");
-    let mut c = bin();
-    tiny(c.args(["run", "--preset", "quick"]));
-    c.args([
-        "--set",
-        "roller.pattern=counter",
-        "--set",
-        "roller.omega_rad_s=0",
-        "--from-state",
-    ])
-    .arg(&pile)
-    .args(["--threads", "1", "--out"])
-    .arg(&alone_dir);
-    let r = c.output().expect("runs");
-    assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
-    let alone = read_json(alone_dir.join("summary.json"));
+    let alone = run_alone(
+        &pile,
+        &["roller.pattern=counter".into(), "roller.omega_rad_s=0".into()],
+        &alone_dir,
+    );
     let provenance = [
         "wall_s",
         "element_steps_per_s",
@@ -553,6 +571,10 @@ fn bad_sweep_input_exits_2_naming_it() {
         (vec!["sweep", "fig3", "--seeds", "0", "--out", o], "--seeds"),
         (vec!["sweep", "fig3", "--workers", "0", "--out", o], "--workers"),
         (
+            vec!["sweep", "fig3", "--metric", "roughness_um", "--out", o],
+            "--metric",
+        ),
+        (
             vec!["sweep", "fig3", "--only", "roller.gap_um=100", "--out", o],
             "--only",
         ),
@@ -677,19 +699,11 @@ fn figure_fig4_runs_the_three_patterns_on_one_pile_as_run_does() {
         ("counter_2.4pi", "counter", w),
         ("none", "none", 0.0),
     ] {
-        let alone = work.join(label);
-        let mut c = bin();
-        tiny(c.args(["run", "--preset", "quick", "--threads", "1"]));
-        let r = c
-            .args(["--set", &format!("roller.pattern={pattern}")])
-            .args(["--set", &format!("roller.omega_rad_s={omega}"), "--from-state"])
-            .arg(&pile)
-            .arg("--out")
-            .arg(&alone)
-            .output()
-            .expect("runs");
-        assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
-        let lone = read_json(alone.join("summary.json"));
+        let sets = [
+            format!("roller.pattern={pattern}"),
+            format!("roller.omega_rad_s={omega}"),
+        ];
+        let lone = run_alone(&pile, &sets, &work.join(label));
         let fig = read_json(out.join("runs").join(label).join("summary.json"));
         for k in ["packing_density", "roughness_um", "steps", "coordination_number_mean"] {
             assert_eq!(lone[k], fig[k], "{label} {k}");

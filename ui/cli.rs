@@ -272,6 +272,13 @@ enum Command {
         /// every finished case (0: only write them); the rest are left for a re-run.
         #[arg(long, value_name = "N")]
         stop_after: Option<usize>,
+        /// Also judge the claims and draw the figures on this measure of the bed instead of ρ_d
+        /// over the whole bed area (repeatable): packing_density_by_half.rear (the half the
+        /// roller crossed first), packing_density_by_half.front (the half it crossed last),
+        /// solid_fraction. Writes claims_KEY.md and the figures with _KEY (dots as
+        /// underscores) beside the default ones.
+        #[arg(long = "metric", value_name = "KEY")]
+        metrics: Vec<String>,
     },
     /// The paper's one-pile figures: fig4 (height maps), fig6 (force networks, coordination,
     /// mass flow), fig7 (roller-frame u_x profiles and deposition times against |ω|).
@@ -1159,6 +1166,7 @@ fn dispatch(cli: Cli) -> Result<i32> {
             only,
             import,
             stop_after,
+            metrics,
         }) => sweep_cmd(
             &which,
             scene.as_deref(),
@@ -1170,6 +1178,7 @@ fn dispatch(cli: Cli) -> Result<i32> {
             &only,
             &import,
             stop_after,
+            &metrics,
         ),
         Some(Command::Figure {
             which,
@@ -1242,10 +1251,16 @@ fn sweep_cmd(
     only: &[String],
     import: &[PathBuf],
     stop_after: Option<usize>,
+    metrics: &[String],
 ) -> Result<i32> {
     use spreadscope::study::{
-        check_import, collect, read_import, run_sweep, unfinished, write_results, Event, SweepDef, SweepOptions,
+        check_import, collect, read_import, run_sweep, unfinished, write_results, Event, Measure, SweepDef,
+        SweepOptions,
     };
+    let measures = metrics
+        .iter()
+        .map(|k| Measure::parse(k))
+        .collect::<Result<Vec<_>, _>>()?;
     if out.exists() && !out.is_dir() {
         return Err(SimError::invalid("--out", format!("{} is a file; --out names a directory", out.display())).into());
     }
@@ -1558,7 +1573,7 @@ fn sweep_cmd(
             header += &format!("  - {case}, seed {}\n", seeds.join(", "));
         }
     }
-    let written = write_results(&def, out, &header, &imported)?;
+    let written = write_results(&def, out, &header, &imported, &measures)?;
     for p in &written {
         println!("wrote {}", p.display());
     }

@@ -4,7 +4,7 @@
 //! seeds that would resolve the observed mean at the observed spread.
 
 use super::stats::{paired, slope, Paired};
-use super::{CaseRun, SweepDef};
+use super::{CaseRun, Measure, SweepDef};
 
 /// Significance level of every test.
 pub const ALPHA: f64 = 0.05;
@@ -140,10 +140,9 @@ fn parse(v: &str) -> f64 {
     v.parse().unwrap_or(f64::NAN)
 }
 
-const RHO: &str = "packing_density";
-
-/// Every claim the sweep's axes allow.
-pub fn evaluate(def: &SweepDef, runs: &[CaseRun]) -> Vec<(String, Verdict, Vec<ClaimRow>)> {
+/// Every claim the sweep's axes allow, judged on `measure` of each run (ρ_d or another
+/// measure of the bed, [`Measure`]).
+pub fn evaluate(def: &SweepDef, runs: &[CaseRun], measure: Measure) -> Vec<(String, Verdict, Vec<ClaimRow>)> {
     let l = Lookup {
         def,
         cases: def.cases(),
@@ -178,7 +177,7 @@ pub fn evaluate(def: &SweepDef, runs: &[CaseRun]) -> Vec<(String, Verdict, Vec<C
     };
     let get = |w: &[(String, String)], seed: usize| -> f64 {
         let refs: Vec<(&str, &str)> = w.iter().map(|(a, b)| (a.as_str(), b.as_str())).collect();
-        l.value(&refs, seed, RHO)
+        l.value(&refs, seed, measure.key)
     };
     let v_list: Vec<String> = if speeds.is_empty() {
         vec![String::new()]
@@ -221,12 +220,18 @@ pub fn evaluate(def: &SweepDef, runs: &[CaseRun]) -> Vec<(String, Verdict, Vec<C
             {
                 let d = l.per_seed(|k| get(&at("forward", v, o), k) - get(&at(other, v, o), k));
                 let t = paired(&d);
+                let at_what = format!(
+                    "{}{}",
+                    v_label(v),
+                    if many_omegas { omega_label(o) } else { String::new() }
+                );
+                let at_what = at_what.trim_start_matches(", ");
                 rows.push(ClaimRow {
-                    claim: format!(
-                        "forward > {other} at {}{}",
-                        v_label(v),
-                        if many_omegas { omega_label(o) } else { String::new() }
-                    ),
+                    claim: if at_what.is_empty() {
+                        format!("forward > {other}")
+                    } else {
+                        format!("forward > {other} at {at_what}")
+                    },
                     statistic: format!("ρ_d(forward) − ρ_d({other})"),
                     verdict: verdict(&t, true),
                     test: t,
@@ -507,9 +512,9 @@ fn fmt(x: f64) -> String {
     }
 }
 
-/// `claims.md`: the header, then one section per claim with its rows.
-pub fn markdown(def: &SweepDef, runs: &[CaseRun], header: &str) -> String {
-    let claims = evaluate(def, runs);
+/// `claims.md`: the header, then one section per claim with its rows, judged on `measure`.
+pub fn markdown(def: &SweepDef, runs: &[CaseRun], header: &str, measure: Measure) -> String {
+    let claims = evaluate(def, runs, measure);
     let mut s = String::new();
     s += header;
     s += &format!(
@@ -659,10 +664,58 @@ mod tests {
             .unwrap_or_else(|| panic!("no claim {name}"))
     }
 
+    /// The claims read the measure they are given: a measure that reverses every ρ_d
+    /// (0.7 − ρ_d) reverses the verdicts that ρ_d gave.
+    #[test]
+    fn the_claims_judge_the_measure_they_are_given() {
+        let (def, mut runs) = constructed_fig5(|_, _, _| true);
+        let rear = Measure::parse("packing_density_by_half.rear").expect("a measure");
+        for r in &mut runs {
+            let rho = r.get("packing_density");
+            r.values.push((rear.key.into(), 0.7 - rho));
+        }
+        let name = "counter falls monotonically with |ω|";
+        assert_eq!(
+            claim(&evaluate(&def, &runs, Measure::DEFAULT), name).1,
+            Verdict::Confirmed
+        );
+        let reversed = evaluate(&def, &runs, rear);
+        assert_eq!(claim(&reversed, name).1, Verdict::Refuted);
+        let fc = claim(&reversed, "forward > counter at every v and |ω| > 0");
+        let row =
+            fc.2.iter()
+                .find(|r| r.claim == "forward > counter at v = 100 mm/s, |ω| = 2.4π")
+                .expect("row");
+        // ρ_d: forward 0.40 at its optimum, counter 0.35 − 0.005·2.4 − 0.02 = 0.318; reversed,
+        // forward − counter = −(0.40 − 0.318).
+        assert!((row.test.diff.mean + 0.082).abs() < 1e-9, "{}", row.test.diff.mean);
+        assert_eq!(row.verdict, Verdict::Refuted);
+        // A measure the runs lack leaves every row without seeds.
+        let solid = Measure::parse("solid_fraction").expect("a measure");
+        assert!(evaluate(&def, &runs, solid)
+            .iter()
+            .all(|(_, v, rows)| *v == Verdict::NotResolved && rows.iter().all(|r| r.test.diff.n == 0)));
+    }
+
+    #[test]
+    fn measures_are_named_by_their_summary_keys() {
+        assert_eq!(Measure::DEFAULT.key, "packing_density");
+        assert_eq!(Measure::DEFAULT.suffix(), "");
+        let m = Measure::parse("packing_density_by_half.front").expect("a measure");
+        assert_eq!(m.suffix(), "_packing_density_by_half_front");
+        let e = Measure::parse("roughness_um")
+            .expect_err("not a measure of ρ_d")
+            .to_string();
+        assert!(
+            e.contains("--metric") && e.contains("roughness_um") && e.contains("packing_density_by_half.rear"),
+            "{e}"
+        );
+    }
+
     #[test]
     fn the_omega_claims_on_a_constructed_fig5() {
         let (def, runs) = constructed_fig5(|_, _, _| true);
-        let claims = evaluate(&def, &runs);
+        let claims = evaluate(&def, &runs, Measure::DEFAULT);
         assert_eq!(
             claim(&claims, "counter falls monotonically with |ω|").1,
             Verdict::Confirmed
@@ -745,7 +798,7 @@ mod tests {
                 });
             }
         }
-        let claims = evaluate(&def, &runs);
+        let claims = evaluate(&def, &runs, Measure::DEFAULT);
         let every = claim(&claims, "forward > counter at every v");
         assert_eq!(every.2.len(), 2);
         assert!(every.2.iter().all(|r| r.verdict == Verdict::NotResolved), "{every:?}");
@@ -765,11 +818,11 @@ mod tests {
         let (def, runs) = constructed_fig5(|_, v, k| v != "50" || k == 0);
         // With nothing at all at 150 mm/s, its optimum is not named.
         let (def_none, runs_none) = constructed_fig5(|_, v, _| v != "150");
-        let opt = evaluate(&def_none, &runs_none);
+        let opt = evaluate(&def_none, &runs_none, Measure::DEFAULT);
         let opt = claim(&opt, "forward has an interior optimum in |ω|");
         assert!(opt.2[2].claim.ends_with("(best interior –)"), "{}", opt.2[2].claim);
         assert_eq!(opt.2[2].statistic, "ρ_d(best interior) − ρ_d(better end, –)");
-        let claims = evaluate(&def, &runs);
+        let claims = evaluate(&def, &runs, Measure::DEFAULT);
         let grows = claim(&claims, "the forward optimum grows with v");
         assert_eq!(grows.1, Verdict::NotResolved);
         // The average over |ω| at 50 mm/s stands on the one seed that has them all.

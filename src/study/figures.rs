@@ -1,10 +1,11 @@
 //! A sweep's figures in the paper's layout, error bars = SE over seeds: `fig3.png` (ρ_d
 //! against v, one line per pattern), `fig5a.png` (counter) and `fig5b.png` (forward), ρ_d
 //! against |ω|, one line per v; a sweep of other axes gets `sweep.png`, ρ_d against its
-//! last axis, one line per combination of the others.
+//! last axis, one line per combination of the others. Another measure of the bed than ρ_d
+//! ([`Measure`], `sweep --metric`) gets the same figures, their names ending in its suffix.
 
 use super::stats::summary;
-use super::{CaseRun, SweepDef};
+use super::{CaseRun, Measure, SweepDef};
 use crate::error::SimError;
 use crate::spread::output::{plot_err, register_fonts, save_rgb};
 use plotters::prelude::*;
@@ -134,9 +135,9 @@ pub fn lines_plot(
     save_rgb(path, w, h, buf)
 }
 
-/// Mean and SE of ρ_d over seeds of the case whose axes match `want`.
-/// A plotted point: mean and SE of ρ_d over the finished seeds of the case, and how many.
-fn point(def: &SweepDef, runs: &[CaseRun], want: &[(&str, &str)]) -> (f64, f64, usize) {
+/// A plotted point: mean and SE of measure `m` over the finished seeds of the case whose
+/// axes match `want`, and how many.
+fn point(def: &SweepDef, runs: &[CaseRun], want: &[(&str, &str)], m: Measure) -> (f64, f64, usize) {
     let cases = def.cases();
     let Some(c) = cases.iter().position(|c| {
         want.iter()
@@ -148,7 +149,7 @@ fn point(def: &SweepDef, runs: &[CaseRun], want: &[(&str, &str)]) -> (f64, f64, 
         &runs
             .iter()
             .filter(|r| r.case == c)
-            .map(|r| r.get("packing_density"))
+            .map(|r| r.get(m.key))
             .collect::<Vec<_>>(),
     );
     (s.mean, s.se, s.n)
@@ -175,10 +176,12 @@ fn parse(v: &str) -> f64 {
 
 const PI: f64 = std::f64::consts::PI;
 
-/// Writes the sweep's figures into `out`; returns their paths.
-pub fn write(def: &SweepDef, runs: &[CaseRun], out: &Path) -> Result<Vec<PathBuf>, SimError> {
+/// Writes the sweep's figures of measure `m` into `out` (file names end with
+/// [`Measure::suffix`]); returns their paths.
+pub fn write(def: &SweepDef, runs: &[CaseRun], out: &Path, m: Measure) -> Result<Vec<PathBuf>, SimError> {
     let mut written = Vec::new();
-    let ylab = "relative packing density ρ_d";
+    let ylab = m.what;
+    let (sym, sfx) = (m.short, m.suffix());
     let patterns = axis(def, "roller.pattern");
     let speeds = axis(def, "roller.speed_mm_s");
     let omegas = axis(def, "roller.omega_rad_s");
@@ -191,7 +194,7 @@ pub fn write(def: &SweepDef, runs: &[CaseRun], out: &Path) -> Result<Vec<PathBuf
                     let pts = vs
                         .iter()
                         .map(|v| {
-                            let (m, s, n) = point(def, runs, &[("roller.pattern", p), ("roller.speed_mm_s", v)]);
+                            let (m, s, n) = point(def, runs, &[("roller.pattern", p), ("roller.speed_mm_s", v)], m);
                             ns.push(n);
                             (parse(v), m, s)
                         })
@@ -199,10 +202,10 @@ pub fn write(def: &SweepDef, runs: &[CaseRun], out: &Path) -> Result<Vec<PathBuf
                     (p.clone(), pts)
                 })
                 .collect();
-            let path = out.join("fig3.png");
+            let path = out.join(format!("fig3{sfx}.png"));
             series_plot(
                 &path,
-                &format!("Fig. 3: ρ_d against v ({}, ± SE)", seeds_label(&ns)),
+                &format!("Fig. 3: {sym} against v ({}, ± SE)", seeds_label(&ns)),
                 "roller speed v (mm/s)",
                 ylab,
                 &series,
@@ -215,8 +218,8 @@ pub fn write(def: &SweepDef, runs: &[CaseRun], out: &Path) -> Result<Vec<PathBuf
         if def.axes.len() <= 3 {
             let vs: Vec<String> = speeds.map(|v| v.to_vec()).unwrap_or_else(|| vec![String::new()]);
             for (p, file, label) in [
-                ("counter", "fig5a.png", "Fig. 5a: counter"),
-                ("forward", "fig5b.png", "Fig. 5b: forward"),
+                ("counter", "fig5a", "Fig. 5a: counter"),
+                ("forward", "fig5b", "Fig. 5b: forward"),
             ] {
                 if !pats.iter().any(|x| x == p) {
                     continue;
@@ -232,9 +235,9 @@ pub fn write(def: &SweepDef, runs: &[CaseRun], out: &Path) -> Result<Vec<PathBuf
                                 if !v.is_empty() {
                                     want.push(("roller.speed_mm_s", v.as_str()));
                                 }
-                                let (m, s, n) = point(def, runs, &want);
+                                let (mean, se, n) = point(def, runs, &want, m);
                                 ns.push(n);
-                                (parse(o) / PI, m, s)
+                                (parse(o) / PI, mean, se)
                             })
                             .collect();
                         (
@@ -247,10 +250,10 @@ pub fn write(def: &SweepDef, runs: &[CaseRun], out: &Path) -> Result<Vec<PathBuf
                         )
                     })
                     .collect();
-                let path = out.join(file);
+                let path = out.join(format!("{file}{sfx}.png"));
                 series_plot(
                     &path,
-                    &format!("{label}, ρ_d against |ω| ({}, ± SE)", seeds_label(&ns)),
+                    &format!("{label}, {sym} against |ω| ({}, ± SE)", seeds_label(&ns)),
                     "|ω| (π rad/s)",
                     ylab,
                     &series,
@@ -282,13 +285,13 @@ pub fn write(def: &SweepDef, runs: &[CaseRun], out: &Path) -> Result<Vec<PathBuf
                 .map(|(i, x)| {
                     let mut want: Vec<(&str, &str)> = g.iter().map(|(a, b)| (a.as_str(), b.as_str())).collect();
                     want.push((def.axes[last].path.as_str(), x.as_str()));
-                    let (m, s, n) = point(def, runs, &want);
+                    let (mean, se, n) = point(def, runs, &want, m);
                     ns.push(n);
-                    (if numeric { parse(x) } else { i as f64 }, m, s)
+                    (if numeric { parse(x) } else { i as f64 }, mean, se)
                 })
                 .collect();
             let label = if g.is_empty() {
-                "ρ_d".to_string()
+                sym.to_string()
             } else {
                 g.iter()
                     .map(|(a, b)| format!("{}={b}", a.rsplit('.').next().unwrap_or(a)))
@@ -298,7 +301,7 @@ pub fn write(def: &SweepDef, runs: &[CaseRun], out: &Path) -> Result<Vec<PathBuf
             (label, pts)
         })
         .collect();
-    let path = out.join("sweep.png");
+    let path = out.join(format!("sweep{sfx}.png"));
     let xlab = if numeric {
         def.axes[last].path.clone()
     } else {
@@ -306,7 +309,7 @@ pub fn write(def: &SweepDef, runs: &[CaseRun], out: &Path) -> Result<Vec<PathBuf
     };
     series_plot(
         &path,
-        &format!("{}: ρ_d ({}, ± SE)", def.name, seeds_label(&ns)),
+        &format!("{}: {sym} ({}, ± SE)", def.name, seeds_label(&ns)),
         &xlab,
         ylab,
         &series,

@@ -1002,6 +1002,67 @@ pub fn numeric_entries(v: &serde_json::Value) -> Vec<(String, f64)> {
     out
 }
 
+/// The measure of the bed that a sweep's claims and figures judge: ρ_d over the whole bed
+/// area (the default, the paper's), over the half of it that the roller crossed first or
+/// last, or the true solid fraction over the whole area. The halves tell a bed still moving
+/// when the run ends (the half next to the roller's last position) from one at rest.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Measure {
+    /// Its key in `summary.json` and `cases.csv`.
+    pub key: &'static str,
+    /// What it is, for the claims' header and the figures' axis.
+    pub what: &'static str,
+    /// Its name in a figure's title.
+    pub short: &'static str,
+}
+
+/// The measures a sweep can judge its claims on ([`Measure`]); the first is the default.
+pub const MEASURES: [Measure; 4] = [
+    Measure {
+        key: "packing_density",
+        what: "relative packing density ρ_d over the bed area",
+        short: "ρ_d",
+    },
+    Measure {
+        key: "packing_density_by_half.rear",
+        what: "ρ_d over the half of the bed area the roller crossed first",
+        short: "ρ_d (rear half)",
+    },
+    Measure {
+        key: "packing_density_by_half.front",
+        what: "ρ_d over the half of the bed area the roller crossed last",
+        short: "ρ_d (front half)",
+    },
+    Measure {
+        key: "solid_fraction",
+        what: "true solid volume fraction over the bed area",
+        short: "solid fraction",
+    },
+];
+
+impl Measure {
+    /// ρ_d over the whole bed area.
+    pub const DEFAULT: Measure = MEASURES[0];
+
+    /// The measure named `key` (`--metric`); anything else is refused, naming the allowed keys.
+    pub fn parse(key: &str) -> Result<Measure, SimError> {
+        MEASURES.iter().copied().find(|m| m.key == key).ok_or_else(|| {
+            let keys: Vec<&str> = MEASURES.iter().map(|m| m.key).collect();
+            SimError::invalid("--metric", format!("`{key}` is not one of {}", keys.join(", ")))
+        })
+    }
+
+    /// What its files' names end with before the extension: nothing for the default,
+    /// else `_` and the key with dots as underscores (`claims_packing_density_by_half_rear.md`).
+    pub fn suffix(&self) -> String {
+        if *self == Measure::DEFAULT {
+            String::new()
+        } else {
+            format!("_{}", self.key.replace('.', "_"))
+        }
+    }
+}
+
 /// The metrics `aggregate.csv` summarises (INTERFACE.md).
 pub const AGGREGATED: [&str; 7] = [
     "packing_density",
@@ -1434,9 +1495,16 @@ pub fn runs_time_line(runs: &[CaseRun]) -> String {
 }
 
 /// Writes `cases.csv`, `aggregate.csv`, the figures and `claims.md` from the finished cases
-/// and the `imported` runs ([`import_cases`]). `header` is the claims' header (scene,
-/// shortcuts, substrate, command, runtime).
-pub fn write_results(def: &SweepDef, out: &Path, header: &str, imported: &[CaseRun]) -> Result<Vec<PathBuf>, SimError> {
+/// and the `imported` runs ([`import_cases`]), and for each of `also` (other [`Measure`]s)
+/// its own claims and figures (`claims_KEY.md`, `fig5a_KEY.png`, …). `header` is the claims'
+/// header (scene, shortcuts, substrate, command, runtime).
+pub fn write_results(
+    def: &SweepDef,
+    out: &Path,
+    header: &str,
+    imported: &[CaseRun],
+    also: &[Measure],
+) -> Result<Vec<PathBuf>, SimError> {
     let mut runs = collect(def, out)?;
     runs.extend(imported.iter().cloned());
     runs.sort_by_key(|r| (r.case, r.seed));
@@ -1449,10 +1517,15 @@ pub fn write_results(def: &SweepDef, out: &Path, header: &str, imported: &[CaseR
     let p = out.join("aggregate.csv");
     write_atomic(&p, aggregate_csv(def, &runs)?.as_bytes())?;
     written.push(p);
-    written.extend(figures::write(def, &runs, out)?);
-    let p = out.join("claims.md");
-    write_atomic(&p, claims::markdown(def, &runs, header).as_bytes())?;
-    written.push(p);
+    let mut measures = vec![Measure::DEFAULT];
+    measures.extend(also.iter().filter(|m| **m != Measure::DEFAULT));
+    for m in measures {
+        written.extend(figures::write(def, &runs, out, m)?);
+        let p = out.join(format!("claims{}.md", m.suffix()));
+        let header = format!("{header}- measure judged: {} (`{}`)\n", m.what, m.key);
+        write_atomic(&p, claims::markdown(def, &runs, &header, m).as_bytes())?;
+        written.push(p);
+    }
     Ok(written)
 }
 
