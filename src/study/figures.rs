@@ -194,9 +194,9 @@ pub fn write(def: &SweepDef, runs: &[CaseRun], out: &Path, m: Measure) -> Result
                     let pts = vs
                         .iter()
                         .map(|v| {
-                            let (m, s, n) = point(def, runs, &[("roller.pattern", p), ("roller.speed_mm_s", v)], m);
+                            let (mean, se, n) = point(def, runs, &[("roller.pattern", p), ("roller.speed_mm_s", v)], m);
                             ns.push(n);
-                            (parse(v), m, s)
+                            (parse(v), mean, se)
                         })
                         .collect();
                     (p.clone(), pts)

@@ -1517,8 +1517,13 @@ pub fn write_results(
     let p = out.join("aggregate.csv");
     write_atomic(&p, aggregate_csv(def, &runs)?.as_bytes())?;
     written.push(p);
+    // The default first, then each other measure once (`--metric K --metric K` writes K once).
     let mut measures = vec![Measure::DEFAULT];
-    measures.extend(also.iter().filter(|m| **m != Measure::DEFAULT));
+    for m in also {
+        if !measures.contains(m) {
+            measures.push(*m);
+        }
+    }
     for m in measures {
         written.extend(figures::write(def, &runs, out, m)?);
         let p = out.join(format!("claims{}.md", m.suffix()));
@@ -1633,6 +1638,33 @@ mod tests {
             .iter()
             .chain(&not_run)
             .any(|(c, k)| *c == d.cases()[0].dir_name() && *k == 1));
+        let _ = std::fs::remove_dir_all(&out);
+    }
+
+    /// The default measure's tables come first and each measure's once, however often it is
+    /// named (`--metric K --metric K`, or the default named too).
+    #[test]
+    fn each_measure_is_written_once() {
+        let out = std::env::temp_dir().join(format!("spreadscope-measures-once-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&out);
+        std::fs::create_dir_all(&out).expect("dir");
+        let d = def(&crate::scene::presets::default_scene(), &[]);
+        let rear = Measure::parse("packing_density_by_half.rear").expect("rear");
+        let written = write_results(&d, &out, "# header\n", &[], &[rear, Measure::DEFAULT, rear]).expect("write");
+        let names: Vec<String> = written
+            .iter()
+            .map(|p| p.file_name().expect("name").to_string_lossy().into_owned())
+            .collect();
+        let claims: Vec<&String> = names.iter().filter(|n| n.starts_with("claims")).collect();
+        assert_eq!(
+            claims,
+            ["claims.md", "claims_packing_density_by_half_rear.md"],
+            "{names:?}"
+        );
+        let mut unique = names.clone();
+        unique.sort();
+        unique.dedup();
+        assert_eq!(unique.len(), names.len(), "{names:?}");
         let _ = std::fs::remove_dir_all(&out);
     }
 
