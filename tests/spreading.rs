@@ -416,6 +416,8 @@ fn bad_scene_values_exit_2_naming_the_field() {
         ("roller.colour=red", "roller.colour"),
         ("physics.dt_fraction=1.5", "physics.dt_fraction"),
         ("roller.speed_mm_s=fast", "roller.speed_mm_s"),
+        ("roller.rest_after_ms=-1", "roller.rest_after_ms"),
+        ("roller.rest_after_ms=nan", "roller.rest_after_ms"),
     ] {
         let o = Command::new(bin)
             .args(["run", "--preset", "quick", "--set", set, "--out"])
@@ -513,6 +515,123 @@ fn active_region_agrees_and_does_less_work() {
         on.1,
         off.1
     );
+}
+
+/// `roller.rest_after_ms`: after the pass the roller stops where it ended and the bed runs
+/// on for the rest (whole sampling intervals, at least the time asked for) before it is
+/// measured. The pass itself is the run without a rest, bit for bit: the same time-series
+/// rows, the same roller-frame fields, the same steps to the bed's end; during the rest the
+/// roller neither moves nor turns, and the means over the pass (coordination, mass flow)
+/// leave the rest out.
+#[test]
+fn a_rest_after_the_pass_stops_the_roller_and_leaves_the_pass_unchanged() {
+    let mut base = SpreadRun::generate(small_quick(), 2).expect("generate");
+    while base.stage == Stage::Settling {
+        base.advance(2000).expect("settle");
+    }
+    let pile = base.pile.clone().expect("pile");
+    let mut plain = SpreadRun::from_state(small_quick(), pile.clone(), 2).expect("from state");
+    plain.run_to_end(|_| {}).expect("run");
+    const REST_MS: f64 = 0.5;
+    let mut scene = small_quick();
+    scene.roller.rest_after_ms = REST_MS;
+    let mut rested = SpreadRun::from_state(scene, pile, 2).expect("from state");
+    let (mut stopped_at, mut progress) = (None::<(u64, f64)>, 0.0);
+    while rested.stage != Stage::Done {
+        rested.advance(700).expect("advance");
+        let p = rested.progress();
+        assert!(p >= progress && p <= 1.0, "progress {progress} then {p}");
+        progress = p;
+        let r = rested.roller();
+        match (rested.stage, stopped_at) {
+            (Stage::Resting { .. }, None) => stopped_at = Some((rested.sim.steps, r.centre_x_m)),
+            (Stage::Resting { .. } | Stage::Done, Some((_, x))) => {
+                assert_eq!(r.centre_x_m, x, "the roller moved during the rest");
+            }
+            _ => {}
+        }
+        if stopped_at.is_some() {
+            assert_eq!(r.velocity_m_s, DVec3::ZERO, "roller velocity during the rest");
+            assert_eq!(r.omega_y_rad_s, 0.0, "roller ω during the rest");
+        }
+    }
+    assert_eq!(progress, 1.0);
+    assert!(stopped_at.is_some(), "the run never rested");
+    let bits = |r: &spreadscope::spread::TimeRow| {
+        (
+            r.time_s.to_bits(),
+            r.roller_x_m.to_bits(),
+            r.packing_density.to_bits(),
+            r.coordination.to_bits(),
+            r.mass_flow_kg_s.to_bits(),
+            r.kinetic_energy_j.to_bits(),
+            r.contacts,
+        )
+    };
+    let pass: Vec<_> = rested.pass_rows().iter().map(bits).collect();
+    let whole: Vec<_> = plain.timeseries.iter().map(bits).collect();
+    assert_eq!(pass, whole, "the pass's rows differ from the run without a rest");
+    assert_eq!(
+        plain.pass_rows().len(),
+        plain.timeseries.len(),
+        "without a rest every row is the pass's"
+    );
+    assert!(
+        rested.ux_field == plain.ux_field,
+        "u_x field averaged over the rest too"
+    );
+    assert!(
+        rested.profile == plain.profile,
+        "gap profile averaged over the rest too"
+    );
+    // The rest: whole sampling intervals (a tenth of the output interval), at least REST_MS.
+    let dt = rested.sim.cfg.dt_s;
+    let every = ((0.1 * rested.scene.output.interval_ms * 1e-3 / dt).round() as u64).max(1);
+    let extra = rested.sim.steps - plain.sim.steps;
+    assert_eq!(
+        extra % every,
+        0,
+        "the rest ends on a sample: {extra} steps, samples every {every}"
+    );
+    let asked = (REST_MS * 1e-3 / dt).round() as u64;
+    assert!(
+        extra >= asked && extra < asked + every,
+        "rest of {extra} steps for {asked} asked"
+    );
+    // Rows written during the rest, at the roller's last position; the last at the end.
+    let after = &rested.timeseries[pass.len()..];
+    assert!(!after.is_empty(), "no row written during the rest");
+    let x_end = plain.timeseries.last().expect("rows").roller_x_m;
+    assert!(after.iter().all(|r| r.roller_x_m == x_end));
+    let t_end = after.last().expect("rows").time_s;
+    assert!((t_end - plain.sim.time_s - extra as f64 * dt).abs() < 1e-3 * REST_MS * 1e-3);
+    // The means over the pass leave the rest out.
+    let (a, b) = (plain.measure(), rested.measure());
+    assert_eq!(a.coordination_mean.to_bits(), b.coordination_mean.to_bits());
+    // Mass flow: the mass that crossed under the lowest line over the pass's duration, the
+    // same duration with and without the rest (anything crossing under the stopped roller
+    // counts in the mass, so the ratio of the flows is the ratio of the masses).
+    let (ma, mb) = (plain.flow.crossed_mass_kg, rested.flow.crossed_mass_kg);
+    assert!(
+        ma > 0.0 && mb >= ma,
+        "crossed {ma} kg without the rest, {mb} kg with it"
+    );
+    let rel = (b.mass_flow_kg_s / a.mass_flow_kg_s - mb / ma).abs();
+    assert!(
+        rel < 1e-12,
+        "mass flow {} with the rest against {} without: the rest's time counted",
+        b.mass_flow_kg_s,
+        a.mass_flow_kg_s
+    );
+    // summary.json names the rest and when the pass ended.
+    let dir = std::env::temp_dir().join(format!("spreadscope-rest-{}", std::process::id()));
+    rested.write_outputs(&dir, 0.0).expect("outputs");
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json")).expect("summary")).expect("json");
+    assert_eq!(summary["rest_after_ms"].as_f64(), Some(REST_MS));
+    assert_eq!(summary["pass_end_s"].as_f64(), Some(plain.sim.time_s));
+    assert_eq!(summary["simulated_time_s"].as_f64(), Some(rested.sim.time_s));
+    let _ = std::fs::remove_dir_all(&dir);
 }
 
 /// A rough substrate: a frozen layer of PA12 spheres that stays put under the powder.

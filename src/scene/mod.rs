@@ -245,6 +245,11 @@ pub struct RollerSpec {
     pub gap_um: f64,
     /// Friction with particles = factor × the species' μ_s.
     pub friction_factor: f64,
+    /// After the pass the roller stops where it ended (v = 0, ω = 0) and the bed runs on
+    /// this long before it is measured (ms); 0 measures at the pass's end. The bed's front
+    /// end is still moving when the roller reaches it (docs/study.md).
+    #[serde(default)]
+    pub rest_after_ms: f64,
 }
 
 /// The substrate (SPEC §6).
@@ -735,6 +740,7 @@ impl Scene {
         }
         check_range("roller.gap_um", r.gap_um, 0.0, 1e5, "µm")?;
         check_range("roller.friction_factor", r.friction_factor, 0.0, 100.0, "")?;
+        check_range("roller.rest_after_ms", r.rest_after_ms, 0.0, 1000.0, "ms")?;
         Ok(())
     }
 

@@ -65,6 +65,7 @@ pub fn paper() -> Scene {
             radius_mm: 5.0,
             gap_um: 100.0,
             friction_factor: 0.5,
+            rest_after_ms: 0.0,
         },
         substrate: Substrate {
             kind: SubstrateKind::Plane,

@@ -245,9 +245,13 @@ mod tests {
     use crate::scene::presets;
 
     fn tiny_run() -> SpreadRun {
+        tiny_run_with(&[])
+    }
+
+    fn tiny_run_with(more: &[&str]) -> SpreadRun {
         // `quick` with its fibres, on a short domain: settling, then the pass.
         let s = presets::preset("quick").unwrap();
-        let sets: Vec<String> = [
+        let mut sets: Vec<String> = [
             "domain.length_mm=0.4",
             "domain.bed_margin_mm=0.05",
             "powder.pile_length_mm=0.25",
@@ -257,7 +261,30 @@ mod tests {
         ]
         .map(String::from)
         .to_vec();
+        sets.extend(more.iter().map(|s| s.to_string()));
         SpreadRun::generate(crate::scene::overrides::apply_sets(&s, &sets).unwrap(), 1).unwrap()
+    }
+
+    /// A checkpoint written during the rest after the pass (`roller.rest_after_ms`) resumes
+    /// resting, the roller stopped, and ends where the uninterrupted run ends, bit for bit.
+    #[test]
+    fn a_run_resumed_in_its_rest_ends_as_the_uninterrupted_one() {
+        let dir = std::env::temp_dir().join(format!("spreadscope-ckpt-rest-{}", std::process::id()));
+        let mut a = tiny_run_with(&["roller.rest_after_ms=0.1"]);
+        while !matches!(a.stage, Stage::Resting { .. }) {
+            assert_ne!(a.stage, Stage::Done, "the run ended without resting");
+            a.advance(100).unwrap();
+        }
+        a.write_checkpoint(&dir, &Driver::default()).unwrap();
+        let (mut b, _) = SpreadRun::resume(&dir.join(FILE), &dir, 2).unwrap();
+        assert_eq!(b.stage, a.stage);
+        assert_eq!(b.roller().velocity_m_s, glam::DVec3::ZERO);
+        assert_eq!(b.roller().omega_y_rad_s, 0.0);
+        a.run_to_end(|_| {}).unwrap();
+        b.run_to_end(|_| {}).unwrap();
+        assert_eq!((a.sim.steps, a.timeseries.len()), (b.sim.steps, b.timeseries.len()));
+        assert_eq!(a.state_sha256().unwrap(), b.state_sha256().unwrap());
+        let _ = std::fs::remove_dir_all(&dir);
     }
 
     #[test]

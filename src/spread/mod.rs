@@ -41,6 +41,13 @@ pub enum Stage {
     Spreading,
     /// The roller has passed the bed.
     Done,
+    /// The roller has passed the bed and stopped there; the bed runs on until the step
+    /// `until_step` (`roller.rest_after_ms`), then the run is done. (Last, so that the
+    /// other stages keep their numbers in a checkpoint.)
+    Resting {
+        /// The step (`Simulation::steps`) at which the run ends.
+        until_step: u64,
+    },
 }
 
 impl Stage {
@@ -50,6 +57,7 @@ impl Stage {
             Stage::Settling => "settling",
             Stage::Spreading => "spreading",
             Stage::Done => "done",
+            Stage::Resting { .. } => "resting",
         }
     }
 }
@@ -657,33 +665,79 @@ impl SpreadRun {
         let z_ref = self.z_ref_m;
         let width = self.layout.width_m;
         let (y0, y1) = (0.5 * (width - h).max(0.0), 0.5 * (width + h).min(2.0 * width));
-        for b in &bodies {
-            let xp = b.com.x - xr;
-            self.ux_field.add(xp, b.com.z, b.vel.x, b.mass);
-            if b.com.z <= z_ref + h && b.com.y >= y0 && b.com.y < y1 {
-                self.profile.add(xp, b.com.z, b.vel.x, b.mass);
+        // The roller-frame fields average the pass only, not the bed at rest after it.
+        if !matches!(self.stage, Stage::Resting { .. }) {
+            for b in &bodies {
+                let xp = b.com.x - xr;
+                self.ux_field.add(xp, b.com.z, b.vel.x, b.mass);
+                if b.com.z <= z_ref + h && b.com.y >= y0 && b.com.y < y1 {
+                    self.profile.add(xp, b.com.z, b.vel.x, b.mass);
+                }
             }
         }
         if self.scene.active_region.enabled {
             self.update_freezing(xr);
         }
         self.samples += 1;
-        let last = xr >= self.layout.bed_x1_m;
-        if (self.samples % 10 == 1 || last) && !self.sim.lists_current() {
+        let rest_steps = self.rest_steps();
+        let passed = self.stage == Stage::Spreading && xr >= self.layout.bed_x1_m;
+        let last = match self.stage {
+            Stage::Resting { until_step } => self.sim.steps >= until_step,
+            _ => passed && rest_steps == 0,
+        };
+        let stop = passed && rest_steps > 0;
+        if (self.samples % 10 == 1 || last || stop) && !self.sim.lists_current() {
             // A removal left the lists stale, and a row counts contacts: before, every row
             // at a removal read 0 contacts and 0 coordination. `prepare` mid-run rebuilds
             // the lists (no forces) as the next step would have, at the same state, so the
             // run is unchanged.
             self.sim.prepare()?;
         }
-        if self.samples % 10 == 1 {
+        if self.samples % 10 == 1 || stop {
             self.record_row(&bodies, xr);
+        }
+        if stop {
+            // The pass is over (its last row written): the roller stops where it is and the
+            // bed runs on.
+            if let Some(WallShape::Roller(r)) = self.sim.wall_shape_mut(ROLLER) {
+                r.velocity_m_s = DVec3::ZERO;
+                r.omega_y_rad_s = 0.0;
+            }
+            self.stage = Stage::Resting {
+                until_step: self.sim.steps + rest_steps,
+            };
         }
         if last {
             self.record_row(&bodies, xr);
             self.stage = Stage::Done;
         }
         Ok(())
+    }
+
+    /// The time-series rows of the pass: every row up to the first with the roller at the
+    /// bed's end (all of them without a rest after the pass).
+    pub fn pass_rows(&self) -> &[TimeRow] {
+        let end = self.layout.bed_x1_m;
+        match self.timeseries.iter().position(|r| r.roller_x_m >= end) {
+            Some(k) => {
+                let t = self.timeseries[k].time_s;
+                let n = self.timeseries.iter().take_while(|r| r.time_s <= t).count();
+                &self.timeseries[..n]
+            }
+            None => &self.timeseries,
+        }
+    }
+
+    /// Steps of the rest after the pass (`roller.rest_after_ms`): whole sampling intervals,
+    /// at least the time asked for, so that the run ends on a sample; 0 without a rest.
+    fn rest_steps(&self) -> u64 {
+        let rest_s = self.scene.roller.rest_after_ms * 1e-3;
+        if rest_s <= 0.0 {
+            return 0;
+        }
+        let every = self.sample_every_steps();
+        let steps = (rest_s / self.sim.cfg.dt_s).round().max(1.0) as u64;
+        steps.div_ceil(every) * every
     }
 
     fn record_row(&mut self, bodies: &[BodySample], xr: f64) {
@@ -808,17 +862,42 @@ impl SpreadRun {
             Stage::Spreading => {
                 let x = self.roller().centre_x_m;
                 let x0 = self.layout.roller_x0_m;
-                0.1 + 0.9 * ((x - x0) / (self.layout.bed_x1_m - x0)).clamp(0.0, 1.0)
+                0.1 + 0.9 * (1.0 - self.rest_share()) * ((x - x0) / (self.layout.bed_x1_m - x0)).clamp(0.0, 1.0)
+            }
+            Stage::Resting { until_step } => {
+                let total = self.rest_steps().max(1) as f64;
+                let left = until_step.saturating_sub(self.sim.steps) as f64;
+                1.0 - 0.9 * self.rest_share() * (left / total).clamp(0.0, 1.0)
             }
             Stage::Done => 1.0,
         }
     }
 
-    /// Simulated seconds left to spread, at the current roller speed.
+    /// The rest's share of the simulated time after settling (0 without a rest), the pass
+    /// timed at the scene's roller speed.
+    fn rest_share(&self) -> f64 {
+        let rest_s = self.scene.roller.rest_after_ms * 1e-3;
+        if rest_s <= 0.0 {
+            return 0.0;
+        }
+        let v = self.scene.roller.speed_mm_s * 1e-3;
+        let pass_s = if v > 0.0 {
+            (self.layout.bed_x1_m - self.layout.roller_x0_m).max(0.0) / v
+        } else {
+            0.0
+        };
+        rest_s / (pass_s + rest_s)
+    }
+
+    /// Simulated seconds left to spread, at the current roller speed, and to rest after.
     pub fn remaining_spread_s(&self) -> f64 {
+        let rest_s = self.rest_steps() as f64 * self.sim.cfg.dt_s;
+        if let Stage::Resting { until_step } = self.stage {
+            return until_step.saturating_sub(self.sim.steps) as f64 * self.sim.cfg.dt_s;
+        }
         let r = self.roller();
         if r.velocity_m_s.x > 0.0 {
-            (self.layout.bed_x1_m - r.centre_x_m).max(0.0) / r.velocity_m_s.x
+            (self.layout.bed_x1_m - r.centre_x_m).max(0.0) / r.velocity_m_s.x + rest_s
         } else {
             f64::INFINITY
         }

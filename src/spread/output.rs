@@ -62,7 +62,8 @@ impl SpreadRun {
             .filter(|&i| e.inv_mass[i] > 0.0 || e.body[i] != NO_BODY)
             .map(|i| (e.pos[i], e.radius[i]));
         let heightmap = HeightMap::build(powder, x0, x1, l.width_m, self.scene.output.heightmap_cell_um * 1e-6);
-        let rows = &self.timeseries;
+        // Means over the pass (without the rest after it, `roller.rest_after_ms`).
+        let rows = self.pass_rows();
         let coordination_mean = if rows.is_empty() {
             0.0
         } else {
@@ -188,6 +189,8 @@ impl SpreadRun {
             "scene": s.name,
             "pattern": s.roller.pattern,
             "v_mm_s": s.roller.speed_mm_s,
+            "rest_after_ms": s.roller.rest_after_ms,
+            "pass_end_s": num(self.pass_rows().last().map_or(f64::NAN, |r| r.time_s)),
             "omega_rad_s": s.roller.omega_rad_s,
             "omega_y_rad_s": s.roller_omega_y(),
             "packing_density": f.packing_density,
@@ -354,8 +357,9 @@ impl SpreadRun {
     fn plots(&self, dir: &Path) -> Result<(), SimError> {
         register_fonts();
         // Against the roller's position, as the paper's Fig. 6b–c: patterns and speeds then
-        // compare at the same place in the pass.
-        let rows = &self.timeseries;
+        // compare at the same place in the pass (the rows of a rest after it, all at the
+        // pass's last position, are in `timeseries.csv` only).
+        let rows = self.pass_rows();
         let series =
             |f: &dyn Fn(&super::TimeRow) -> f64| rows.iter().map(|r| (r.roller_x_m * 1e3, f(r))).collect::<Vec<_>>();
         line_plot(
