@@ -28,15 +28,20 @@ fn small_quick() -> Scene {
     apply_sets(&presets::quick(), &sets).expect("valid overrides")
 }
 
-/// Every generated body is, on its own, in the bed, the pile, in flight or removed, and the
-/// classes add up to what was generated, for each pattern; nothing is ever below z = 0.
-#[test]
-fn mass_bookkeeping_for_each_pattern() {
+/// The settled pile of [`small_quick`] (generated and settled here).
+fn small_quick_pile() -> spreadscope::spread::PileState {
     let mut base = SpreadRun::generate(small_quick(), 2).expect("generate");
     while base.stage == Stage::Settling {
         base.advance(2000).expect("settle");
     }
-    let pile = base.pile.clone().expect("pile captured at the end of settling");
+    base.pile.expect("pile captured at the end of settling")
+}
+
+/// Every generated body is, on its own, in the bed, the pile, in flight or removed, and the
+/// classes add up to what was generated, for each pattern; nothing is ever below z = 0.
+#[test]
+fn mass_bookkeeping_for_each_pattern() {
+    let pile = small_quick_pile();
     for pattern in ["forward", "counter", "none"] {
         let mut scene = small_quick();
         scene.roller.pattern = spreadscope::scene::Pattern::parse(pattern).expect("pattern");
@@ -489,11 +494,7 @@ const RHO_SPREAD: f64 = 0.10;
 /// work (element-steps integrated, a deterministic count rather than a timing).
 #[test]
 fn active_region_agrees_and_does_less_work() {
-    let mut base = SpreadRun::generate(small_quick(), 2).expect("generate");
-    while base.stage == Stage::Settling {
-        base.advance(2000).expect("settle");
-    }
-    let pile = base.pile.clone().expect("pile");
+    let pile = small_quick_pile();
     let mut results = Vec::new();
     for enabled in [true, false] {
         let mut scene = small_quick();
@@ -525,11 +526,7 @@ fn active_region_agrees_and_does_less_work() {
 /// leave the rest out.
 #[test]
 fn a_rest_after_the_pass_stops_the_roller_and_leaves_the_pass_unchanged() {
-    let mut base = SpreadRun::generate(small_quick(), 2).expect("generate");
-    while base.stage == Stage::Settling {
-        base.advance(2000).expect("settle");
-    }
-    let pile = base.pile.clone().expect("pile");
+    let pile = small_quick_pile();
     let mut plain = SpreadRun::from_state(small_quick(), pile.clone(), 2).expect("from state");
     plain.run_to_end(|_| {}).expect("run");
     const REST_MS: f64 = 0.5;
