@@ -527,12 +527,31 @@ fn active_region_agrees_and_does_less_work() {
 #[test]
 fn a_rest_after_the_pass_stops_the_roller_and_leaves_the_pass_unchanged() {
     let pile = small_quick_pile();
-    let mut plain = SpreadRun::from_state(small_quick(), pile.clone(), 2).expect("from state");
-    plain.run_to_end(|_| {}).expect("run");
-    const REST_MS: f64 = 0.5;
+    // As it is, the pass's last sample is not a row sample (962 samples, rows at 1, 11, …).
+    check_rest(small_quick(), &pile, false);
+    // With samples every 104 steps instead of 106 the pass takes 981 (its 101 931 … 101 964
+    // steps bracketed by sampling at 90 … 116 steps): the last sample is also a row's, so
+    // the last row is written twice, and must be with a rest as without.
     let mut scene = small_quick();
+    scene.output.interval_ms = 0.1968;
+    check_rest(scene, &pile, true);
+}
+
+fn check_rest(base: Scene, pile: &spreadscope::spread::PileState, coincide: bool) {
+    let mut plain = SpreadRun::from_state(base.clone(), pile.clone(), 2).expect("from state");
+    plain.run_to_end(|_| {}).expect("run");
+    let n = plain.timeseries.len();
+    assert_eq!(
+        plain.timeseries[n - 2].time_s == plain.timeseries[n - 1].time_s,
+        coincide,
+        "interval {} ms: the pass's last sample {} a row sample (pick another interval)",
+        base.output.interval_ms,
+        if coincide { "is not" } else { "is" }
+    );
+    const REST_MS: f64 = 0.5;
+    let mut scene = base;
     scene.roller.rest_after_ms = REST_MS;
-    let mut rested = SpreadRun::from_state(scene, pile, 2).expect("from state");
+    let mut rested = SpreadRun::from_state(scene, pile.clone(), 2).expect("from state");
     let (mut stopped_at, mut progress) = (None::<(u64, f64)>, 0.0);
     while rested.stage != Stage::Done {
         rested.advance(700).expect("advance");
@@ -567,6 +586,11 @@ fn a_rest_after_the_pass_stops_the_roller_and_leaves_the_pass_unchanged() {
     };
     let pass: Vec<_> = rested.pass_rows().iter().map(bits).collect();
     let whole: Vec<_> = plain.timeseries.iter().map(bits).collect();
+    assert_eq!(
+        pass.len(),
+        whole.len(),
+        "the pass's rows with a rest against the rows without"
+    );
     assert_eq!(pass, whole, "the pass's rows differ from the run without a rest");
     assert_eq!(
         plain.pass_rows().len(),

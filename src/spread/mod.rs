@@ -693,12 +693,14 @@ impl SpreadRun {
             // run is unchanged.
             self.sim.prepare()?;
         }
-        if self.samples % 10 == 1 || stop {
+        if self.samples % 10 == 1 {
             self.record_row(&bodies, xr);
         }
         if stop {
-            // The pass is over (its last row written): the roller stops where it is and the
-            // bed runs on.
+            // The pass is over: its last row is written (as at the end of a run without a
+            // rest, a second time when this sample is also a row sample), the roller stops
+            // where it is and the bed runs on.
+            self.record_row(&bodies, xr);
             if let Some(WallShape::Roller(r)) = self.sim.wall_shape_mut(ROLLER) {
                 r.velocity_m_s = DVec3::ZERO;
                 r.omega_y_rad_s = 0.0;
