@@ -1168,7 +1168,9 @@ pub const SAME_RESULT_KEYS: [&str; 3] = ["packing_density", "solid_fraction", "c
 /// directories are gone, can still be compared case against case on the shared piles.
 /// `name` is the file's name (for messages), `finished` this directory's own runs.
 ///
-/// Every row must name a case and a seed of this definition, once; a row must match a
+/// The axis columns and `seed` are found by name, in any order (a sweep file's axes come
+/// sorted by path, a built-in sweep's in the paper's order, and the two can hold the same
+/// cases). Every row must name a case and a seed of this definition, once; a row must match a
 /// finished run of its seed here on the pile and shortcut keys ([`SAME_PILE_KEYS`]) to the
 /// bit (rows of a seed with no run here are left out and counted: nothing to check them
 /// against); a row for a case and seed finished here must reproduce its results
@@ -1214,13 +1216,19 @@ pub fn read_import(def: &SweepDef, name: &str, text: &str) -> Result<Vec<Importe
         .collect();
     let mut want: Vec<&str> = def.axes.iter().map(|a| a.path.as_str()).collect();
     want.push("seed");
-    if head.len() < want.len() || head[..want.len()] != want[..] {
-        return Err(bad(format!(
-            "its columns begin `{}`; a cases.csv of this sweep begins `{}`",
-            head.iter().take(want.len()).cloned().collect::<Vec<_>>().join(","),
-            want.join(",")
-        )));
-    }
+    // The axis columns by name, in any order: a sweep file's axes come sorted by path, a
+    // built-in sweep's in the paper's order, and the two can hold the same cases.
+    let at: Vec<usize> = want
+        .iter()
+        .map(|w| {
+            head.iter().position(|h| h == w).ok_or_else(|| {
+                bad(format!(
+                    "it has no column `{w}`; a cases.csv of this sweep has the columns `{}` and the results",
+                    want.join(",")
+                ))
+            })
+        })
+        .collect::<Result<_, _>>()?;
     let cases = def.cases();
     let base = def.base_scene()?;
     let n_axes = def.axes.len();
@@ -1239,20 +1247,20 @@ pub fn read_import(def: &SweepDef, name: &str, text: &str) -> Result<Vec<Importe
         let Some(c) = cases.iter().position(|case| {
             case.values
                 .iter()
-                .zip(rec.iter())
-                .all(|((_, v), field)| same_value(v, field.trim()))
+                .zip(&at[..n_axes])
+                .all(|((_, v), &j)| same_value(v, rec[j].trim()))
         }) else {
             let row: Vec<String> = want[..n_axes]
                 .iter()
-                .zip(rec.iter())
-                .map(|(p, v)| format!("{p} = {v}"))
+                .zip(&at)
+                .map(|(p, &j)| format!("{p} = {}", &rec[j]))
                 .collect();
             return Err(bad(format!(
                 "line {line}: {} is not a case of this sweep",
                 row.join(", ")
             )));
         };
-        let seed_text = &rec[n_axes];
+        let seed_text = &rec[at[n_axes]];
         let k = seed_text
             .trim()
             .parse::<u64>()
@@ -1275,7 +1283,8 @@ pub fn read_import(def: &SweepDef, name: &str, text: &str) -> Result<Vec<Importe
         }
         seen.push((c, k));
         let mut values = vec![("seed".to_string(), (base.seed + k as u64) as f64)];
-        for (key, field) in head.iter().zip(rec.iter()).skip(n_axes + 1) {
+        let results = head.iter().zip(rec.iter()).enumerate().filter(|(j, _)| !at.contains(j));
+        for (_, (key, field)) in results {
             let field = field.trim();
             let v = if field.is_empty() {
                 f64::NAN
@@ -1710,6 +1719,22 @@ mod tests {
         assert_eq!(got[0].get("packing_density"), 0.28);
         assert!(got[1].get("packing_density").is_nan());
         assert_eq!(got[0].get("seed"), seed0 as f64);
+        // The columns are found by name, in any order (a sweep file's axes come sorted by
+        // path, fig3's and fig5's in the paper's order): reversed, the same runs.
+        let reverse = |line: &str| line.split(',').rev().collect::<Vec<_>>().join(",");
+        let rows = [
+            row(1, seed0 + 1, "0.5", ""),
+            row(0, seed0, "0.5", "0.3"),
+            row(1, seed0, "0.5", "0.28"),
+        ];
+        let reversed = format!(
+            "{}\n{}\n",
+            reverse(&head.join(",")),
+            rows.iter().map(|r| reverse(r)).collect::<Vec<_>>().join("\n")
+        );
+        let again = import_cases(&d, "f.csv", &reversed, &finished).expect("imports in any column order");
+        assert_eq!(format!("{:?}", again.runs), format!("{got:?}"));
+        assert_eq!(again.reproduced, 1);
         // A seed with no run here to check its pile against: its rows left out, and counted.
         let got = import_cases(&d, "f.csv", &text(&[row(1, seed0, "0.5", "0.3")]), &finished[1..]).expect("imports");
         assert!(got.runs.is_empty() && got.unchecked_seeds == vec![0], "{got:?}");
@@ -1753,7 +1778,11 @@ mod tests {
         let e = import_cases(&d, "f.csv", "seed,packing_density\n1,0.3\n", &finished)
             .expect_err("header")
             .to_string();
-        assert!(e.contains("a cases.csv of this sweep begins `roller."), "{e}");
+        assert!(
+            e.contains(&format!("it has no column `{}`", d.axes[0].path))
+                && e.contains("a cases.csv of this sweep has the columns `roller."),
+            "{e}"
+        );
 
         // A shortcut key is the pile's unless an axis can change it: Δt must agree in a
         // sweep over the roller, not in one over the time-step fraction.
