@@ -3,7 +3,8 @@
 
     python3 docs/sweeps/bed_regions.py [--bin SPREADSCOPE] CASE_DIR... > regions.csv
 
-Each CASE_DIR is a `run` output directory (a sweep's cases/<case>/seed_<k>/): its
+Each CASE_DIR is a `run` output directory (a sweep's cases/<case>/seed_<k>/; one without a
+`final.state`, a case that shares another's run, is left out and said on stderr): its
 `final.state` is written out with `spreadscope export-vtk`, and every body (a PA12 sphere, or
 a whole fibre by the mean of its elements) is put in a region of x by its centre of mass, as
 ρ_d counts them (SPEC §7):
@@ -142,6 +143,11 @@ def main():
         + ["removed_mass_ug", "ux_mm_s.behind", "ux_mm_s.ahead", "check.packing_density", "check.mass"]
     )
     for case in args.cases:
+        if not os.path.exists(os.path.join(case, "final.state")):
+            # A case that shares another's run (forward and counter at |ω| = 0) has only its
+            # summary.json: the shared run's row stands for it.
+            print(f"{case}: no final.state (a shared run), left out", file=sys.stderr)
+            continue
         scene, summary, mass, moving, checks, ux = regions(case.rstrip("/"), args.bin)
         w.writerow(
             [os.path.normpath(case), summary["pattern"], summary["omega_rad_s"], summary["v_mm_s"], summary["seed"], summary["packing_density"]]
